@@ -1,0 +1,313 @@
+"""Command line: ``sandsteer force | wheel | sinkage``.
+
+Each command parses and checks its flags, calls one library function and prints. Bad input
+of any kind ends in exactly one line on stderr and exit status 2.
+"""
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+import warnings
+
+from .errors import InputError
+
+EXIT_USAGE = 2
+WHEEL_NAMES = ("smooth", "spiral", "grouser")
+
+
+class _UsageError(Exception):
+    pass
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse that raises instead of printing usage and exiting."""
+
+    def error(self, message):
+        raise _UsageError(f"{self.prog}: {message}")
+
+
+def _finite(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+    return value
+
+
+def _non_negative(text):
+    value = _finite(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must not be negative: {text!r}")
+    return value
+
+
+def _positive(text):
+    value = _finite(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"must be positive: {text!r}")
+    return value
+
+
+def _add_wheel_flags(p):
+    p.add_argument("--wheel", default="spiral", metavar="smooth|spiral|grouser|PATH",
+                   help="built-in wheel or a mesh file (STL, OBJ, PLY); default spiral")
+    p.add_argument("--mesh-units", choices=("m", "mm"), default="m", help="length unit of a mesh file (default m)")
+    p.add_argument("--axle", choices=("x", "y", "z"), default="y", help="axle axis of a mesh file (default y)")
+    p.add_argument("--centre-mm", nargs=3, type=_finite, metavar=("X", "Y", "Z"),
+                   help="axle centre in file coordinates [mm]; default the bounding-box centre")
+
+
+def _add_medium_flags(p):
+    p.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
+    p.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
+    p.add_argument("--scale", type=_positive, metavar="N_PER_M3",
+                   help="media scale [N/m^3]: zeta for drfm, xi_n for rft3d (overrides the medium)")
+    p.add_argument("--no-dynamic", action="store_true", help="switch off the dynamic term (SPEC §4.3)")
+
+
+def _parser():
+    parser = _Parser(prog="sandsteer", description="Wheel-sand forces on rover wheel meshes (DRFM, 3D-RFT).")
+    sub = parser.add_subparsers(dest="command", parser_class=_Parser, required=True)
+
+    force = sub.add_parser("force", help="force and moment of the sand on a wheel in one state")
+    _add_wheel_flags(force)
+    _add_medium_flags(force)
+    force.add_argument("--sinkage-mm", type=_non_negative, default=8.0,
+                       help="depth of the wheel's lowest point below the surface (default 8)")
+    force.add_argument("--spin-deg", type=_finite, default=0.0, help="spin angle phi (default 0)")
+    force.add_argument("--rpm", type=_finite, default=6.0, help="spin rate, positive rolls forward (default 6)")
+    force.add_argument("--slip", type=_finite, default=None,
+                       help="longitudinal slip s = 1 - v_x/(omega R) (default 0.2)")
+    for axis in "xyz":
+        force.add_argument(f"--v{axis}-mm-s", type=_finite, default=None,
+                           help=f"wheel-centre velocity {axis} [mm/s] (velocity mode)")
+    force.add_argument("--json", action="store_true", help="print JSON only")
+
+    wheel = sub.add_parser("wheel", help="generate or load a wheel, report it, check its resolution, export it")
+    wheel.add_argument("--type", choices=WHEEL_NAMES, default=None, help="built-in wheel (default spiral)")
+    _add_wheel_flags(wheel)
+    wheel.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
+                       help="generator parameter, e.g. --set lugs=8 --set twist_deg=20 (repeatable)")
+    wheel.add_argument("--export", metavar="FILE.stl", help="write the mesh as STL [m]")
+    wheel.add_argument("--no-check", action="store_true", help="skip the resolution check")
+    wheel.add_argument("--json", action="store_true", help="print JSON only")
+
+    sinkage = sub.add_parser("sinkage", help="static sinkage of a wheel under a vertical load")
+    _add_wheel_flags(sinkage)
+    _add_medium_flags(sinkage)
+    sinkage.add_argument("--load-n", type=_positive, default=7.36,
+                         help="vertical load on the wheel [N] (default 7.36: a quarter of 3 kg)")
+    sinkage.add_argument("--rpm", type=_finite, default=0.0, help="spin rate (default 0: pressing straight down)")
+    sinkage.add_argument("--slip", type=_finite, default=0.2, help="slip when spinning (default 0.2)")
+    sinkage.add_argument("--spin-deg", type=_finite, default=0.0, help="spin angle phi (default 0)")
+    sinkage.add_argument("--json", action="store_true", help="print JSON only")
+    return parser
+
+
+# --- shared resolution of flags into library objects ---------------------------------------
+
+
+def _generator(name, settings=()):
+    from .geometry.wheels import WHEEL_TYPES
+
+    cls = WHEEL_TYPES[name]
+    known = {f.name: f for f in dataclasses.fields(cls)}
+    values = {}
+    for item in settings:
+        key, sep, text = item.partition("=")
+        if not sep or key not in known:
+            raise InputError(f"--set {item}: expected FIELD=VALUE with FIELD one of {', '.join(known)}")
+        kind = type(known[key].default)
+        try:
+            if kind is bool:
+                if text.lower() not in ("true", "false", "1", "0"):
+                    raise ValueError
+                values[key] = text.lower() in ("true", "1")
+            else:
+                values[key] = kind(text)
+        except ValueError:
+            raise InputError(f"--set {item}: {key} needs a {kind.__name__}") from None
+    return cls(**values)
+
+
+def _mesh(args, settings=()):
+    """(mesh, generator or None) for --wheel/--type and the import flags."""
+    from .geometry.io import load_mesh
+
+    name = getattr(args, "type", None) or args.wheel
+    if name in WHEEL_NAMES:
+        generator = _generator(name, settings)
+        return generator.mesh(), generator
+    if settings:
+        raise InputError("--set applies to built-in wheels only")
+    return load_mesh(name, args.mesh_units, args.axle, args.centre_mm), None
+
+
+def _medium(args):
+    from .terrain.media import MODELS, load_medium
+
+    if args.model not in MODELS:
+        raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
+    medium = load_medium(args.medium)
+    if args.scale is not None:
+        medium = medium.with_scale(args.model, args.scale)
+    return medium
+
+
+def _vec(values, digits=6):
+    return "(" + ", ".join(f"{v:+.{digits}g}" for v in values) + ")"
+
+
+# --- commands --------------------------------------------------------------------------------
+
+
+def _cmd_force(args):
+    from .force import PreparedWheel, WheelState, evaluate_wrench
+
+    velocity_given = any(getattr(args, f"v{a}_mm_s") is not None for a in "xyz")
+    if velocity_given and args.slip is not None:
+        raise InputError("--slip cannot be combined with --vx-mm-s/--vy-mm-s/--vz-mm-s (choose slip or velocity)")
+    medium = _medium(args)
+    mesh, _ = _mesh(args)
+    wheel = PreparedWheel.from_mesh(mesh)
+    spin = math.radians(args.spin_deg)
+    omega = args.rpm * 2.0 * math.pi / 60.0
+    sinkage_m = args.sinkage_mm * 1e-3
+    if velocity_given:
+        velocity = tuple((getattr(args, f"v{a}_mm_s") or 0.0) * 1e-3 for a in "xyz")
+        state = WheelState.from_sinkage(wheel, sinkage_m, spin, omega, velocity)
+        slip = None
+    else:
+        slip = 0.2 if args.slip is None else args.slip
+        state = WheelState.rolling(wheel, sinkage_m, args.rpm, slip, spin)
+    wrench = evaluate_wrench(wheel, state, medium, args.model, dynamic=not args.no_dynamic)
+    result = {
+        "force_N": list(wrench.force_N),
+        "moment_Nm": list(wrench.moment_Nm),
+        "drive_torque_Nm": wrench.drive_torque_Nm,
+        "triangles": wrench.triangles,
+        "buried_triangles": wrench.buried_triangles,
+        "model": args.model,
+        "medium": medium.name,
+        "scale_N_per_m3": medium.scale(args.model),
+        "dynamic": not args.no_dynamic,
+        "sinkage_mm": args.sinkage_mm,
+        "spin_deg": args.spin_deg,
+        "rpm": args.rpm,
+        "slip": slip,
+        "velocity_mm_s": [v * 1e3 for v in state.velocity_m_s],
+        "centre_height_mm": state.centre_z_m * 1e3,
+    }
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"wheel     {mesh.name}: {wrench.triangles} triangles, {wrench.buried_triangles} buried")
+    print(f"model     {args.model}, medium {medium.name} (scale {medium.scale(args.model):.4g} N/m^3), "
+          f"dynamic term {'off' if args.no_dynamic else 'on'}")
+    motion = f"slip {slip:g}" if slip is not None else "velocity mode"
+    print(f"state     sinkage {args.sinkage_mm:g} mm, spin {args.spin_deg:g} deg, {args.rpm:g} RPM, {motion}, "
+          f"centre velocity {_vec(result['velocity_mm_s'], 4)} mm/s")
+    print("frame     wheel frame: x rolling direction, y axle to the left, z up; moment about the wheel centre")
+    print(f"force     {_vec(wrench.force_N)} N")
+    print(f"moment    {_vec(wrench.moment_Nm)} N m")
+    print(f"drive torque the motor supplies: {wrench.drive_torque_Nm:+.6g} N m")
+    return 0
+
+
+def _cmd_wheel(args):
+    from .geometry.io import export_stl
+    from .resolution import check_resolution
+    from .terrain.media import PRESETS
+
+    mesh, generator = _mesh(args, args.set)
+    if args.export:
+        export_stl(mesh, args.export)
+    result = {
+        "wheel": mesh.name,
+        "parameters": dataclasses.asdict(generator) if generator else None,
+        "triangles": mesh.triangle_count,
+        "surface_area_m2": mesh.surface_area_m2,
+        "volume_m3": mesh.volume_m3,
+        "outer_radius_m": mesh.outer_radius_m,
+        "width_m": mesh.width_m,
+        "exported": args.export,
+        "resolution_check": None,
+    }
+    if generator is not None and not args.no_check:
+        (check,) = check_resolution(generator, PRESETS["quartz_sand"])
+        result["resolution_check"] = {
+            "sinkage_m": check.sinkage_m, "rpm": 6.0, "slip": 0.2, "model": "drfm", "medium": "quartz_sand",
+            "refined_triangles": check.refined_triangles,
+            "change_force_z": check.change_force_z, "change_moment_y": check.change_moment_y,
+            "converged": check.converged,
+        }
+    if args.json:
+        print(json.dumps(result))
+        return 0
+    print(f"wheel         {mesh.name}")
+    if generator is not None:
+        print("parameters    " + ", ".join(f"{k}={v}" for k, v in dataclasses.asdict(generator).items()))
+    print(f"triangles     {mesh.triangle_count}")
+    print(f"surface area  {mesh.surface_area_m2 * 1e4:.2f} cm^2   volume {mesh.volume_m3 * 1e6:.2f} cm^3")
+    print(f"outer radius  {mesh.outer_radius_m * 1e3:.2f} mm   width {mesh.width_m * 1e3:.2f} mm")
+    check = result["resolution_check"]
+    if check is None:
+        why = "skipped (--no-check)" if generator is not None else "not available for a mesh file (it cannot be refined)"
+        print(f"resolution    {why}")
+    else:
+        verdict = "converged" if check["converged"] else "NOT converged"
+        print(f"resolution    against 4x triangles ({check['refined_triangles']}) at 8 mm sinkage, 6 RPM, slip 0.2, "
+              f"lug-pitch average: F_z {100 * check['change_force_z']:+.2f} %, "
+              f"M_y {100 * check['change_moment_y']:+.2f} % -> {verdict} (limit 1 %)")
+    if args.export:
+        print(f"exported      {args.export} (STL, metres)")
+    return 0
+
+
+def _cmd_sinkage(args):
+    from .force import PreparedWheel, static_sinkage
+
+    medium = _medium(args)
+    mesh, _ = _mesh(args)
+    wheel = PreparedWheel.from_mesh(mesh)
+    sinkage = static_sinkage(wheel, args.load_n, medium, args.model, args.rpm, args.slip,
+                             math.radians(args.spin_deg), dynamic=not args.no_dynamic)
+    result = {"sinkage_mm": sinkage * 1e3, "load_N": args.load_n, "model": args.model, "medium": medium.name,
+              "rpm": args.rpm, "triangles": mesh.triangle_count}
+    if args.json:
+        print(json.dumps(result))
+    else:
+        motion = "pressing straight down" if args.rpm == 0 else f"{args.rpm:g} RPM at slip {args.slip:g}"
+        print(f"static sinkage {sinkage * 1e3:.3f} mm under {args.load_n:g} N ({mesh.name}, {args.model}, "
+              f"{medium.name}, {motion})")
+    return 0
+
+
+COMMANDS = {"force": _cmd_force, "wheel": _cmd_wheel, "sinkage": _cmd_sinkage}
+
+
+def main(argv=None):
+    """Entry point of the ``sandsteer`` console script; returns the exit status."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # one line or nothing: library warnings stay off the terminal
+            args = _parser().parse_args(argv)
+            return COMMANDS[args.command](args)
+    except _UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except InputError as exc:
+        print(f"sandsteer: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print("sandsteer: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

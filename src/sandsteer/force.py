@@ -1,0 +1,218 @@
+"""Force of the sand on one wheel: prepared meshes, wheel states, wrenches (SPEC §4).
+
+This is the typed layer over :mod:`sandsteer.kernels.wrench`. A :class:`PreparedWheel` holds
+a mesh's triangles sorted into the angular bins the kernel culls by; a :class:`WheelState`
+says where the wheel is and how it moves, in the wheel frame W (x rolling direction, y axle
+to the left, z up; SPEC §1); :func:`evaluate_wrench` returns the :class:`Wrench` of the sand
+on the wheel about its centre.
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .errors import InputError
+from .geometry.mesh import TriMesh
+from .kernels.wrench import new_wrench_buffer, wheel_wrench, wheel_wrench_full_scan
+from .terrain.media import MODELS, Medium
+from .terrain.surface import FlatSurface
+
+#: Angular sectors and radius bands of the cull (see kernels.wrench). 5.6 degree sectors keep
+#: the partly buried edge sectors small; radius bands separate hub from tread.
+PSI_BINS = 64
+RHO_BAND_EDGES = (0.0, 0.6, 0.8, 0.9)
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedWheel:
+    """A mesh laid out for the force kernel: triangles sorted by (angle sector, radius band)
+    about the axle, with each bin's bounds. Build with :meth:`from_mesh`."""
+
+    mesh: TriMesh
+    centroids_b: np.ndarray
+    normals_b: np.ndarray
+    areas: np.ndarray
+    order: np.ndarray
+    bin_start: np.ndarray
+    bin_bounds: np.ndarray
+    bin_y: np.ndarray
+    n_psi: int
+    n_rho: int
+    rho_max: float
+    y_abs_max: float
+
+    @classmethod
+    def from_mesh(cls, mesh, n_psi=PSI_BINS, rho_band_edges=RHO_BAND_EDGES):
+        c = mesh.centroids
+        psi = np.arctan2(c[:, 2], c[:, 0])
+        rho = np.hypot(c[:, 0], c[:, 2])
+        rho_max = float(rho.max())
+        i_psi = np.minimum(((psi + math.pi) / (2.0 * math.pi) * n_psi).astype(np.int64), n_psi - 1)
+        edges = np.asarray(rho_band_edges) * rho_max
+        n_rho = len(edges)
+        i_rho = np.searchsorted(edges, rho, side="right") - 1
+        key = i_psi * n_rho + i_rho
+        order = np.argsort(key, kind="stable")
+        key = key[order]
+        n_bins = n_psi * n_rho
+        bin_start = np.searchsorted(key, np.arange(n_bins + 1)).astype(np.int64)
+        bounds = np.zeros((n_bins, 8))
+        bin_y = np.zeros((n_bins, 2))
+        psi_s, rho_s, y_s = psi[order], rho[order], c[order, 1]
+        for k in range(n_bins):
+            a, b = bin_start[k], bin_start[k + 1]
+            if a == b:
+                continue
+            lo, hi = psi_s[a:b].min(), psi_s[a:b].max()
+            bounds[k] = (math.cos(lo), math.sin(lo), math.cos(hi), math.sin(hi), lo, hi,
+                         rho_s[a:b].min(), rho_s[a:b].max())
+            bin_y[k] = (y_s[a:b].min(), y_s[a:b].max())
+        return cls(
+            mesh=mesh,
+            centroids_b=np.ascontiguousarray(c[order]),
+            normals_b=np.ascontiguousarray(mesh.normals[order]),
+            areas=np.ascontiguousarray(mesh.areas[order]),
+            order=order,
+            bin_start=bin_start,
+            bin_bounds=bounds,
+            bin_y=bin_y,
+            n_psi=int(n_psi),
+            n_rho=int(n_rho),
+            rho_max=rho_max,
+            y_abs_max=float(np.abs(c[:, 1]).max()),
+        )
+
+    def kernel_mesh_args(self):
+        """The leading arguments of :func:`kernels.wrench.wheel_wrench`."""
+        return (self.centroids_b, self.normals_b, self.areas, self.bin_start, self.bin_bounds,
+                self.bin_y, self.n_psi, self.n_rho, self.rho_max, self.y_abs_max)
+
+    @property
+    def triangle_count(self):
+        return self.mesh.triangle_count
+
+    @property
+    def outer_radius_m(self):
+        return self.mesh.outer_radius_m
+
+
+def spin_rotation(spin_rad):
+    """R_y(phi): wheel body -> wheel frame W for spin angle phi about +y (SPEC §1)."""
+    c, s = math.cos(spin_rad), math.sin(spin_rad)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+@dataclass(frozen=True)
+class WheelState:
+    """Pose and motion of one wheel in its frame W, SI units.
+
+    spin_rad the spin angle phi; centre_z_m the height of the wheel centre above the
+    undisturbed surface (negative values are allowed only as deep as the surface model
+    lets); velocity_m_s (3,) the centre's velocity in W; spin_rate_rad_s phi-dot (positive
+    rolls forward).
+    """
+
+    spin_rad: float = 0.0
+    centre_z_m: float = 0.0
+    velocity_m_s: tuple = (0.0, 0.0, 0.0)
+    spin_rate_rad_s: float = 0.0
+
+    @classmethod
+    def from_sinkage(cls, wheel, sinkage_m, spin_rad=0.0, spin_rate_rad_s=0.0, velocity_m_s=(0.0, 0.0, 0.0),
+                     surface=None):
+        """The state whose lowest mesh point lies ``sinkage_m`` below the surface."""
+        surface = surface or FlatSurface()
+        lowest = float((wheel.mesh.vertices @ spin_rotation(spin_rad)[2]).min())
+        return cls(spin_rad, surface.height_m - sinkage_m - lowest, tuple(map(float, velocity_m_s)),
+                   float(spin_rate_rad_s))
+
+    @classmethod
+    def rolling(cls, wheel, sinkage_m, rpm, slip, spin_rad=0.0, surface=None):
+        """Rolling straight ahead at ``rpm`` with longitudinal slip s = 1 - v_x / (omega R),
+        R the outer radius."""
+        omega = rpm * 2.0 * math.pi / 60.0
+        v_x = (1.0 - slip) * omega * wheel.outer_radius_m
+        return cls.from_sinkage(wheel, sinkage_m, spin_rad, omega, (v_x, 0.0, 0.0), surface)
+
+
+@dataclass(frozen=True)
+class Wrench:
+    """Force [N] and moment about the wheel centre [N m] of the sand on a wheel, in frame W;
+    the drive torque [N m] the motor must supply, -moment_y (SPEC §4 step 5)."""
+
+    force_N: tuple
+    moment_Nm: tuple
+    buried_triangles: int
+    triangles: int
+
+    @property
+    def drive_torque_Nm(self):
+        return -self.moment_Nm[1]
+
+
+def _model_id(model):
+    try:
+        return MODELS[model]
+    except KeyError:
+        raise InputError(f"unknown force model {model!r} (choose from {', '.join(MODELS)})") from None
+
+
+def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=None, cull=True):
+    """The wrench of the sand on ``wheel`` in ``state`` (SPEC §4).
+
+    wheel a :class:`PreparedWheel`; medium a :class:`Medium`; model 'drfm' or 'rft3d';
+    dynamic switches the dynamic term of §4.3; cull=False scans every triangle (same sum).
+    """
+    if not isinstance(medium, Medium):
+        raise TypeError("medium must be a Medium")
+    model_id = _model_id(model)
+    surface = surface or FlatSurface()
+    params = medium.model_params(model)
+    dyn = medium.dynamic_coefficient() if dynamic else 0.0
+    rot = spin_rotation(state.spin_rad)
+    centre = np.array([0.0, 0.0, state.centre_z_m])
+    velocity = np.array(state.velocity_m_s, dtype=float)
+    omega = np.array([0.0, state.spin_rate_rad_s, 0.0])
+    out = new_wrench_buffer()
+    if cull:
+        buried = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, surface.height_m,
+                              model_id, params, dyn, out)
+    else:
+        buried = wheel_wrench_full_scan(wheel.centroids_b, wheel.normals_b, wheel.areas, rot, centre, velocity,
+                                        omega, surface.height_m, model_id, params, dyn, out)
+    return Wrench(tuple(out[:3].tolist()), tuple(out[3:6].tolist()), int(buried), wheel.triangle_count)
+
+
+def lug_period_average(wheel, state_at, medium, model="drfm", dynamic=True, period_rad=2.0 * math.pi, phases=8):
+    """Force and moment averaged over ``phases`` spin angles evenly spread over one period
+    (one lug pitch for a lugged wheel, SPEC §3). ``state_at(spin_rad)`` gives the state."""
+    force = np.zeros(3)
+    moment = np.zeros(3)
+    for i in range(phases):
+        w = evaluate_wrench(wheel, state_at(period_rad * i / phases), medium, model, dynamic)
+        force += w.force_N
+        moment += w.moment_Nm
+    return force / phases, moment / phases
+
+
+def static_sinkage(wheel, load_N, medium, model="drfm", rpm=0.0, slip=0.2, spin_rad=0.0, dynamic=True):
+    """Depth of the wheel's lowest point [m] at which the sand carries a vertical load [N].
+
+    Not spinning (rpm = 0) the wheel presses straight down (SPEC §4's rest rule); with rpm it
+    rolls at that slip. Solved by Brent's method on F_z(sinkage) = load over (0, R].
+    """
+    if not (math.isfinite(load_N) and load_N > 0):
+        raise InputError(f"load must be a positive number of newtons, got {load_N!r}")
+
+    def excess(sinkage_m):
+        state = WheelState.rolling(wheel, sinkage_m, rpm, slip, spin_rad)
+        return evaluate_wrench(wheel, state, medium, model, dynamic).force_N[2] - load_N
+
+    deepest = wheel.outer_radius_m
+    if excess(deepest) < 0:
+        raise InputError(
+            f"load {load_N:g} N sinks the wheel deeper than its radius ({deepest * 1e3:.1f} mm) in {medium.name}"
+        )
+    return brentq(excess, 0.0, deepest, xtol=1e-9, rtol=1e-12)

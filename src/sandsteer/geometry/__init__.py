@@ -1,0 +1,1 @@
+"""Wheel meshes: the mesh record and its check, generators, file import and export."""

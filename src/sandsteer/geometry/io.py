@@ -1,0 +1,87 @@
+"""Mesh files: import STL/OBJ/PLY through trimesh with declared units, axle and centre;
+export STL (SPEC §3: any mesh from a file, with a unit scale and axis mapping at import)."""
+
+import logging
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from ..errors import InputError, MeshError
+from .mesh import TriMesh, check_mesh
+
+#: Length of one file unit in metres.
+UNITS_M = {"m": 1.0, "mm": 1e-3}
+
+#: Proper rotations taking file coordinates to the wheel body frame, with the file's axle
+#: axis onto body y (cyclic permutations, so normals keep pointing outward).
+AXLE_TO_BODY = {
+    "y": np.eye(3),
+    "z": np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]),  # (x, y, z) -> (y, z, x)
+    "x": np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]),  # (x, y, z) -> (z, x, y)
+}
+
+MESH_SUFFIXES = (".stl", ".obj", ".ply")
+
+# trimesh reports recoverable oddities through logging; the CLI's one line says what matters
+logging.getLogger("trimesh").setLevel(logging.ERROR)
+
+
+def load_mesh(path, mesh_units="m", axle="y", centre_mm=None):
+    """Read a closed mesh and place it in the wheel body frame.
+
+    mesh_units 'm' or 'mm' (the file's length unit); axle 'x', 'y' or 'z' (the file's axle
+    axis, mapped onto body y); centre_mm (3,) the axle centre in file coordinates [mm], by
+    default the centre of the mesh's bounding box. A mesh whose triangles are consistently
+    wound but inside out is turned outward; any other defect is refused (:class:`MeshError`).
+    """
+    path = Path(path)
+    if mesh_units not in UNITS_M:
+        raise InputError(f"unknown mesh units {mesh_units!r} (choose m or mm)")
+    if axle not in AXLE_TO_BODY:
+        raise InputError(f"unknown axle axis {axle!r} (choose x, y or z)")
+    if not path.is_file():
+        raise InputError(f"mesh file {path}: no such file")
+    if path.suffix.lower() not in MESH_SUFFIXES:
+        raise InputError(f"mesh file {path}: unsupported type (use {', '.join(MESH_SUFFIXES)})")
+    try:
+        loaded = trimesh.load(path, force="mesh", process=True)
+    except Exception as exc:  # trimesh raises many types for unreadable files
+        raise InputError(f"mesh file {path}: not a readable mesh ({type(exc).__name__}: {exc})") from None
+    if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
+        raise InputError(f"mesh file {path}: contains no triangles")
+    vertices = np.asarray(loaded.vertices, dtype=float)
+    faces = np.asarray(loaded.faces, dtype=np.int64)
+    if not np.all(np.isfinite(vertices)):
+        raise MeshError(f"mesh file {path}: vertex coordinates are not all finite (NaN or infinity)")
+    scale = UNITS_M[mesh_units]
+    if centre_mm is None:
+        centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
+    else:
+        centre = np.asarray(centre_mm, dtype=float) * 1e-3 / scale
+    body = (vertices - centre) * scale @ AXLE_TO_BODY[axle].T
+    mesh = TriMesh(body, faces, name=f"mesh file {path}")
+    if mesh.volume_m3 < 0.0 and loaded.is_winding_consistent:
+        mesh = TriMesh(body, faces[:, ::-1], name=mesh.name)
+    check_mesh(mesh)
+    return mesh
+
+
+def export_stl(mesh, path):
+    """Write ``mesh`` as binary STL in metres, atomically (a partial file never appears)."""
+    path = Path(path)
+    if path.suffix.lower() != ".stl":
+        raise InputError(f"export file {path}: must end in .stl")
+    if not path.parent.exists():
+        raise InputError(f"export file {path}: folder {path.parent} does not exist")
+    data = trimesh.exchange.stl.export_stl(mesh.to_trimesh())
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

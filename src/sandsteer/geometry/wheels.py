@@ -1,0 +1,362 @@
+"""Wheel generators: spiral-lugged (the study's wheel), smooth cylinder, straight-grousered.
+
+All three are solids of one construction: a closed side profile that is star-shaped about the
+axle (its polar angle strictly increases around it), swept across the width with an optional
+twist, and closed by two flat side faces. Side faces are meshed as a band of rays and rings
+under the profile, with an inner disc whose rings coarsen toward the axle: triangles stay
+small where the sand reaches (near the rim) and few where it rarely does (near the hub).
+
+Body frame (SPEC §1): y along the axle; a point at polar angle psi and radius rho sits at
+(rho cos psi, y, rho sin psi). Positive spin about +y carries a point from psi to a smaller
+psi: at the bottom (psi = -pi/2) it moves toward -x while the wheel rolls toward +x.
+"""
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import InputError
+from .mesh import TriMesh, check_mesh
+
+# --- the profile -------------------------------------------------------------------------
+
+
+def _resample_polar(corner_psi, corner_rho, segment_m):
+    """Sample the closed polyline through polar corners (psi strictly increasing over one turn)
+    so that no chord exceeds ``segment_m``, keeping every corner. Returns (psi, rho) arrays."""
+    psi_out, rho_out = [], []
+    n = len(corner_psi)
+    for i in range(n):
+        p0, r0 = corner_psi[i], corner_rho[i]
+        p1 = corner_psi[(i + 1) % n] + (2.0 * math.pi if i == n - 1 else 0.0)
+        r1 = corner_rho[(i + 1) % n]
+        # along a piece the radius is linear in angle (an Archimedean spiral or a circle)
+        length = math.hypot(r1 - r0, 0.5 * (r0 + r1) * (p1 - p0))
+        pieces = max(1, math.ceil(length / segment_m))
+        t = np.arange(pieces) / pieces
+        psi_out.append(p0 + t * (p1 - p0))
+        rho_out.append(r0 + t * (r1 - r0))
+    return np.concatenate(psi_out), np.concatenate(rho_out)
+
+
+def _spiral_corners(tip_radius_m, root_radius_m, lugs, flank_fraction):
+    """Corners of the spiral-lug profile (SPEC §3): per lug sector, a steep face from the root
+    up to the tip over (1 - flank_fraction) of the sector, then the flank, an Archimedean
+    spiral (radius linear in angle), back down to the root of the next lug.
+
+    The steep face is on the side of smaller psi, so at the bottom of a wheel spinning
+    forward it leads and faces the sand it pushes back (a ratchet tooth); the long flank
+    trails."""
+    sector = 2.0 * math.pi / lugs
+    psi, rho = [], []
+    for i in range(lugs):
+        start = -math.pi + i * sector
+        psi += [start, start + (1.0 - flank_fraction) * sector]
+        rho += [root_radius_m, tip_radius_m]
+    return np.array(psi), np.array(rho)
+
+
+def _grouser_profile(rim_radius_m, height_m, thickness_m, count, segment_m):
+    """Rim circle with ``count`` flat radial plates of constant thickness: each plate face is
+    the line at distance thickness/2 from the plate's mid-plane, so its polar angle changes
+    strictly with radius and the profile stays star-shaped."""
+    tip = rim_radius_m + height_m
+    half_t = 0.5 * thickness_m
+    sector = 2.0 * math.pi / count
+    psi, rho = [], []
+    n_face = max(2, math.ceil(height_m / segment_m))
+    face_r = rim_radius_m + height_m * np.arange(n_face + 1) / n_face
+    for i in range(count):
+        centre = -math.pi + (i + 0.5) * sector
+        lead = centre - np.arcsin(half_t / face_r)
+        trail = centre + np.arcsin(half_t / face_r[::-1])
+        top_span = trail[0] - lead[-1]
+        n_top = max(1, math.ceil(tip * top_span / segment_m))
+        top = lead[-1] + top_span * np.arange(1, n_top) / n_top
+        next_lead = centre + sector - math.asin(half_t / rim_radius_m)
+        gap = next_lead - trail[-1]
+        n_gap = max(1, math.ceil(rim_radius_m * gap / segment_m))
+        rim = trail[-1] + gap * np.arange(1, n_gap) / n_gap
+        psi += [lead, top, trail, rim]
+        rho += [face_r, np.full(len(top), tip), face_r[::-1], np.full(len(rim), rim_radius_m)]
+    return np.concatenate(psi), np.concatenate(rho)
+
+
+# --- the solid ---------------------------------------------------------------------------
+
+
+def _zipper(a_keys, b_keys, a_ids, b_ids):
+    """Triangles joining two polylines A and B ordered by a common key (radius or angle),
+    starting from the edge A[0]-B[0] and ending at A[-1]-B[-1]."""
+    tris = []
+    i = j = 0
+    while i < len(a_ids) - 1 or j < len(b_ids) - 1:
+        if j == len(b_ids) - 1 or (i < len(a_ids) - 1 and a_keys[i + 1] <= b_keys[j + 1]):
+            tris.append((a_ids[i], b_ids[j], a_ids[i + 1]))
+            i += 1
+        else:
+            tris.append((a_ids[i], b_ids[j], b_ids[j + 1]))
+            j += 1
+    return tris
+
+
+class _Points:
+    """Vertex store for one side face, in polar coordinates (psi, rho)."""
+
+    def __init__(self, first_id):
+        self.psi, self.rho = [], []
+        self.first_id = first_id
+
+    def add(self, psi, rho):
+        self.psi.append(psi)
+        self.rho.append(rho)
+        return self.first_id + len(self.psi) - 1
+
+
+def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m):
+    """Triangulate the flat side face under a star-shaped profile.
+
+    Returns (psi, rho) of the new interior vertices (ids from ``first_id``) and the triangles
+    as id triples (orientation not yet fixed)."""
+    points = _Points(first_id)
+    n = len(profile_psi)
+    r_band = 0.97 * float(profile_rho.min())
+    # rings one segment apart under the outermost profile point, spreading by 25 % per ring
+    # inward: fine where the sand reaches first, coarse toward the hub
+    rings, radius, spacing = [], float(profile_rho.max()), segment_m
+    while radius - spacing > r_band + 0.5 * spacing:
+        radius -= spacing
+        rings.append(radius)
+        spacing *= 1.25
+    rings = np.array(rings[::-1])
+    feet = [points.add(p, r_band) for p in profile_psi]
+    rays = []
+    for k in range(n):
+        inner = rings[rings < profile_rho[k] - 0.3 * segment_m]
+        ids = [feet[k]] + [points.add(profile_psi[k], r) for r in inner] + [boundary_ids[k]]
+        rays.append((np.concatenate(([r_band], inner, [profile_rho[k]])), ids))
+    tris = []
+    for k in range(n):
+        (ka, ia), (kb, ib) = rays[k], rays[(k + 1) % n]
+        tris += _zipper(ka, kb, ia, ib)
+    # inner disc: rings whose spacing grows toward the axle, each with about as many points
+    # as keep its triangles near-equilateral
+    outer_psi = np.asarray(profile_psi, dtype=float)
+    outer_ids = feet
+    radius, spacing = r_band, segment_m
+    while True:
+        spacing *= 1.35
+        radius -= spacing
+        count = max(6, round(2.0 * math.pi * radius / spacing))
+        if radius < 1.5 * spacing or count <= 6:
+            break
+        ring_psi = outer_psi[0] + 2.0 * math.pi * np.arange(count) / count
+        ring_ids = [points.add(p, radius) for p in ring_psi]
+        tris += _zip_rings(outer_psi, outer_ids, ring_psi, ring_ids)
+        outer_psi, outer_ids = ring_psi, ring_ids
+    centre = points.add(0.0, 0.0)
+    m = len(outer_ids)
+    tris += [(outer_ids[i], outer_ids[(i + 1) % m], centre) for i in range(m)]
+    return np.array(points.psi), np.array(points.rho), tris
+
+
+def _zip_rings(a_psi, a_ids, b_psi, b_ids):
+    """Join two closed concentric rings (angles ascending, B[0] at or after A[0])."""
+    a_key = np.append(a_psi, a_psi[0] + 2.0 * math.pi)
+    b_key = np.append(b_psi, b_psi[0] + 2.0 * math.pi)
+    return _zipper(a_key, b_key, list(a_ids) + [a_ids[0]], list(b_ids) + [b_ids[0]])
+
+
+def swept_profile_mesh(profile_psi, profile_rho, y_m, twist_rad, segment_m, name):
+    """Closed mesh of a star-shaped side profile swept across slices y_m with twist.
+
+    profile_psi, profile_rho (K,) the profile [rad, m], psi strictly increasing over one turn;
+    y_m (S+1,) ascending slice positions [m]; twist_rad (S+1,) rotation of the profile at each
+    slice about the axle [rad]; segment_m the target edge length on the side faces [m].
+    Tread quads split along their shorter diagonal, ties mirrored about y = 0, so a profile
+    swept with a twist that is even in y gives a mesh mirror-symmetric about y = 0,
+    triangulation included.
+    """
+    profile_psi = np.asarray(profile_psi, dtype=float)
+    profile_rho = np.asarray(profile_rho, dtype=float)
+    y_m = np.asarray(y_m, dtype=float)
+    twist_rad = np.asarray(twist_rad, dtype=float)
+    k_count, s_count = len(profile_psi), len(y_m)
+    angle = profile_psi[None, :] + twist_rad[:, None]
+    tread = np.stack(
+        [profile_rho * np.cos(angle), np.broadcast_to(y_m[:, None], angle.shape), profile_rho * np.sin(angle)],
+        axis=-1,
+    ).reshape(-1, 3)
+    vid = np.arange(s_count * k_count).reshape(s_count, k_count)
+    faces = []
+    for s in range(s_count - 1):
+        for k in range(k_count):
+            a, b = vid[s, k], vid[s, (k + 1) % k_count]
+            c, d = vid[s + 1, (k + 1) % k_count], vid[s + 1, k]
+            # split along the shorter diagonal (a twisted tread makes sheared quads); ties go
+            # to a-c for y > 0 and b-d for y < 0, so mirror images split alike
+            ac = np.sum((tread[a] - tread[c]) ** 2)
+            bd = np.sum((tread[b] - tread[d]) ** 2)
+            upper = 0.5 * (y_m[s] + y_m[s + 1]) >= 0.0
+            if ac < bd * (1.0 - 1e-9) or (upper and ac <= bd * (1.0 + 1e-9)):
+                faces += [(a, c, b), (a, d, c)]
+            else:
+                faces += [(a, d, b), (b, d, c)]
+    vertices = [tread]
+    next_id = len(tread)
+    face_psi, face_rho, face_tris = _side_face(profile_psi, profile_rho, list(range(k_count)), k_count, segment_m)
+    for s, outward in ((0, -1.0), (s_count - 1, 1.0)):
+        # the template numbers boundary vertices 0..K-1 and its interior vertices from K on
+        interior = np.arange(len(face_psi)) + next_id
+        def ident(i, s=s, interior=interior):
+            return int(vid[s, i]) if i < k_count else int(interior[i - k_count])
+        psi = face_psi + twist_rad[s]
+        pts = np.stack([face_rho * np.cos(psi), np.full(len(psi), y_m[s]), face_rho * np.sin(psi)], axis=1)
+        vertices.append(pts)
+        next_id += len(pts)
+        all_pts = np.concatenate(vertices)
+        for tri in face_tris:
+            ids = [ident(i) for i in tri]
+            p = all_pts[ids]
+            normal_y = np.cross(p[1] - p[0], p[2] - p[0])[1]
+            faces.append(tuple(ids) if normal_y * outward > 0 else (ids[0], ids[2], ids[1]))
+    return TriMesh(np.concatenate(vertices), np.array(faces), name)
+
+
+def _slices(width_m, count):
+    """Slice positions across the width: ``count`` equal intervals, symmetric about y = 0."""
+    return width_m * (np.arange(count + 1) / count - 0.5)
+
+
+def _positive(name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise InputError(f"wheel parameter {name} must be a positive number, got {value!r}")
+
+
+@dataclass(frozen=True)
+class SpiralWheel:
+    """The study's spiral-lugged wheel (SPEC §3); defaults are the 0.12 m x 0.06 m wheel.
+
+    Each of ``lugs`` lugs is a steep face and an Archimedean flank between ``root_radius_m``
+    and ``tip_radius_m``. Across the width the profile twists by ``twist_deg``: mirrored
+    (chevron) means that twist over each half-width, from 0 at the mid-plane to twist_deg at
+    both side faces, so the mid-plane leads; single-sided means twist_deg from one side face
+    to the other. ``segment_mm`` is the target edge length around the profile and on the side
+    faces; ``slices`` the number of intervals across the width. Both set the resolution;
+    halving the one and doubling the other gives four times the triangles.
+    """
+
+    tip_radius_m: float = 0.06
+    root_radius_m: float = 0.039
+    width_m: float = 0.06
+    lugs: int = 6
+    twist_deg: float = 30.0
+    mirrored: bool = True
+    flank_fraction: float = 0.9
+    segment_mm: float = 1.0
+    slices: int = 24
+
+    kind = "spiral"
+
+    def __post_init__(self):
+        for name in ("tip_radius_m", "root_radius_m", "width_m", "segment_mm"):
+            _positive(name, getattr(self, name))
+        if not self.root_radius_m < self.tip_radius_m:
+            raise InputError("wheel parameter root_radius_m must be smaller than tip_radius_m")
+        if not (isinstance(self.lugs, int) and self.lugs >= 1):
+            raise InputError(f"wheel parameter lugs must be a positive integer, got {self.lugs!r}")
+        if not 0.0 < self.flank_fraction < 1.0:
+            raise InputError(f"wheel parameter flank_fraction must lie in (0, 1), got {self.flank_fraction!r}")
+        if not abs(self.twist_deg) < 180.0:
+            raise InputError(f"wheel parameter twist_deg must lie in (-180, 180), got {self.twist_deg!r}")
+        if not (isinstance(self.slices, int) and self.slices >= 2 and self.slices % 2 == 0):
+            raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
+
+    def refined(self, factor=2):
+        """The same wheel with ``factor`` times finer resolution in both directions."""
+        return replace(self, segment_mm=self.segment_mm / factor, slices=self.slices * factor)
+
+    def mesh(self):
+        segment_m = self.segment_mm * 1e-3
+        psi, rho = _resample_polar(
+            *_spiral_corners(self.tip_radius_m, self.root_radius_m, self.lugs, self.flank_fraction),
+            segment_m,
+        )
+        y = _slices(self.width_m, self.slices)
+        twist = math.radians(self.twist_deg)
+        if self.mirrored:
+            twist_at = twist * np.abs(y) / (0.5 * self.width_m)
+        else:
+            twist_at = twist * (y / self.width_m + 0.5)
+        return swept_profile_mesh(psi, rho, y, twist_at, segment_m, "spiral wheel")
+
+
+@dataclass(frozen=True)
+class SmoothWheel:
+    """A closed cylinder with flat side faces (SPEC §3: radius 0.06 m, width 0.06 m)."""
+
+    radius_m: float = 0.06
+    width_m: float = 0.06
+    segment_mm: float = 2.0
+    slices: int = 4
+
+    kind = "smooth"
+
+    def __post_init__(self):
+        for name in ("radius_m", "width_m", "segment_mm"):
+            _positive(name, getattr(self, name))
+        if not (isinstance(self.slices, int) and self.slices >= 2 and self.slices % 2 == 0):
+            raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
+
+    def refined(self, factor=2):
+        return replace(self, segment_mm=self.segment_mm / factor, slices=self.slices * factor)
+
+    def mesh(self):
+        segment_m = self.segment_mm * 1e-3
+        count = max(12, math.ceil(2.0 * math.pi * self.radius_m / segment_m))
+        psi = -math.pi + 2.0 * math.pi * np.arange(count) / count
+        y = _slices(self.width_m, self.slices)
+        return swept_profile_mesh(psi, np.full(count, self.radius_m), y, np.zeros_like(y), segment_m, "smooth wheel")
+
+
+@dataclass(frozen=True)
+class GrouserWheel:
+    """The smooth cylinder with ``grousers`` straight radial plates across the full width
+    (SPEC §3), each ``grouser_height_mm`` tall and ``grouser_thickness_mm`` thick."""
+
+    radius_m: float = 0.06
+    width_m: float = 0.06
+    grousers: int = 12
+    grouser_height_mm: float = 5.0
+    grouser_thickness_mm: float = 2.0
+    segment_mm: float = 2.0
+    slices: int = 4
+
+    kind = "grouser"
+
+    def __post_init__(self):
+        for name in ("radius_m", "width_m", "grouser_height_mm", "grouser_thickness_mm", "segment_mm"):
+            _positive(name, getattr(self, name))
+        if not (isinstance(self.grousers, int) and self.grousers >= 1):
+            raise InputError(f"wheel parameter grousers must be a positive integer, got {self.grousers!r}")
+        gap = 2.0 * math.pi * self.radius_m / self.grousers
+        if not self.grouser_thickness_mm * 1e-3 < 0.5 * gap:
+            raise InputError("wheel parameter grouser_thickness_mm leaves no rim between the grousers")
+        if not (isinstance(self.slices, int) and self.slices >= 2 and self.slices % 2 == 0):
+            raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
+
+    def refined(self, factor=2):
+        return replace(self, segment_mm=self.segment_mm / factor, slices=self.slices * factor)
+
+    def mesh(self):
+        segment_m = self.segment_mm * 1e-3
+        psi, rho = _grouser_profile(
+            self.radius_m, self.grouser_height_mm * 1e-3, self.grouser_thickness_mm * 1e-3, self.grousers, segment_m
+        )
+        y = _slices(self.width_m, self.slices)
+        return swept_profile_mesh(psi, rho, y, np.zeros_like(y), segment_m, "grouser wheel")
+
+
+#: Generators by the name users give them (``--wheel smooth|spiral|grouser``).
+WHEEL_TYPES = {"spiral": SpiralWheel, "smooth": SmoothWheel, "grouser": GrouserWheel}

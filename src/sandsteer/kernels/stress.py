@@ -1,0 +1,215 @@
+"""Per-element stresses of the two resistive-force models (SPEC §4.1–4.3).
+
+Scalar functions only: one element, floats in, floats out, SI units. Directions are unit
+vectors in the world frame I (z up). A stress here is the force per unit area per unit depth
+[N/m^3] that the sand exerts on a buried, leading element; the caller multiplies by the depth
+d [m] and the area A [m^2].
+
+Model parameters travel in one float64 array whose layout is fixed by the ``*_PARAM_*``
+indices below, so that a kernel takes only arrays and floats.
+"""
+
+import math
+
+from .jit import jit
+
+#: Model identifiers (the upper layer maps names to these).
+MODEL_DRFM = 0
+MODEL_RFT3D = 1
+
+# drfm parameter layout: [zeta, lateral, A00, A10, B11, B01, B-11, C11, C01, C-11, D10]
+DRFM_PARAM_ZETA = 0
+DRFM_PARAM_LATERAL = 1
+DRFM_PARAM_LI = 2
+DRFM_PARAM_SIZE = 11
+
+# rft3d parameter layout: [xi_n, mu_surf, c_1k (20), c_2k (20), c_3k (20)]
+RFT3D_PARAM_XI = 0
+RFT3D_PARAM_MU_SURF = 1
+RFT3D_PARAM_C = 2
+RFT3D_PARAM_SIZE = 62
+
+#: Below this |n_z| deficit the element's vertical plane is taken from the motion (SPEC §4.2a.1).
+_HORIZONTAL_FACE = 1.0 - 1e-3
+
+# Treers et al. (RA-L 2021) weight fits, SPEC §4.2a step 5: f(0) = 0, f(1) = 1.
+_F1_OFFSET = math.tanh(1.609108)
+_F23_OFFSET = math.atanh(0.973746)
+
+
+@jit
+def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
+    """Li, Zhang & Goldman (Science 2013) Fourier fit of the 2D stresses, SPEC §4.1.
+
+    alpha_z = A00 + A10 cos2b + B11 sin(2b+g) + B01 sin g + B-11 sin(-2b+g)
+    alpha_x = C11 cos(2b+g) + C01 cos g + C-11 cos(-2b+g) + D10 sin2b
+
+    Takes cos/sin of the attack angle beta and of the motion angle gamma (so no trigonometric
+    call is needed) and the nine coefficients ``params[first:first+9]`` in the order
+    A00, A10, B11, B01, B-11, C11, C01, C-11, D10. Returns (alpha_x, alpha_z) in the units of
+    the coefficients; alpha_z > 0 is upward, alpha_x > 0 opposes horizontal motion into the face.
+    """
+    cos_2b = cos_beta * cos_beta - sin_beta * sin_beta
+    sin_2b = 2.0 * sin_beta * cos_beta
+    sin_2b_plus_g = sin_2b * cos_gamma + cos_2b * sin_gamma
+    sin_m2b_plus_g = cos_2b * sin_gamma - sin_2b * cos_gamma
+    cos_2b_plus_g = cos_2b * cos_gamma - sin_2b * sin_gamma
+    cos_m2b_plus_g = cos_2b * cos_gamma + sin_2b * sin_gamma
+    alpha_z = (
+        params[first]
+        + params[first + 1] * cos_2b
+        + params[first + 2] * sin_2b_plus_g
+        + params[first + 3] * sin_gamma
+        + params[first + 4] * sin_m2b_plus_g
+    )
+    alpha_x = (
+        params[first + 5] * cos_2b_plus_g
+        + params[first + 6] * cos_gamma
+        + params[first + 7] * cos_m2b_plus_g
+        + params[first + 8] * sin_2b
+    )
+    return alpha_x, alpha_z
+
+
+@jit
+def drfm_weights(u1, u23):
+    """Treers' weights f1(|v1|) and f23(|v23|), SPEC §4.2a step 5 (inputs clamped to [0, 1])."""
+    u1 = min(max(u1, 0.0), 1.0)
+    u23 = min(max(u23, 0.0), 1.0)
+    f1 = 0.440850 * (math.tanh(3.622640 * u1 - 1.609108) + _F1_OFFSET) / 0.832325
+    f23 = 1.993927 * (math.atanh(1.611468 * u23 - 0.973746) + _F23_OFFSET) / 5.810836
+    return f1, f23
+
+
+@jit
+def drfm_stress(nx, ny, nz, vx, vy, vz, params):
+    """DRFM stress per unit depth sigma [N/m^3] on one element, SPEC §4.2a.
+
+    (nx, ny, nz) outward unit normal, (vx, vy, vz) unit direction of motion, world frame.
+    The element's vertical plane has in-plane horizontal axis e2 (the horizontal part of the
+    normal) and normal e1 = e2 x z. Motion within the plane gets Li's lift and drag with
+    beta = atan2(n.z, n.e2) + pi/2 and gamma = -atan2(v23.z, v23.e2); motion across it a
+    lateral drag; each is weighted by Treers' f(u) of its share of the motion (Treers, Cao &
+    Stuart, RA-L 2021):  sigma = f23 (alpha_z z - alpha_x e2) - f1 alpha_y sign(v1) e1.
+    """
+    zeta = params[DRFM_PARAM_ZETA]
+    if abs(nz) > _HORIZONTAL_FACE:
+        # a (nearly) horizontal face has no plane of its own: take it from the motion
+        h = math.sqrt(vx * vx + vy * vy)
+        if h > 0.0:
+            e2x = vx / h
+            e2y = vy / h
+        else:
+            e2x = 1.0
+            e2y = 0.0
+    else:
+        h = math.sqrt(nx * nx + ny * ny)
+        e2x = nx / h
+        e2y = ny / h
+    # e1 = e2 x z
+    e1x = e2y
+    e1y = -e2x
+    v1 = vx * e1x + vy * e1y
+    v_e2 = vx * e2x + vy * e2y  # = v23.e2, since e1 is orthogonal to e2
+    v23 = math.sqrt(v_e2 * v_e2 + vz * vz)
+    # beta = atan2(b, a) + pi/2 with a = n.e2, b = n.z: cos(beta) = -b/r, sin(beta) = a/r
+    n_e2 = nx * e2x + ny * e2y
+    r = math.sqrt(n_e2 * n_e2 + nz * nz)
+    cos_beta = -nz / r
+    sin_beta = n_e2 / r
+    # gamma = -atan2(v23.z, v23.e2); atan2(0, 0) = 0 gives gamma = 0 (its weight f23(0) is 0)
+    if v23 > 0.0:
+        cos_gamma = v_e2 / v23
+        sin_gamma = -vz / v23
+    else:
+        cos_gamma = 1.0
+        sin_gamma = 0.0
+    alpha_x, alpha_z = li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, DRFM_PARAM_LI)
+    alpha_x *= zeta
+    alpha_z *= zeta
+    alpha_y = zeta * params[DRFM_PARAM_LATERAL]
+    f1, f23 = drfm_weights(abs(v1), v23)
+    lateral = f1 * alpha_y * ((v1 > 0.0) - (v1 < 0.0))
+    sx = -f23 * alpha_x * e2x - lateral * e1x
+    sy = -f23 * alpha_x * e2y - lateral * e1y
+    sz = f23 * alpha_z
+    return sx, sy, sz
+
+
+@jit
+def _rft3d_fit(c, x1, x2, x3):
+    """Polynomial fit f = sum_k c[k] T_k(x1, x2, x3) of Agarwal et al. (PNAS 2023), SPEC §4.2b.3."""
+    return (
+        c[0]
+        + c[1] * x1
+        + c[2] * x2
+        + c[3] * x3
+        + c[4] * x1 * x1
+        + c[5] * x2 * x2
+        + c[6] * x3 * x3
+        + c[7] * x1 * x2
+        + c[8] * x2 * x3
+        + c[9] * x3 * x1
+        + c[10] * x1 * x1 * x1
+        + c[11] * x2 * x2 * x2
+        + c[12] * x3 * x3 * x3
+        + c[13] * x1 * x2 * x2
+        + c[14] * x2 * x1 * x1
+        + c[15] * x2 * x3 * x3
+        + c[16] * x3 * x2 * x2
+        + c[17] * x3 * x1 * x1
+        + c[18] * x1 * x3 * x3
+        + c[19] * x1 * x2 * x3
+    )
+
+
+@jit
+def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
+    """3D-RFT stress per unit depth alpha [N/m^3] on one element, SPEC §4.2b.
+
+    Agarwal, Goldman & Kamrin (PNAS 2023) in frame-free form: with n_d the downward-facing
+    normal of the element's plane (n if n_z < 0, else -n: exactly vertical faces take -n),
+    x1 = -v_z, x2 = -n_d,z, x3 = n_d.v, alpha_gen = f1 n_d + f2 v - f3 z. Its normal part
+    about the outward normal n is forced compressive, its tangential part made to oppose the
+    motion and capped by surface friction mu_surf: alpha = xi_n [s_n n + min(1, mu|s_n|/|a_t|) a_t].
+    """
+    xi_n = params[RFT3D_PARAM_XI]
+    mu_surf = params[RFT3D_PARAM_MU_SURF]
+    if nz < 0.0:
+        dx, dy, dz = nx, ny, nz
+    else:
+        dx, dy, dz = -nx, -ny, -nz
+    x1 = -vz
+    x2 = -dz
+    x3 = dx * vx + dy * vy + dz * vz
+    c0 = RFT3D_PARAM_C
+    f1 = _rft3d_fit(params[c0 : c0 + 20], x1, x2, x3)
+    f2 = _rft3d_fit(params[c0 + 20 : c0 + 40], x1, x2, x3)
+    f3 = _rft3d_fit(params[c0 + 40 : c0 + 60], x1, x2, x3)
+    gx = f1 * dx + f2 * vx
+    gy = f1 * dy + f2 * vy
+    gz = f1 * dz + f2 * vz - f3
+    s_n = gx * nx + gy * ny + gz * nz
+    tx = gx - s_n * nx
+    ty = gy - s_n * ny
+    tz = gz - s_n * nz
+    s_n = -abs(s_n)
+    if tx * vx + ty * vy + tz * vz > 0.0:
+        tx, ty, tz = -tx, -ty, -tz
+    t_norm = math.sqrt(tx * tx + ty * ty + tz * tz)
+    cap = 1.0
+    if t_norm > 0.0:
+        cap = min(1.0, mu_surf * abs(s_n) / t_norm)
+    return (
+        xi_n * (s_n * nx + cap * tx),
+        xi_n * (s_n * ny + cap * ty),
+        xi_n * (s_n * nz + cap * tz),
+    )
+
+
+@jit
+def element_stress(model, nx, ny, nz, vx, vy, vz, params):
+    """Stress per unit depth [N/m^3] of the chosen model (``MODEL_DRFM`` or ``MODEL_RFT3D``)."""
+    if model == MODEL_DRFM:
+        return drfm_stress(nx, ny, nz, vx, vy, vz, params)
+    return rft3d_stress(nx, ny, nz, vx, vy, vz, params)

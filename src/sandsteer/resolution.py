@@ -1,0 +1,80 @@
+"""Mesh-resolution check (SPEC §3): does the wheel force change by at most 1 % when the mesh
+has four times as many triangles?
+
+The comparison holds the wheel centre at the same height for both meshes (the outer radius
+minus the sinkage), so that it measures the force and not where each mesh happens to put its
+lowest vertex, and averages over spin phases spread evenly over one lug pitch (single lug
+phases differ far more than the mean, SPEC §3).
+"""
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .force import PreparedWheel, WheelState, lug_period_average
+
+#: SPEC §3: the default operating point, and the tolerance.
+DEFAULT_SINKAGE_M = 0.008
+DEFAULT_RPM = 6.0
+DEFAULT_SLIP = 0.2
+TOLERANCE = 0.01
+PHASES = 32
+
+
+@dataclass(frozen=True)
+class ResolutionCheck:
+    """Relative change of the lug-period-averaged F_z and axle moment M_y at one sinkage."""
+
+    sinkage_m: float
+    triangles: int
+    refined_triangles: int
+    force_z_N: float
+    moment_y_Nm: float
+    change_force_z: float
+    change_moment_y: float
+
+    @property
+    def converged(self):
+        return abs(self.change_force_z) <= TOLERANCE and abs(self.change_moment_y) <= TOLERANCE
+
+
+def lug_pitch_rad(generator, mesh):
+    """One period of the wheel's geometry in spin angle [rad]."""
+    for name in ("lugs", "grousers"):
+        if hasattr(generator, name):
+            return 2.0 * math.pi / getattr(generator, name)
+    # a smooth wheel repeats with its profile segments
+    return 2.0 * math.pi / max(1, int(round(2.0 * math.pi * mesh.outer_radius_m / (generator.segment_mm * 1e-3))))
+
+
+def _averaged(generator, sinkage_m, medium, model, rpm, slip, phases):
+    mesh = generator.mesh()
+    wheel = PreparedWheel.from_mesh(mesh)
+    omega = rpm * 2.0 * math.pi / 60.0
+    radius = mesh.outer_radius_m
+    velocity = ((1.0 - slip) * omega * radius, 0.0, 0.0)
+
+    def state_at(spin_rad):
+        return WheelState(spin_rad, radius - sinkage_m, velocity, omega)
+
+    pitch = lug_pitch_rad(generator, mesh)
+    force, moment = lug_period_average(wheel, state_at, medium, model, True, pitch, phases)
+    return force, moment, wheel.triangle_count
+
+
+def check_resolution(generator, medium, model="drfm", sinkages_m=(DEFAULT_SINKAGE_M,), rpm=DEFAULT_RPM,
+                     slip=DEFAULT_SLIP, phases=PHASES):
+    """Compare ``generator``'s mesh with ``generator.refined()`` (4x the triangles)."""
+    checks = []
+    fine = generator.refined()
+    for sinkage_m in sinkages_m:
+        f0, m0, n0 = _averaged(generator, sinkage_m, medium, model, rpm, slip, phases)
+        f1, m1, n1 = _averaged(fine, sinkage_m, medium, model, rpm, slip, phases)
+        checks.append(ResolutionCheck(
+            sinkage_m=float(sinkage_m), triangles=n0, refined_triangles=n1,
+            force_z_N=float(f0[2]), moment_y_Nm=float(m0[1]),
+            change_force_z=float(f1[2] / f0[2] - 1.0) if f0[2] else float(np.inf),
+            change_moment_y=float(m1[1] / m0[1] - 1.0) if m0[1] else float(np.inf),
+        ))
+    return checks

@@ -1,0 +1,1 @@
+"""Sand: the surface and the media presets."""
