@@ -47,15 +47,17 @@ def load_mesh(path, mesh_units="m", axle="y", centre_mm=None):
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise InputError(f"mesh file {path}: unsupported type (use {', '.join(MESH_SUFFIXES)})")
     try:
-        loaded = trimesh.load(path, force="mesh", process=True)
+        # unprocessed: trimesh's processing silently drops triangles with NaN or infinite corners
+        loaded = trimesh.load(path, force="mesh", process=False)
     except Exception as exc:  # trimesh raises many types for unreadable files
         raise InputError(f"mesh file {path}: not a readable mesh ({type(exc).__name__}: {exc})") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
         raise InputError(f"mesh file {path}: contains no triangles")
+    if not np.all(np.isfinite(loaded.vertices)):
+        raise MeshError(f"mesh file {path}: vertex coordinates are not all finite (NaN or infinity)")
+    loaded.process()  # merge duplicate vertices (STL stores each triangle's corners apart)
     vertices = np.asarray(loaded.vertices, dtype=float)
     faces = np.asarray(loaded.faces, dtype=np.int64)
-    if not np.all(np.isfinite(vertices)):
-        raise MeshError(f"mesh file {path}: vertex coordinates are not all finite (NaN or infinity)")
     scale = UNITS_M[mesh_units]
     if centre_mm is None:
         centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))

@@ -22,18 +22,20 @@ from .mesh import TriMesh, check_mesh
 # --- the profile -------------------------------------------------------------------------
 
 
-def _resample_polar(corner_psi, corner_rho, segment_m):
+def _resample_polar(corner_psi, corner_rho, segment_m, piece_factor=None):
     """Sample the closed polyline through polar corners (psi strictly increasing over one turn)
-    so that no chord exceeds ``segment_m``, keeping every corner. Returns (psi, rho) arrays."""
+    so that no chord of piece i exceeds ``segment_m * piece_factor[i]``, keeping every corner.
+    Returns (psi, rho) arrays."""
     psi_out, rho_out = [], []
     n = len(corner_psi)
     for i in range(n):
+        piece_m = segment_m * (1.0 if piece_factor is None else piece_factor[i])
         p0, r0 = corner_psi[i], corner_rho[i]
         p1 = corner_psi[(i + 1) % n] + (2.0 * math.pi if i == n - 1 else 0.0)
         r1 = corner_rho[(i + 1) % n]
         # along a piece the radius is linear in angle (an Archimedean spiral or a circle)
         length = math.hypot(r1 - r0, 0.5 * (r0 + r1) * (p1 - p0))
-        pieces = max(1, math.ceil(length / segment_m))
+        pieces = max(1, math.ceil(length / piece_m))
         t = np.arange(pieces) / pieces
         psi_out.append(p0 + t * (p1 - p0))
         rho_out.append(r0 + t * (r1 - r0))
@@ -65,7 +67,8 @@ def _grouser_profile(rim_radius_m, height_m, thickness_m, count, segment_m):
     half_t = 0.5 * thickness_m
     sector = 2.0 * math.pi / count
     psi, rho = [], []
-    n_face = max(2, math.ceil(height_m / segment_m))
+    # the plate faces get twice the resolution: at shallow sinkage they carry most of the force
+    n_face = max(2, math.ceil(2.0 * height_m / segment_m))
     face_r = rim_radius_m + height_m * np.arange(n_face + 1) / n_face
     for i in range(count):
         centre = -math.pi + (i + 0.5) * sector
@@ -122,13 +125,18 @@ def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m):
     points = _Points(first_id)
     n = len(profile_psi)
     r_band = 0.97 * float(profile_rho.min())
-    # rings one segment apart under the outermost profile point, spreading by 25 % per ring
-    # inward: fine where the sand reaches first, coarse toward the hub
-    rings, radius, spacing = [], float(profile_rho.max()), segment_m
-    while radius - spacing > r_band + 0.5 * spacing:
-        radius -= spacing
+    r_max = float(profile_rho.max())
+
+    def spacing(radius):
+        # one segment at the rim, four at the axle: fine where the sand reaches first, coarse
+        # toward the hub, and proportional to the segment everywhere (so that halving the
+        # segment quadruples the side-face triangles)
+        return segment_m * (1.0 + 3.0 * (r_max - radius) / r_max)
+
+    rings, radius = [], r_max
+    while radius - spacing(radius) > r_band + 0.5 * spacing(radius):
+        radius -= spacing(radius)
         rings.append(radius)
-        spacing *= 1.25
     rings = np.array(rings[::-1])
     feet = [points.add(p, r_band) for p in profile_psi]
     rays = []
@@ -144,12 +152,12 @@ def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m):
     # as keep its triangles near-equilateral
     outer_psi = np.asarray(profile_psi, dtype=float)
     outer_ids = feet
-    radius, spacing = r_band, segment_m
+    radius = r_band
     while True:
-        spacing *= 1.35
-        radius -= spacing
-        count = max(6, round(2.0 * math.pi * radius / spacing))
-        if radius < 1.5 * spacing or count <= 6:
+        step = spacing(radius)
+        radius -= step
+        count = max(6, round(2.0 * math.pi * radius / step))
+        if radius < 1.5 * step or count <= 6:
             break
         ring_psi = outer_psi[0] + 2.0 * math.pi * np.arange(count) / count
         ring_ids = [points.add(p, radius) for p in ring_psi]
@@ -224,6 +232,10 @@ def swept_profile_mesh(profile_psi, profile_rho, y_m, twist_rad, segment_m, name
     return TriMesh(np.concatenate(vertices), np.array(faces), name)
 
 
+#: Edge length of the spiral wheel's steep faces relative to the flanks' (set by test_resolution).
+STEEP_FACE_FACTOR = 0.5
+
+
 def _slices(width_m, count):
     """Slice positions across the width: ``count`` equal intervals, symmetric about y = 0."""
     return width_m * (np.arange(count + 1) / count - 0.5)
@@ -279,10 +291,9 @@ class SpiralWheel:
 
     def mesh(self):
         segment_m = self.segment_mm * 1e-3
-        psi, rho = _resample_polar(
-            *_spiral_corners(self.tip_radius_m, self.root_radius_m, self.lugs, self.flank_fraction),
-            segment_m,
-        )
+        corners = _spiral_corners(self.tip_radius_m, self.root_radius_m, self.lugs, self.flank_fraction)
+        # the steep faces (even pieces) get twice the resolution of the flanks: they lead
+        psi, rho = _resample_polar(*corners, segment_m, [STEEP_FACE_FACTOR, 1.0] * self.lugs)
         y = _slices(self.width_m, self.slices)
         twist = math.radians(self.twist_deg)
         if self.mirrored:
@@ -330,7 +341,7 @@ class GrouserWheel:
     grousers: int = 12
     grouser_height_mm: float = 5.0
     grouser_thickness_mm: float = 2.0
-    segment_mm: float = 2.0
+    segment_mm: float = 1.5
     slices: int = 4
 
     kind = "grouser"
