@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from .errors import InputError
 from .geometry.mesh import TriMesh
-from .kernels.wrench import new_wrench_buffer, wheel_wrench, wheel_wrench_full_scan
+from .kernels.wrench import new_wrench_buffer, wheel_wrench
 from .terrain.media import MODELS, Medium
 from .terrain.surface import FlatSurface
 
@@ -176,12 +176,8 @@ def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=No
     velocity = np.array(state.velocity_m_s, dtype=float)
     omega = np.array([0.0, state.spin_rate_rad_s, 0.0])
     out = new_wrench_buffer()
-    if cull:
-        buried = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, surface.height_m,
-                              model_id, params, dyn, out)
-    else:
-        buried = wheel_wrench_full_scan(wheel.centroids_b, wheel.normals_b, wheel.areas, rot, centre, velocity,
-                                        omega, surface.height_m, model_id, params, dyn, out)
+    buried = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, surface.height_m, model_id,
+                          params, dyn, out, cull)
     return Wrench(tuple(out[:3].tolist()), tuple(out[3:6].tolist()), int(buried), wheel.triangle_count)
 
 

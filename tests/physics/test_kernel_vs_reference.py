@@ -9,7 +9,7 @@ import pytest
 from sandsteer.force import PreparedWheel
 from sandsteer.geometry.wheels import GrouserWheel, SmoothWheel, SpiralWheel
 from sandsteer.kernels import stress
-from sandsteer.kernels.wrench import new_wrench_buffer, wheel_wrench, wheel_wrench_full_scan
+from sandsteer.kernels.wrench import new_wrench_buffer, wheel_wrench
 from sandsteer.terrain.media import LI_GENERIC, LI_POPPY_CLOSE, PRESETS, RFT3D_COEFFICIENTS, Medium
 from tests.reference import numpy_model as ref
 
@@ -197,34 +197,32 @@ def test_cull_equals_full_scan_bit_for_bit(wheel):
     for _ in range(200):
         rot, centre, velocity, omega = _random_state(rng, wheel.outer_radius_m)
         a = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, 0.0, 0, params, 1650.0, culled)
-        b = wheel_wrench_full_scan(wheel.centroids_b, wheel.normals_b, wheel.areas, rot, centre, velocity, omega,
-                                   0.0, 0, params, 1650.0, full)
+        b = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, 0.0, 0, params, 1650.0, full,
+                         False)
         assert a == b
         assert np.array_equal(culled, full)
 
 
 def test_switch_states_on_their_own():
     """A single horizontal triangle: burial, leading and rest rules at their thresholds."""
-    centroid = np.array([[0.0, 0.0, 0.0]])
-    normal = np.array([[0.0, 0.0, -1.0]])
-    area = np.array([1e-4])
     from sandsteer.geometry.mesh import TriMesh
 
     plate = TriMesh(np.array([[0, 0, 0], [0.01, 0, 0], [0, 0.01, 0]], float), np.array([[0, 2, 1]]))
-    assert np.allclose(plate.normals, normal)
+    assert np.allclose(plate.normals, [[0, 0, -1]])
+    wheel = PreparedWheel.from_mesh(plate)
     params = DRFM_UNIT
     out = new_wrench_buffer()
     eye = np.eye(3)
 
     def run(centre_z, velocity):
-        return wheel_wrench_full_scan(centroid, normal, area, eye, np.array([0, 0, centre_z]), np.array(velocity),
-                                      np.zeros(3), 0.0, 0, params, 0.0, out), out.copy()
+        return wheel_wrench(*wheel.kernel_mesh_args(), eye, np.array([0, 0, centre_z]), np.array(velocity, float),
+                            np.zeros(3), 0.0, 0, params, 0.0, out), out.copy()
 
     # exactly at the surface: not buried
     assert run(0.0, [0, 0, -1e-3])[0] == 0
     # just below, pressing down: buried and leading
     n, w = run(-1e-3, [0, 0, -1e-3])
-    assert n == 1 and w[2] == pytest.approx(1e-3 * 1e-4)
+    assert n == 1 and w[2] == pytest.approx(1e-3 * 0.5e-4 * 0.9999975)
     # at rest (|v| < 1e-6 m/s): presses straight down, the same force
     n, w_rest = run(-1e-3, [0, 0, 0.5e-6])
     assert w_rest[2] == pytest.approx(w[2])

@@ -79,11 +79,20 @@ def export_stl(mesh, path):
     if not path.parent.exists():
         raise InputError(f"export file {path}: folder {path.parent} does not exist")
     data = trimesh.exchange.stl.export_stl(mesh.to_trimesh())
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise InputError(f"export file {path}: cannot be written ({exc.strerror})") from None
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
+        # mkstemp creates the file private (0600); give it the mode an ordinary write would
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):  # e.g. the path is a folder: bad input, not a crash
+            raise InputError(f"export file {path}: cannot be written ({exc.strerror})") from None
         raise

@@ -16,3 +16,9 @@ JIT_OPTIONS = {"cache": True, "nogil": True, "fastmath": False, "error_model": "
 def jit(function):
     """Compile ``function`` with :data:`JIT_OPTIONS`."""
     return njit(**JIT_OPTIONS)(function)
+
+
+def jit_inline(function):
+    """Compile a small helper that is inlined into its callers at Numba's IR level: a real
+    call would pass (and reference-count) every array argument on every triangle."""
+    return njit(inline="always", **JIT_OPTIONS)(function)

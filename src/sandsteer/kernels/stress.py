@@ -11,7 +11,7 @@ indices below, so that a kernel takes only arrays and floats.
 
 import math
 
-from .jit import jit
+from .jit import jit, jit_inline
 
 #: Model identifiers (the upper layer maps names to these).
 MODEL_DRFM = 0
@@ -37,7 +37,7 @@ _F1_OFFSET = math.tanh(1.609108)
 _F23_OFFSET = math.atanh(0.973746)
 
 
-@jit
+@jit_inline
 def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
     """Li, Zhang & Goldman (Science 2013) Fourier fit of the 2D stresses, SPEC §4.1.
 
@@ -71,7 +71,7 @@ def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
     return alpha_x, alpha_z
 
 
-@jit
+@jit_inline
 def drfm_weights(u1, u23):
     """Treers' weights f1(|v1|) and f23(|v23|), SPEC §4.2a step 5 (inputs clamped to [0, 1])."""
     u1 = min(max(u1, 0.0), 1.0)
@@ -81,7 +81,7 @@ def drfm_weights(u1, u23):
     return f1, f23
 
 
-@jit
+@jit_inline
 def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     """DRFM stress per unit depth sigma [N/m^3] on one element, SPEC §4.2a.
 
@@ -136,7 +136,7 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     return sx, sy, sz
 
 
-@jit
+@jit_inline
 def _rft3d_fit(c, x1, x2, x3):
     """Polynomial fit f = sum_k c[k] T_k(x1, x2, x3) of Agarwal et al. (PNAS 2023), SPEC §4.2b.3."""
     return (
@@ -163,7 +163,7 @@ def _rft3d_fit(c, x1, x2, x3):
     )
 
 
-@jit
+@jit_inline
 def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     """3D-RFT stress per unit depth alpha [N/m^3] on one element, SPEC §4.2b.
 
@@ -207,7 +207,7 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     )
 
 
-@jit
+@jit_inline
 def element_stress(model, nx, ny, nz, vx, vy, vz, params):
     """Stress per unit depth [N/m^3] of the chosen model (``MODEL_DRFM`` or ``MODEL_RFT3D``)."""
     if model == MODEL_DRFM:

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .jit import jit
+from .jit import jit, jit_inline
 from .stress import element_stress
 
 #: Below this speed an element counts as at rest and presses straight down (SPEC §4 step 2).
@@ -31,65 +31,11 @@ LEADING_THRESHOLD = 1e-9
 # never make the cull drop a triangle that the full scan would count.
 _CULL_SLACK_M = 1e-9
 
-# Layout of the per-call accumulator (7,): force (3) [N], moment (3) [N m], leading count.
+# Layout of the output buffer: force (3) [N], moment (3) [N m].
 WRENCH_SIZE = 6
 
 
-@jit
-def _add_triangle(
-    j, centroids_b, normals_b, areas, rot_wb, centre_w, v_centre_w, omega_w,
-    surface_z, model, params, dyn_coef, out,
-):
-    """Add triangle j's force and moment to ``out``; return 1 if it is buried, else 0.
-
-    SPEC §4 steps 1–5: p = c + R r_b, n = R n_b, v = v_c + Omega x (p - c); buried when
-    d = z_s - p_z > 0 (centroid rule), leading when n.v_hat > 1e-9; F = sigma d A plus the
-    dynamic term of §4.3, F_v = -lambda rho |v|^2 (n.v_hat) A v_hat.
-    """
-    bx = centroids_b[j, 0]
-    by = centroids_b[j, 1]
-    bz = centroids_b[j, 2]
-    rz = rot_wb[2, 0] * bx + rot_wb[2, 1] * by + rot_wb[2, 2] * bz
-    depth = surface_z - (centre_w[2] + rz)
-    if not depth > 0.0:
-        return 0
-    rx = rot_wb[0, 0] * bx + rot_wb[0, 1] * by + rot_wb[0, 2] * bz
-    ry = rot_wb[1, 0] * bx + rot_wb[1, 1] * by + rot_wb[1, 2] * bz
-    mx = normals_b[j, 0]
-    my = normals_b[j, 1]
-    mz = normals_b[j, 2]
-    nx = rot_wb[0, 0] * mx + rot_wb[0, 1] * my + rot_wb[0, 2] * mz
-    ny = rot_wb[1, 0] * mx + rot_wb[1, 1] * my + rot_wb[1, 2] * mz
-    nz = rot_wb[2, 0] * mx + rot_wb[2, 1] * my + rot_wb[2, 2] * mz
-    vx = v_centre_w[0] + omega_w[1] * rz - omega_w[2] * ry
-    vy = v_centre_w[1] + omega_w[2] * rx - omega_w[0] * rz
-    vz = v_centre_w[2] + omega_w[0] * ry - omega_w[1] * rx
-    speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-    if speed < REST_SPEED_M_S:
-        ux, uy, uz = 0.0, 0.0, -1.0
-        speed = 0.0
-    else:
-        ux, uy, uz = vx / speed, vy / speed, vz / speed
-    n_dot_u = nx * ux + ny * uy + nz * uz
-    if not n_dot_u > LEADING_THRESHOLD:
-        return 1
-    sx, sy, sz = element_stress(model, nx, ny, nz, ux, uy, uz, params)
-    area = areas[j]
-    scale = depth * area
-    dyn = -dyn_coef * speed * speed * n_dot_u * area
-    fx = sx * scale + dyn * ux
-    fy = sy * scale + dyn * uy
-    fz = sz * scale + dyn * uz
-    out[0] += fx
-    out[1] += fy
-    out[2] += fz
-    out[3] += ry * fz - rz * fy
-    out[4] += rz * fx - rx * fz
-    out[5] += rx * fy - ry * fx
-    return 1
-
-
-@jit
+@jit_inline
 def _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limit):
     """Lower bound test: can any centroid of bin k lie below the surface?
 
@@ -115,77 +61,112 @@ def _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limi
 def wheel_wrench(
     centroids_b, normals_b, areas, bin_start, bin_bounds, bin_y, n_psi, n_rho,
     rho_max, y_abs_max, rot_wb, centre_w, v_centre_w, omega_w, surface_z,
-    model, params, dyn_coef, out,
+    model, params, dyn_coef, out, cull=True,
 ):
     """Force and moment of the sand on one wheel, visiting only bins that may be buried.
 
     Inputs: the binned mesh (module docstring), rot_wb (3, 3) rotation body -> world, centre_w
     (3,) wheel centre [m], v_centre_w (3,) its velocity [m/s], omega_w (3,) wheel angular
     velocity [rad/s], surface_z the flat sand surface height [m], model id and params (see
-    ``stress``), dyn_coef = lambda rho_c [kg/m^3] (0 switches the dynamic term off).
+    ``stress``), dyn_coef = lambda rho_c [kg/m^3] (0 switches the dynamic term off); cull=False
+    visits every bin (the full scan the cull must reproduce).
     Writes out[0:3] = sum F_j [N] and out[3:6] = sum (p_j - c) x F_j [N m] in the world frame,
     both overwritten; returns the number of buried triangles.
+
+    Per triangle, SPEC §4 steps 1-5: p = c + R r_b, n = R n_b, v = v_c + Omega x (p - c);
+    buried when d = z_s - p_z > 0 (centroid rule), leading when n.v_hat > 1e-9; below 1e-6 m/s
+    the element presses straight down; F = sigma d A plus the dynamic term of §4.3,
+    F_v = -lambda rho |v|^2 (n.v_hat) A v_hat. The triangle loop is written out here rather
+    than in a helper: a helper taking the arrays costs reference counting on every triangle.
     """
-    for i in range(WRENCH_SIZE):
-        out[i] = 0.0
     gx = rot_wb[2, 0]
     gy = rot_wb[2, 1]
     gz = rot_wb[2, 2]
-    limit = surface_z - centre_w[2]
+    cz = centre_w[2]
+    limit = surface_z - cz
     g_planar = math.sqrt(gx * gx + gz * gz)
     # angular window of bins that can reach below the surface at all
     first = 0
     count = n_psi
     psi_low = math.atan2(-gz, -gx)
-    if g_planar > 1e-12:
+    if cull and g_planar > 1e-12:
         q = (limit + abs(gy) * y_abs_max + _CULL_SLACK_M) / (g_planar * rho_max)
         if q <= -1.0:
-            return 0
-        if q < 1.0:
+            count = 0
+        elif q < 1.0:
             half = math.pi - math.acos(q)
             width = 2.0 * math.pi / n_psi
             lo = int(math.floor((psi_low - half + math.pi) / width)) - 1
             hi = int(math.floor((psi_low + half + math.pi) / width)) + 1
             count = min(n_psi, hi - lo + 1)
             first = lo % n_psi
+    r00, r01, r02 = rot_wb[0, 0], rot_wb[0, 1], rot_wb[0, 2]
+    r10, r11, r12 = rot_wb[1, 0], rot_wb[1, 1], rot_wb[1, 2]
+    vcx, vcy, vcz = v_centre_w[0], v_centre_w[1], v_centre_w[2]
+    wx, wy, wz = omega_w[0], omega_w[1], omega_w[2]
+    fx_sum = fy_sum = fz_sum = 0.0
+    mx_sum = my_sum = mz_sum = 0.0
+    buried = 0
     # visit the window in ascending bin order, so that the sum runs in storage order and
     # equals the full scan bit for bit
     wrapped = first + count - n_psi
-    buried = 0
     for i_psi in range(n_psi):
         if i_psi >= wrapped and not first <= i_psi < first + count:
             continue
         for i_rho in range(n_rho):
             k = i_psi * n_rho + i_rho
-            start = bin_start[k]
-            stop = bin_start[k + 1]
-            if start == stop:
+            if bin_start[k] == bin_start[k + 1]:
                 continue
-            if not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limit):
+            if cull and not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limit):
                 continue
-            for j in range(start, stop):
-                buried += _add_triangle(
-                    j, centroids_b, normals_b, areas, rot_wb, centre_w, v_centre_w, omega_w,
-                    surface_z, model, params, dyn_coef, out,
-                )
-    return buried
-
-
-@jit
-def wheel_wrench_full_scan(
-    centroids_b, normals_b, areas, rot_wb, centre_w, v_centre_w, omega_w, surface_z,
-    model, params, dyn_coef, out,
-):
-    """Same sum as :func:`wheel_wrench` over every triangle, with no culling (for tests and
-    benchmarks: it is what the cull must reproduce exactly)."""
-    for i in range(WRENCH_SIZE):
-        out[i] = 0.0
-    buried = 0
-    for j in range(areas.shape[0]):
-        buried += _add_triangle(
-            j, centroids_b, normals_b, areas, rot_wb, centre_w, v_centre_w, omega_w,
-            surface_z, model, params, dyn_coef, out,
-        )
+            for j in range(bin_start[k], bin_start[k + 1]):
+                bx = centroids_b[j, 0]
+                by = centroids_b[j, 1]
+                bz = centroids_b[j, 2]
+                rz = gx * bx + gy * by + gz * bz
+                depth = limit - rz
+                if not depth > 0.0:
+                    continue
+                buried += 1
+                rx = r00 * bx + r01 * by + r02 * bz
+                ry = r10 * bx + r11 * by + r12 * bz
+                vx = vcx + wy * rz - wz * ry
+                vy = vcy + wz * rx - wx * rz
+                vz = vcz + wx * ry - wy * rx
+                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+                if speed < REST_SPEED_M_S:
+                    ux, uy, uz = 0.0, 0.0, -1.0
+                    speed = 0.0
+                else:
+                    ux, uy, uz = vx / speed, vy / speed, vz / speed
+                ax = normals_b[j, 0]
+                ay = normals_b[j, 1]
+                az = normals_b[j, 2]
+                nx = r00 * ax + r01 * ay + r02 * az
+                ny = r10 * ax + r11 * ay + r12 * az
+                nz = gx * ax + gy * ay + gz * az
+                n_dot_u = nx * ux + ny * uy + nz * uz
+                if not n_dot_u > LEADING_THRESHOLD:
+                    continue
+                sx, sy, sz = element_stress(model, nx, ny, nz, ux, uy, uz, params)
+                area = areas[j]
+                scale = depth * area
+                dyn = -dyn_coef * speed * speed * n_dot_u * area
+                fx = sx * scale + dyn * ux
+                fy = sy * scale + dyn * uy
+                fz = sz * scale + dyn * uz
+                fx_sum += fx
+                fy_sum += fy
+                fz_sum += fz
+                mx_sum += ry * fz - rz * fy
+                my_sum += rz * fx - rx * fz
+                mz_sum += rx * fy - ry * fx
+    out[0] = fx_sum
+    out[1] = fy_sum
+    out[2] = fz_sum
+    out[3] = mx_sum
+    out[4] = my_sum
+    out[5] = mz_sum
     return buried
 
 

@@ -7,7 +7,9 @@ coefficient lambda. Every field can be overridden (``dataclasses.replace`` or
 field names (units in the key names).
 """
 
+import json
 import math
+import numbers
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
@@ -79,9 +81,16 @@ class Medium:
     xi_n_N_per_m3: float | None = None
 
     def __post_init__(self):
-        coefficients = tuple(float(c) for c in self.li_coefficients)
-        if len(coefficients) != len(LI_NAMES) or not all(math.isfinite(c) for c in coefficients):
+        try:
+            coefficients = tuple(self.li_coefficients)
+        except TypeError:
+            coefficients = ()
+        # numbers only: float() would also take the string "0.2" and raise ValueError on "x"
+        if len(coefficients) != len(LI_NAMES) or not all(
+            isinstance(c, numbers.Real) and not isinstance(c, bool) and math.isfinite(c) for c in coefficients
+        ):
             raise InputError(f"medium {self.name}: li_coefficients needs {len(LI_NAMES)} finite numbers")
+        coefficients = tuple(float(c) for c in coefficients)
         object.__setattr__(self, "li_coefficients", coefficients)
         for name in ("zeta_N_per_m3", "mu_internal", "density_kg_per_m3"):
             _require(self.name, name, getattr(self, name), positive=True)
@@ -160,7 +169,9 @@ class Medium:
 
 
 def _toml_str(text):
-    return '"' + str(text).replace("\\", "\\\\").replace('"', '\\"') + '"'
+    # a JSON string is a TOML basic string, control characters (newline, tab) escaped; TOML
+    # also wants DEL escaped, which JSON leaves alone
+    return json.dumps(str(text), ensure_ascii=False).replace("\x7f", "\\u007f")
 
 
 def _require(medium, name, value, positive):
@@ -238,7 +249,7 @@ def load_medium(spec):
     if path.suffix.lower() != ".toml" and not path.exists():
         raise InputError(f"unknown medium {spec!r}: give a preset ({', '.join(PRESETS)}) or a .toml file")
     try:
-        data = tomllib.loads(path.read_text())
+        data = tomllib.loads(path.read_text(encoding="utf-8"))  # TOML is UTF-8 by definition
     except FileNotFoundError:
         raise InputError(f"medium file {spec}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
@@ -252,7 +263,7 @@ def medium_from_dict(data, where="medium"):
     """Build a medium from a mapping of field names (as in a TOML file)."""
     data = dict(data)
     base_name = data.pop("base", DEFAULT_MEDIUM)
-    if base_name not in PRESETS:
+    if not isinstance(base_name, str) or base_name not in PRESETS:
         raise InputError(f"{where}: unknown base medium {base_name!r}")
     base = PRESETS[base_name]
     names = {f.name for f in fields(Medium)}
