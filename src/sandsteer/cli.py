@@ -70,10 +70,10 @@ def _add_medium_flags(p):
 
 
 def _parser():
-    parser = _Parser(prog="sandsteer", description="Wheel-sand forces on rover wheel meshes (DRFM, 3D-RFT).")
-    sub = parser.add_subparsers(dest="command", parser_class=_Parser, required=True)
+    parser = _Parser(prog="sandsteer", allow_abbrev=False, description="Wheel-sand forces on rover wheel meshes (DRFM, 3D-RFT).")
+    sub = parser.add_subparsers(dest="command", required=True)
 
-    force = sub.add_parser("force", help="force and moment of the sand on a wheel in one state")
+    force = sub.add_parser("force", allow_abbrev=False, help="force and moment of the sand on a wheel in one state")
     _add_wheel_flags(force)
     _add_medium_flags(force)
     force.add_argument("--sinkage-mm", type=_non_negative, default=8.0,
@@ -87,7 +87,7 @@ def _parser():
                            help=f"wheel-centre velocity {axis} [mm/s] (velocity mode)")
     force.add_argument("--json", action="store_true", help="print JSON only")
 
-    wheel = sub.add_parser("wheel", help="generate or load a wheel, report it, check its resolution, export it")
+    wheel = sub.add_parser("wheel", allow_abbrev=False, help="generate or load a wheel, report it, check its resolution, export it")
     wheel.add_argument("--type", choices=WHEEL_NAMES, default=None, help="built-in wheel (default spiral)")
     _add_wheel_flags(wheel)
     wheel.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
@@ -96,7 +96,7 @@ def _parser():
     wheel.add_argument("--no-check", action="store_true", help="skip the resolution check")
     wheel.add_argument("--json", action="store_true", help="print JSON only")
 
-    sinkage = sub.add_parser("sinkage", help="static sinkage of a wheel under a vertical load")
+    sinkage = sub.add_parser("sinkage", allow_abbrev=False, help="static sinkage of a wheel under a vertical load")
     _add_wheel_flags(sinkage)
     _add_medium_flags(sinkage)
     sinkage.add_argument("--load-n", type=_positive, default=7.36,

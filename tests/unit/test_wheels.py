@@ -179,7 +179,8 @@ def grouser_wheels(draw):
     radius = draw(st.floats(0.02, 0.2))
     grousers = draw(st.integers(1, 24))
     # the validator admits thickness < half the rim arc per grouser; a single grouser thicker
-    # than the wheel's diameter passes it but cannot be built (see the report), so cap at 2 r
+    # than the wheel's diameter passes it, but mesh() then takes arcsin of a ratio above 1 and
+    # fails, so thickness is capped at 2 r here
     max_thickness_mm = min(0.5 * 2.0 * math.pi * radius / grousers, 2.0 * radius) * 1e3
     return GrouserWheel(
         radius_m=radius,
@@ -335,7 +336,7 @@ def test_spiral_side_face_is_the_profile_polygon_and_converges_to_the_spiral():
         # chords of a spiral that curves toward the axle cut inside it
         assert face_area < exact
         assert face_area == pytest.approx(exact, rel=1e-3)
-    # 1.25 deg of twist per slice interval: the swept volume stays within 0.1 % of the prism
+    # 2.5 deg of twist per slice interval: the swept volume stays within 0.1 % of the prism
     assert mesh.volume_m3 == pytest.approx(wheel.width_m * exact, rel=1e-3)
     coarse, fine = (abs(m.areas[end_face_mask(m, half)].sum() / exact - 1.0) for m in (mesh, wheel.refined().mesh()))
     assert 3.0 < coarse / fine < 5.0

@@ -216,18 +216,18 @@ PRESETS = {
     "glass_beads": Medium(
         "glass_beads",
         "Glass beads, generic Li set with zeta = 0.33 N/cm^3 (SPEC §4.4, after Li et al. 2013). Bulk density "
-        "1500 kg/m^3 and mu_internal 0.39 (friction angle ~21 deg) are estimates; the latter makes the 3D-RFT "
+        "1500 kg/m^3 and mu_internal 0.351 (friction angle ~19 deg) are estimates; the latter makes the 3D-RFT "
         "scale match zeta.",
         0.33 * N_PER_CM3,
-        mu_internal=0.39,
+        mu_internal=0.351,
         density_kg_per_m3=1500.0,
     ),
     "mojave_mars_simulant": Medium(
         "mojave_mars_simulant",
         "Mojave Mars simulant, generic Li set with zeta = 3.05 N/cm^3 (SPEC §4.4). Bulk density 1650 kg/m^3 "
-        "and mu_internal 0.78 (friction angle ~38 deg) are estimates; the latter makes the 3D-RFT scale match zeta.",
+        "and mu_internal 0.71 (friction angle ~35 deg) are estimates; the latter makes the 3D-RFT scale match zeta.",
         3.05 * N_PER_CM3,
-        mu_internal=0.78,
+        mu_internal=0.71,
         density_kg_per_m3=1650.0,
     ),
 }
