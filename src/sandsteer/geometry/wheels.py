@@ -12,6 +12,7 @@ psi: at the bottom (psi = -pi/2) it moves toward -x while the wheel rolls toward
 """
 
 import math
+import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -241,8 +242,12 @@ def _slices(width_m, count):
     return width_m * (np.arange(count + 1) / count - 0.5)
 
 
+def _is_count(value):
+    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
+
+
 def _positive(name, value):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+    if isinstance(value, bool) or not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
         raise InputError(f"wheel parameter {name} must be a positive number, got {value!r}")
 
 
@@ -276,13 +281,13 @@ class SpiralWheel:
             _positive(name, getattr(self, name))
         if not self.root_radius_m < self.tip_radius_m:
             raise InputError("wheel parameter root_radius_m must be smaller than tip_radius_m")
-        if not (isinstance(self.lugs, int) and self.lugs >= 1):
+        if not (_is_count(self.lugs) and self.lugs >= 1):
             raise InputError(f"wheel parameter lugs must be a positive integer, got {self.lugs!r}")
         if not 0.0 < self.flank_fraction < 1.0:
             raise InputError(f"wheel parameter flank_fraction must lie in (0, 1), got {self.flank_fraction!r}")
         if not abs(self.twist_deg) < 180.0:
             raise InputError(f"wheel parameter twist_deg must lie in (-180, 180), got {self.twist_deg!r}")
-        if not (isinstance(self.slices, int) and self.slices >= 2 and self.slices % 2 == 0):
+        if not (_is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
             raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
 
     def refined(self, factor=2):
@@ -317,7 +322,7 @@ class SmoothWheel:
     def __post_init__(self):
         for name in ("radius_m", "width_m", "segment_mm"):
             _positive(name, getattr(self, name))
-        if not (isinstance(self.slices, int) and self.slices >= 2 and self.slices % 2 == 0):
+        if not (_is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
             raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
 
     def refined(self, factor=2):
@@ -349,12 +354,12 @@ class GrouserWheel:
     def __post_init__(self):
         for name in ("radius_m", "width_m", "grouser_height_mm", "grouser_thickness_mm", "segment_mm"):
             _positive(name, getattr(self, name))
-        if not (isinstance(self.grousers, int) and self.grousers >= 1):
+        if not (_is_count(self.grousers) and self.grousers >= 1):
             raise InputError(f"wheel parameter grousers must be a positive integer, got {self.grousers!r}")
         gap = 2.0 * math.pi * self.radius_m / self.grousers
-        if not self.grouser_thickness_mm * 1e-3 < 0.5 * gap:
+        if not self.grouser_thickness_mm * 1e-3 < min(0.5 * gap, self.radius_m):
             raise InputError("wheel parameter grouser_thickness_mm leaves no rim between the grousers")
-        if not (isinstance(self.slices, int) and self.slices >= 2 and self.slices % 2 == 0):
+        if not (_is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
             raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
 
     def refined(self, factor=2):
