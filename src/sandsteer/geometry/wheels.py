@@ -357,8 +357,8 @@ class GrouserWheel:
         if not (_is_count(self.grousers) and self.grousers >= 1):
             raise InputError(f"wheel parameter grousers must be a positive integer, got {self.grousers!r}")
         gap = 2.0 * math.pi * self.radius_m / self.grousers
-        if not self.grouser_thickness_mm * 1e-3 < min(0.5 * gap, self.radius_m):
-            raise InputError("wheel parameter grouser_thickness_mm leaves no rim between the grousers")
+        if not self.grouser_thickness_mm * 1e-3 < min(0.5 * gap, 2.0 * self.radius_m):
+            raise InputError("wheel parameter grouser_thickness_mm must be below half the grouser spacing and below the wheel diameter")
         if not (_is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
             raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
 
