@@ -32,9 +32,19 @@ RFT3D_PARAM_SIZE = 62
 #: Below this |n_z| deficit the element's vertical plane is taken from the motion (SPEC §4.2a.1).
 _HORIZONTAL_FACE = 1.0 - 1e-3
 
-# Treers et al. (RA-L 2021) weight fits, SPEC §4.2a step 5: f(0) = 0, f(1) = 1.
-_F1_OFFSET = math.tanh(1.609108)
-_F23_OFFSET = math.atanh(0.973746)
+# Treers et al. (RA-L 2021) weight fits, SPEC §4.2a step 5: f(0) = 0, f(1) = 1, written as
+#   f1(u)  = _F1_GAIN  [tanh(_F1_SLOPE u - _F1_SHIFT) + tanh(_F1_SHIFT)]
+#   f23(u) = _F23_GAIN [atanh(_F23_SLOPE u - _F23_SHIFT) + atanh(_F23_SHIFT)]
+_F1_GAIN = 0.440850 / 0.832325
+_F1_SLOPE = 3.622640
+_F1_SHIFT = 1.609108
+_F1_OFFSET = math.tanh(_F1_SHIFT)
+_F23_GAIN = 1.993927 / 5.810836
+_F23_SLOPE = 1.611468
+_F23_SHIFT = 0.973746
+# atanh(x) + atanh(b) = 0.5 log[(1 + x)(1 + b) / ((1 - x)(1 - b))]: one log instead of a
+# libm atanh (four times the cost); the ratio of the constant factors is folded in here
+_F23_RATIO = (1.0 + _F23_SHIFT) / (1.0 - _F23_SHIFT)
 
 
 @jit_inline
@@ -73,11 +83,17 @@ def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
 
 @jit_inline
 def drfm_weights(u1, u23):
-    """Treers' weights f1(|v1|) and f23(|v23|), SPEC §4.2a step 5 (inputs clamped to [0, 1])."""
+    """Treers' weights f1(|v1|) and f23(|v23|), SPEC §4.2a step 5 (inputs clamped to [0, 1]).
+
+    tanh(x) is evaluated as 1 - 2 / (exp(2x) + 1) and the sum of two atanh as one log: the
+    same functions to round-off, at a quarter of the cost of libm's tanh and atanh.
+    """
     u1 = min(max(u1, 0.0), 1.0)
     u23 = min(max(u23, 0.0), 1.0)
-    f1 = 0.440850 * (math.tanh(3.622640 * u1 - 1.609108) + _F1_OFFSET) / 0.832325
-    f23 = 1.993927 * (math.atanh(1.611468 * u23 - 0.973746) + _F23_OFFSET) / 5.810836
+    tanh_1 = 1.0 - 2.0 / (math.exp(2.0 * (_F1_SLOPE * u1 - _F1_SHIFT)) + 1.0)
+    f1 = _F1_GAIN * (tanh_1 + _F1_OFFSET)
+    x = _F23_SLOPE * u23 - _F23_SHIFT
+    f23 = _F23_GAIN * 0.5 * math.log(_F23_RATIO * (1.0 + x) / (1.0 - x))
     return f1, f23
 
 
@@ -97,15 +113,15 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
         # a (nearly) horizontal face has no plane of its own: take it from the motion
         h = math.sqrt(vx * vx + vy * vy)
         if h > 0.0:
-            e2x = vx / h
-            e2y = vy / h
+            e2x = vx * (1.0 / h)
+            e2y = vy * (1.0 / h)
         else:
             e2x = 1.0
             e2y = 0.0
     else:
-        h = math.sqrt(nx * nx + ny * ny)
-        e2x = nx / h
-        e2y = ny / h
+        inv_h = 1.0 / math.sqrt(nx * nx + ny * ny)
+        e2x = nx * inv_h
+        e2y = ny * inv_h
     # e1 = e2 x z
     e1x = e2y
     e1y = -e2x
@@ -114,13 +130,14 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     v23 = math.sqrt(v_e2 * v_e2 + vz * vz)
     # beta = atan2(b, a) + pi/2 with a = n.e2, b = n.z: cos(beta) = -b/r, sin(beta) = a/r
     n_e2 = nx * e2x + ny * e2y
-    r = math.sqrt(n_e2 * n_e2 + nz * nz)
-    cos_beta = -nz / r
-    sin_beta = n_e2 / r
+    inv_r = 1.0 / math.sqrt(n_e2 * n_e2 + nz * nz)
+    cos_beta = -nz * inv_r
+    sin_beta = n_e2 * inv_r
     # gamma = -atan2(v23.z, v23.e2); atan2(0, 0) = 0 gives gamma = 0 (its weight f23(0) is 0)
     if v23 > 0.0:
-        cos_gamma = v_e2 / v23
-        sin_gamma = -vz / v23
+        inv_v23 = 1.0 / v23
+        cos_gamma = v_e2 * inv_v23
+        sin_gamma = -vz * inv_v23
     else:
         cos_gamma = 1.0
         sin_gamma = 0.0

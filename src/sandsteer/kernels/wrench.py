@@ -138,7 +138,8 @@ def wheel_wrench(
                     ux, uy, uz = 0.0, 0.0, -1.0
                     speed = 0.0
                 else:
-                    ux, uy, uz = vx / speed, vy / speed, vz / speed
+                    inv_speed = 1.0 / speed
+                    ux, uy, uz = vx * inv_speed, vy * inv_speed, vz * inv_speed
                 ax = normals_b[j, 0]
                 ay = normals_b[j, 1]
                 az = normals_b[j, 2]
