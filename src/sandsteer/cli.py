@@ -105,6 +105,29 @@ def _parser():
     sinkage.add_argument("--slip", type=_finite, default=0.2, help="slip when spinning (default 0.2)")
     sinkage.add_argument("--spin-deg", type=_finite, default=0.0, help="spin angle phi (default 0)")
     sinkage.add_argument("--json", action="store_true", help="print JSON only")
+    simulate = sub.add_parser("simulate", allow_abbrev=False,
+                              help="simulate the rover driving a steering command on the reference arc")
+    simulate.add_argument("--group", help="one of the study's configurations G1..G6 (SPEC §7)")
+    simulate.add_argument("--radius", type=_positive, help="arc radius [m] (default 0.6, or the group's)")
+    simulate.add_argument("--steer-deg", nargs=2, type=_finite, metavar=("FL", "FR"), help="steering angles [deg]")
+    simulate.add_argument("--rpm", nargs=4, type=_finite, metavar=("FL", "FR", "RL", "RR"), help="wheel speeds [RPM]")
+    simulate.add_argument("--ratios", nargs=3, type=_finite, metavar=("FR", "RL", "RR"),
+                          help="speed ratios to the FL wheel at --ref-rpm")
+    simulate.add_argument("--ref-rpm", type=_finite, default=6.0, help="FL wheel speed with --ratios (default 6)")
+    simulate.add_argument("--rover", metavar="FILE.toml", help="rover description (default: the study's robot)")
+    simulate.add_argument("--print-rover", action="store_true", help="print the resolved rover TOML and exit")
+    simulate.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
+    simulate.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
+    simulate.add_argument("--duration", type=_positive, help="T_max [s] (default twice the no-slip arc time)")
+    simulate.add_argument("--dt", type=_positive, default=0.002, help="time step [s] (default 0.002)")
+    simulate.add_argument("--no-stop-at-sector", action="store_true", help="run the whole duration")
+    simulate.add_argument("--raw-contact", action="store_true",
+                          help="no contact low-pass: plain semi-implicit Euler on the raw sand forces")
+    simulate.add_argument("--sample-hz", type=_positive, default=100.0, help="trajectory sampling (default 100)")
+    simulate.add_argument("--no-dynamic", action="store_true", help="switch off the dynamic term (SPEC §4.3)")
+    simulate.add_argument("--allow-out-of-range", action="store_true", help="permit steering outside 0-15 deg")
+    simulate.add_argument("--out", metavar="DIR", help="write trajectory.parquet, summary.json, forces.png, trajectory.png")
+    simulate.add_argument("--json", action="store_true", help="print the summary as JSON only")
     return parser
 
 
@@ -287,7 +310,71 @@ def _cmd_sinkage(args):
     return 0
 
 
-COMMANDS = {"force": _cmd_force, "wheel": _cmd_wheel, "sinkage": _cmd_sinkage}
+def _cmd_simulate(args):
+    from .rover.simulate import GROUPS, Command, SimulationSettings, simulate
+    from .rover.spec import RoverSpec, load_rover
+    from .task import ArcTask
+    from .terrain.media import MODELS, load_medium
+
+    rover = load_rover(args.rover) if args.rover else RoverSpec()
+    if args.print_rover:
+        print(rover.to_toml(), end="")
+        return 0
+    if args.model not in MODELS:
+        raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
+    medium = load_medium(args.medium)
+    if args.group is not None:
+        if args.group.upper() not in GROUPS:
+            raise InputError(f"unknown group {args.group!r} (choose from {', '.join(GROUPS)})")
+        if args.steer_deg or args.rpm or args.ratios:
+            raise InputError("--group sets steering and speeds: leave out --steer-deg, --rpm and --ratios")
+        radius, steer, rpm = GROUPS[args.group.upper()]
+        command = Command(steer, rpm)
+        radius = args.radius or radius
+    else:
+        if args.rpm and args.ratios:
+            raise InputError("give wheel speeds as --rpm or as --ratios, not both")
+        steer = tuple(args.steer_deg) if args.steer_deg else (0.0, 0.0)
+        if args.ratios:
+            command = Command.from_ratios(steer, args.ratios, args.ref_rpm)
+        else:
+            command = Command(steer, tuple(args.rpm) if args.rpm else (args.ref_rpm,) * 4)
+        radius = args.radius or 0.6
+    settings = SimulationSettings(
+        dt_s=args.dt, duration_s=args.duration, stop_at_sector=not args.no_stop_at_sector,
+        contact_filter_s=0.0 if args.raw_contact else SimulationSettings.contact_filter_s,
+        sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic)
+    task = ArcTask(radius)
+    if args.out:
+        from .rover.outputs import prepare_out_dir
+
+        prepare_out_dir(args.out)
+    result = simulate(rover, medium, command, task, settings, allow_out_of_range=args.allow_out_of_range)
+    if args.out:
+        from .rover.outputs import write_run
+
+        write_run(result, task, args.out)
+    s = result.summary
+    if args.json:
+        print(json.dumps(s, default=float))
+        return 0
+    print(f"status        {s['status']}")
+    print(f"command       steering {s['steer_deg'][0]:g}/{s['steer_deg'][1]:g} deg, wheels "
+          + "/".join(f"{r:g}" for r in s['wheel_rpm']) + " RPM, arc R = " + f"{radius:g} m")
+    print(f"run           {s['sim_time_s']:.2f} s simulated in {s['steps']} steps of {s['dt_s'] * 1e3:g} ms, "
+          f"completed {'yes' if s['completed'] else 'no'} (swept {s['swept_angle_deg']:.1f} deg), "
+          f"initial sinkage {s['initial_sinkage_m'] * 1e3:.2f} mm")
+    print(f"tracking      eps_RMS {s['eps_rms_m'] * 1e3:.1f} mm = {100 * s['eps_rms_rel']:.2f} % of R, "
+          f"path {s['distance_m']:.3f} m")
+    print(f"energy        {s['e_dist_elec_J_per_m']:.1f} J/m electrical, {s['e_dist_mech_J_per_m']:.2f} J/m mechanical")
+    print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
+          f"compile {s['compile_time_s']:.1f} s")
+    if args.out:
+        print(f"written       {args.out}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
+    return 0
+
+
+COMMANDS = {"force": _cmd_force, "wheel": _cmd_wheel, "sinkage": _cmd_sinkage, "simulate": _cmd_simulate}
 
 
 def main(argv=None):

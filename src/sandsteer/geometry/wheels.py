@@ -276,6 +276,10 @@ class SpiralWheel:
 
     kind = "spiral"
 
+    @property
+    def outer_radius_m(self):
+        return self.tip_radius_m
+
     def __post_init__(self):
         for name in ("tip_radius_m", "root_radius_m", "width_m", "segment_mm"):
             _positive(name, getattr(self, name))
@@ -319,6 +323,10 @@ class SmoothWheel:
 
     kind = "smooth"
 
+    @property
+    def outer_radius_m(self):
+        return self.radius_m
+
     def __post_init__(self):
         for name in ("radius_m", "width_m", "segment_mm"):
             _positive(name, getattr(self, name))
@@ -350,6 +358,10 @@ class GrouserWheel:
     slices: int = 4
 
     kind = "grouser"
+
+    @property
+    def outer_radius_m(self):
+        return self.radius_m + 1e-3 * self.grouser_height_mm
 
     def __post_init__(self):
         for name in ("radius_m", "width_m", "grouser_height_mm", "grouser_thickness_mm", "segment_mm"):

@@ -1,0 +1,167 @@
+"""The DC gear motors of the drive and the electrical energy they draw (SPEC §6).
+
+A :class:`MotorSpec` is the validated, cited record of one drive motor (all four wheels use the
+same) plus the rover's constant base load. The per-step physics is the Numba kernel
+:func:`sandsteer.kernels.motor.motor_supply_power`, which takes :meth:`MotorSpec.params`;
+:func:`total_supply_power` evaluates the same equations on whole arrays of recorded wheel
+torques and speeds for post-processing.
+"""
+
+import math
+import numbers
+from dataclasses import asdict, dataclass, fields, replace
+
+import numpy as np
+
+from ..errors import InputError
+
+_DEFAULT_SOURCE = (
+    "Typical 25 mm 12 V brushed DC spur gearmotor of the Pololu 25D LP 12V class (datasheet, "
+    "item 4886 at 74.83:1: 75 RPM and 60 mA no load, 0.9 A stall at 12 V), with the family's "
+    "171.79:1 gearbox (about 33 RPM free at 12 V, so 6 RPM runs at about a fifth of free speed). "
+    "From the datasheet: R_w = 12 V / 0.9 A = 13.3 ohm; k_t = (12 V - I_0 R_w) / omega_free = "
+    "(12 - 0.8) V / (5610 RPM = 587.7 rad/s) = 0.019 N m/A; I_0 = 0.06 A (free-run current of the "
+    "gearmotor, gearbox spin losses included). Estimates, to be calibrated against the study's G3 "
+    "(184 J/m electrical, SPEC §6): gearbox_efficiency 0.55 (the datasheet's stall extrapolation "
+    "implies 0.58 at 74.83:1; one more spur stage at ~0.9), driver_efficiency 0.9 (MOSFET H-bridge "
+    "such as TB6612/DRV8833 under PWM), base_load_W 4.0 (single-board controller, two idle "
+    "steering servos, encoders and drivers), no_load_current_A (the datasheet figure is at free "
+    "speed; at a fifth of it the friction current may differ). Not yet calibrated."
+)
+
+#: Fields whose defaults are estimates rather than datasheet figures, in the order a
+#: calibration should try them (base load and no-load current dominate E_elec, SPEC §6).
+ESTIMATED_FIELDS = ("base_load_W", "no_load_current_A", "gearbox_efficiency", "driver_efficiency")
+
+# how each number is checked: "positive" (> 0), "non-negative" (>= 0; zero is an idealised,
+# lossless motor or rover) or "efficiency" (in (0, 1])
+_RULES = {
+    "gear_ratio": "positive",
+    "gearbox_efficiency": "efficiency",
+    "torque_constant_Nm_per_A": "positive",
+    "winding_resistance_ohm": "non-negative",
+    "no_load_current_A": "non-negative",
+    "driver_efficiency": "efficiency",
+    "base_load_W": "non-negative",
+    "supply_voltage_V": "positive",
+}
+
+
+@dataclass(frozen=True)
+class MotorSpec:
+    """One drive motor of the rover and the rover's base load, SI units (SPEC §6).
+
+    gear_ratio G (motor turns per wheel turn) [-]; gearbox_efficiency eta_g [-];
+    torque_constant_Nm_per_A k_t (= back-EMF constant in V s/rad); winding_resistance_ohm R_w;
+    no_load_current_A I_0; driver_efficiency eta_d of the PWM driver [-]; base_load_W P_base of
+    controller, servos and idle drivers, counted once per rover; supply_voltage_V of the
+    regulated supply (turns supply power into the current a logger measures). ``source`` says
+    where the numbers come from and which are estimates (:data:`ESTIMATED_FIELDS`).
+    """
+
+    gear_ratio: float = 171.79
+    gearbox_efficiency: float = 0.55
+    torque_constant_Nm_per_A: float = 0.019
+    winding_resistance_ohm: float = 13.3
+    no_load_current_A: float = 0.06
+    driver_efficiency: float = 0.9
+    base_load_W: float = 4.0
+    supply_voltage_V: float = 12.0
+    source: str = _DEFAULT_SOURCE
+
+    def __post_init__(self):
+        for name, rule in _RULES.items():
+            object.__setattr__(self, name, _checked(name, getattr(self, name), rule))
+        if not isinstance(self.source, str):
+            raise InputError(f"motor: source must be text, got {self.source!r}")
+
+    def params(self):
+        """The motor's numbers in the order :func:`~sandsteer.kernels.motor.motor_supply_power`
+        takes them after torque and speed: (G, eta_g, k_t, R_w, I_0, eta_d)."""
+        return (
+            self.gear_ratio,
+            self.gearbox_efficiency,
+            self.torque_constant_Nm_per_A,
+            self.winding_resistance_ohm,
+            self.no_load_current_A,
+            self.driver_efficiency,
+        )
+
+    def to_dict(self):
+        """Field name (units in the name) -> value, as written in a rover TOML's [motor] table."""
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data, where="motor"):
+        """A motor from a mapping of field names (a rover TOML's [motor] table); fields left
+        out keep the defaults. Unknown keys and bad values raise :class:`InputError` naming
+        ``where`` and the field."""
+        try:
+            data = dict(data)
+        except (TypeError, ValueError):
+            raise InputError(f"{where}: must be a table of motor fields") from None
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(str(k) for k in set(data) - names)
+        if unknown:
+            raise InputError(f"{where}: unknown key(s) {', '.join(unknown)} (known: {', '.join(sorted(names))})")
+        if data and "source" not in data:
+            data["source"] = f"{where}: overrides of the default motor. Default: {_DEFAULT_SOURCE}"
+        try:
+            return replace(cls(), **data)
+        except InputError as exc:
+            raise InputError(f"{where}: {exc}") from None
+
+
+def _checked(name, value, rule):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
+        raise InputError(f"motor: {name} must be a finite number, got {value!r}")
+    value = float(value)
+    if rule == "positive" and not value > 0.0:
+        raise InputError(f"motor: {name} must be positive, got {value!r}")
+    if rule == "non-negative" and value < 0.0:
+        raise InputError(f"motor: {name} must not be negative, got {value!r}")
+    if rule == "efficiency" and not 0.0 < value <= 1.0:
+        raise InputError(f"motor: {name} must be in (0, 1], got {value!r}")
+    return value
+
+
+def wheel_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s):
+    """Supply power of each motor [W], array form of SPEC §6 (same equations as the kernel
+    :func:`~sandsteer.kernels.motor.motor_supply_power`, same sign conventions).
+
+    wheel_torque_Nm, wheel_speed_rad_s: broadcastable arrays, (...) torque the motor applies to
+    its wheel [N m] and wheel spin rate [rad/s], both about +y_w. Returns (...) P_m / eta_d >= 0 [W],
+    without the base load.
+    """
+    tau = np.asarray(wheel_torque_Nm, dtype=float)
+    omega = np.asarray(wheel_speed_rad_s, dtype=float)
+    gear, eta_g, k_t, r_w, i_0, eta_d = motor.params()
+    back_driven = ((tau > 0.0) & (omega < 0.0)) | ((tau < 0.0) & (omega > 0.0))
+    motor_torque = np.where(back_driven, tau * eta_g / gear, tau / (gear * eta_g))
+    motor_speed = gear * omega
+    current = motor_torque / k_t + i_0 * np.sign(motor_speed)
+    power = current * current * r_w + k_t * motor_speed * current
+    return np.maximum(power, 0.0) / eta_d
+
+
+def total_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s):
+    """Power the supply delivers to the whole rover [W], SPEC §6: P = sum_i P_m,i / eta_d + P_base.
+
+    wheel_torque_Nm, wheel_speed_rad_s: (..., n_wheels) arrays (e.g. (n_steps, 4)) [N m], [rad/s].
+    Returns (...) [W]; integrate over time for E_elec.
+    """
+    return np.sum(wheel_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s), axis=-1) + motor.base_load_W
+
+
+def total_supply_current(motor, wheel_torque_Nm, wheel_speed_rad_s):
+    """Current drawn from the regulated supply [A]: :func:`total_supply_power` / V, the quantity
+    the study's logger measures (SPEC §8)."""
+    return total_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s) / motor.supply_voltage_V
+
+
+def total_mechanical_power(wheel_torque_Nm, wheel_speed_rad_s):
+    """Mechanical drive power [W], SPEC §6: sum_i max(tau_i omega_i, 0) over the last axis
+    (no regeneration). Arrays (..., n_wheels) [N m], [rad/s]; returns (...)."""
+    tau = np.asarray(wheel_torque_Nm, dtype=float)
+    omega = np.asarray(wheel_speed_rad_s, dtype=float)
+    return np.sum(np.maximum(tau * omega, 0.0), axis=-1)

@@ -1,0 +1,304 @@
+"""Simulate the rover driving a steering command on sand and score it on the arc (SPEC §5–§7).
+
+:func:`simulate` is the one evaluation the optimiser repeats: it prepares the wheel meshes,
+solves the static equilibrium, runs the compiled time loop (kernels.rover) and computes the
+arc metrics with :mod:`sandsteer.task`. A failed run is a result with a status, not an
+exception; bad inputs raise :class:`InputError` before anything runs.
+"""
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import least_squares
+
+from ..errors import InputError
+from ..force import PreparedWheel
+from ..kernels import rover as kr
+from ..kernels.wrench import new_wrench_buffer, wheel_wrench
+from ..task import ArcTask, arc_metrics
+from ..terrain.media import MODELS
+from .spec import RoverSpec
+
+RPM = 2.0 * math.pi / 60.0
+
+STATUS_TEXT = {
+    kr.STATUS_OK: "ok",
+    kr.STATUS_NON_FINITE: "failed: non-finite state",
+    kr.STATUS_SUNK: "failed: a wheel centre sank below the surface",
+    kr.STATUS_CHATTER: "failed: contact chatter detected (step-to-step rms of the vertical sand force above the limit)",
+    kr.STATUS_DOMAIN: "failed: left the simulated domain",
+    kr.STATUS_SPEED: "failed: speed beyond sense",
+}
+
+#: The study's configurations (SPEC §7): radius [m], steering FL/FR [deg], speeds FL FR RL RR [RPM].
+GROUPS = {
+    "G1": (0.45, (7.0, 12.0), (6.0, 7.2, 5.4, 7.2)),
+    "G2": (0.45, (0.0, 0.0), (6.0, 7.8, 4.8, 7.2)),
+    "G3": (0.60, (7.0, 12.0), (6.0, 7.2, 4.8, 7.2)),
+    "G4": (0.60, (0.0, 0.0), (6.0, 7.2, 3.6, 6.6)),
+    "G5": (0.90, (4.0, 13.0), (6.0, 6.0, 3.6, 7.2)),
+    "G6": (0.90, (0.0, 0.0), (6.0, 7.2, 3.0, 6.6)),
+}
+
+
+@dataclass(frozen=True)
+class Command:
+    """A steering strategy: front steering angles FL, FR [deg] (positive turns the wheel
+    left) and wheel speeds FL, FR, RL, RR [RPM] (positive rolls forward)."""
+
+    steer_deg: tuple = (0.0, 0.0)
+    wheel_rpm: tuple = (6.0, 6.0, 6.0, 6.0)
+
+    def __post_init__(self):
+        steer = tuple(float(a) for a in self.steer_deg)
+        rpm = tuple(float(a) for a in self.wheel_rpm)
+        if len(steer) != 2 or len(rpm) != 4 or not all(map(math.isfinite, steer + rpm)):
+            raise InputError("command: two finite steering angles and four finite wheel speeds are needed")
+        object.__setattr__(self, "steer_deg", steer)
+        object.__setattr__(self, "wheel_rpm", rpm)
+
+    @classmethod
+    def from_ratios(cls, steer_deg, ratios, ref_rpm=6.0):
+        """alpha_1, alpha_2 steering; alpha_3..alpha_5 speed ratios FR, RL, RR to the FL wheel
+        at ``ref_rpm`` (SPEC §6/§7)."""
+        ratios = tuple(float(r) for r in ratios)
+        if len(ratios) != 3 or any(not math.isfinite(r) or r < 0 for r in ratios):
+            raise InputError(f"--ratios needs three non-negative numbers, got {ratios}")
+        return cls(tuple(steer_deg), (ref_rpm, ref_rpm * ratios[0], ref_rpm * ratios[1], ref_rpm * ratios[2]))
+
+    def check(self, rover, allow_out_of_range=False):
+        if not allow_out_of_range:
+            for name, a in zip(("FL", "FR"), self.steer_deg):
+                if not 0.0 <= a <= rover.steer_limit_deg:
+                    raise InputError(f"steering {name} {a:g} deg outside 0-{rover.steer_limit_deg:g} deg "
+                                     "(--allow-out-of-range to permit)")
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """How to integrate (SPEC §5): dt_s the step; duration_s T_max (None: twice the arc time
+    at the FL wheel's rim speed, SPEC §7); stop_at_sector ends the run at sector completion;
+    contact_filter_s the time constant of the one-pole low-pass on the sand wrench (0: raw
+    contact, plain semi-implicit Euler); sample_hz the trajectory sampling."""
+
+    dt_s: float = 0.002
+    duration_s: float | None = None
+    stop_at_sector: bool = True
+    contact_filter_s: float = 0.01
+    sample_hz: float = 100.0
+    model: str = "drfm"
+    dynamic: bool = True
+    chatter_after_s: float = 2.0
+    chatter_fraction: float = 0.1
+    domain_m: float = 10.0
+
+    def __post_init__(self):
+        if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
+            raise InputError(f"--dt {self.dt_s:g} s: must lie in (0, 0.01] s (larger steps are unstable on sand)")
+        if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
+            raise InputError(f"--duration must be positive, got {self.duration_s}")
+        if not (math.isfinite(self.contact_filter_s) and self.contact_filter_s >= 0):
+            raise InputError("contact filter time constant must not be negative")
+        if not (math.isfinite(self.sample_hz) and 0 < self.sample_hz <= 1.0 / self.dt_s + 1e-9):
+            raise InputError(f"--sample-hz must lie in (0, 1/dt], got {self.sample_hz:g}")
+        if self.model not in MODELS:
+            raise InputError(f"unknown force model {self.model!r} (choose from {', '.join(MODELS)})")
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """Static pose: CoM height [m], pitch and roll [rad], per-wheel sinkage [m] and load [N]."""
+
+    com_z_m: float
+    pitch_rad: float
+    roll_rad: float
+    sinkage_m: tuple
+    load_N: tuple
+    residual: float
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """A run: the sampled trajectory (column name -> array), the summary (SPEC §7 metrics
+    and run facts) and the static equilibrium it started from."""
+
+    trajectory: dict
+    summary: dict
+    equilibrium: Equilibrium = field(repr=False)
+
+
+def _tilt(pitch, roll):
+    cp, sp, cr, sr = math.cos(pitch), math.sin(pitch), math.cos(roll), math.sin(roll)
+    r_y = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    r_x = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    return r_y @ r_x
+
+
+def _steer_rotations(steer_rad):
+    out = np.tile(np.eye(3), (4, 1, 1))
+    for i, d in enumerate(steer_rad):
+        c, s = math.cos(d), math.sin(d)
+        out[i] = [[c, -s, 0], [s, c, 0], [0, 0, 1]]
+    return out
+
+
+def prepare_wheels(rover):
+    """(left, right) prepared meshes; the right-hand wheel is the mirror image of the left,
+    triangulation included (SPEC §3)."""
+    mesh = rover.wheel.mesh()
+    return PreparedWheel.from_mesh(mesh), PreparedWheel.from_mesh(mesh.mirrored_y())
+
+
+def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0)):
+    """Solve heave, pitch and roll so that the sand carries the weight with no net roll or
+    pitch moment about the CoM, all wheels pressing straight down (SPEC §5)."""
+    left, right = wheels
+    params = medium.model_params(model)
+    model_id = MODELS[model]
+    centres_b = rover.wheel_centres_m(steer_rad)
+    steer = _steer_rotations(tuple(steer_rad) + (0.0, 0.0))
+    weight = rover.mass_kg * kr.GRAVITY_M_S2
+    out = new_wrench_buffer()
+    zero = np.zeros(3)
+
+    def loads(pose):
+        z, pitch, roll = pose
+        tilt = _tilt(pitch, roll)
+        forces, moment = [], np.zeros(3)
+        for i in range(4):
+            r = tilt @ centres_b[i]
+            mesh = left if i % 2 == 0 else right
+            wheel_wrench(*mesh.kernel_mesh_args(), tilt @ steer[i], np.array([0, 0, z]) + r, zero, zero, 0.0,
+                         model_id, params, 0.0, out, True)
+            forces.append(out[2])
+            moment += np.cross(r, out[:3]) + out[3:]
+        return np.array(forces), moment
+
+    def residual(pose):
+        forces, moment = loads(pose)
+        return [(forces.sum() - weight) / weight, moment[0] / (weight * rover.track_m),
+                moment[1] / (weight * rover.wheelbase_m)]
+
+    radius = rover.wheel_radius_m
+    z0 = rover.com_height_above_axles_m + radius - 0.005
+    lower, upper = [z0 - radius + 0.005, -0.3, -0.3], [z0 + 0.005, 0.3, 0.3]
+    # a rover that is its own mirror image (CoM on the mid-plane, FR steered as the mirror of
+    # FL) has zero roll exactly; solving for it would leave a round-off roll that yaws the rover
+    symmetric = rover.com_y_m == 0.0 and steer_rad[0] == -steer_rad[1]
+    if symmetric:
+        fit = least_squares(lambda p: residual((p[0], p[1], 0.0))[::2], [z0, 0.0], x_scale=[0.005, 0.01],
+                            diff_step=1e-4, bounds=(lower[:2], upper[:2]), xtol=1e-12, ftol=1e-12)
+        pose = (fit.x[0], fit.x[1], 0.0)
+    else:
+        fit = least_squares(residual, [z0, 0.0, 0.0], x_scale=[0.005, 0.01, 0.01], diff_step=1e-4,
+                            bounds=(lower, upper), xtol=1e-12, ftol=1e-12)
+        pose = tuple(fit.x)
+    z, pitch, roll = pose
+    forces, _ = loads(pose)
+    tilt = _tilt(pitch, roll)
+    sink = []
+    for i in range(4):
+        mesh = (left if i % 2 == 0 else right).mesh
+        rot = tilt @ steer[i]
+        lowest = float((mesh.vertices @ rot[2]).min())
+        sink.append(-(z + (tilt @ centres_b[i])[2] + lowest))
+    return Equilibrium(float(z), float(pitch), float(roll), tuple(sink), tuple(map(float, forces)),
+                       float(np.abs(fit.fun).max()))
+
+
+def default_duration_s(task, command, wheel_radius_m):
+    """T_max: twice the time the arc takes at the FL wheel's rim speed without slip (SPEC §7)."""
+    rim = abs(command.wheel_rpm[0]) * RPM * wheel_radius_m
+    if rim <= 0:
+        raise InputError("the front-left wheel speed is zero: give --duration")
+    return 2.0 * task.radius_m * task.sector_rad / rim
+
+
+def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels=None, equilibrium=None,
+             allow_out_of_range=False):
+    """Run one simulation (SPEC §5–§7) and return its :class:`SimulationResult`."""
+    if not isinstance(rover, RoverSpec):
+        raise TypeError("rover must be a RoverSpec")
+    command.check(rover, allow_out_of_range)
+    if any(r < 0 for r in command.wheel_rpm):
+        pass  # reversing is allowed: the wheels roll backward
+    wheels = wheels or prepare_wheels(rover)
+    steer_rad = tuple(math.radians(a) for a in command.steer_deg)
+    eq = equilibrium or static_equilibrium(rover, wheels, medium, settings.model, steer_rad)
+    duration = settings.duration_s or default_duration_s(task, command, rover.wheel_radius_m)
+    dt = settings.dt_s
+    sample_every = max(1, int(round(1.0 / (settings.sample_hz * dt))))
+    n_samples = int(math.ceil(duration / (dt * sample_every))) + 2
+    sets = np.zeros(kr.SETTINGS_SIZE)
+    sets[kr.SET_DT] = dt
+    sets[kr.SET_T_MAX] = duration
+    sets[kr.SET_MASS] = rover.mass_kg
+    sets[kr.SET_IZZ] = rover.yaw_inertia
+    sets[kr.SET_FILTER_TAU] = settings.contact_filter_s
+    sets[kr.SET_ARC_RADIUS] = task.radius_m
+    sets[kr.SET_SECTOR] = task.sector_rad
+    sets[kr.SET_STOP_AT_SECTOR] = 1.0 if settings.stop_at_sector else 0.0
+    sets[kr.SET_SAMPLE_EVERY] = sample_every
+    sets[kr.SET_SURFACE_Z] = 0.0
+    sets[kr.SET_DYN] = medium.dynamic_coefficient() if settings.dynamic else 0.0
+    sets[kr.SET_CHATTER_AFTER] = settings.chatter_after_s
+    sets[kr.SET_CHATTER_LIMIT] = settings.chatter_fraction * rover.mass_kg * kr.GRAVITY_M_S2
+    sets[kr.SET_DOMAIN] = settings.domain_m
+    x0, y0, heading0 = task.start_pose()
+    state0 = np.array([x0, y0, eq.com_z_m, heading0, 0.0, 0.0, 0.0, 0.0])
+    samples = np.zeros((n_samples, kr.N_SAMPLE_COLUMNS))
+    result = np.zeros(kr.RESULT_SIZE)
+    args = (wheels[0].kernel_mesh_args(), wheels[1].kernel_mesh_args(), rover.wheel_centres_m(steer_rad),
+            _steer_rotations(steer_rad + (0.0, 0.0)), np.array(command.wheel_rpm) * RPM,
+            _tilt(eq.pitch_rad, eq.roll_rad), state0, sets, MODELS[settings.model],
+            medium.model_params(settings.model), np.array(rover.motor.params()))
+    compile_start = time.perf_counter()
+    compiled = bool(kr.run_rover.signatures)
+    if not compiled:
+        # compile (or load from cache) on a one-step run, so wall time measures the simulation
+        short = sets.copy()
+        short[kr.SET_T_MAX] = dt
+        kr.run_rover(*args[:7], short, *args[8:], np.zeros((4, kr.N_SAMPLE_COLUMNS)), np.zeros(kr.RESULT_SIZE))
+    compile_time = time.perf_counter() - compile_start if not compiled else 0.0
+    start = time.perf_counter()
+    kr.run_rover(*args, samples, result)
+    wall = time.perf_counter() - start
+    n = int(result[kr.RESULT_SAMPLES])
+    traj = {name: samples[:n, j].copy() for j, name in enumerate(kr.SAMPLE_COLUMNS)}
+    traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
+    status = STATUS_TEXT[int(result[kr.RESULT_STATUS])]
+    xy = np.column_stack([traj["x_m"], traj["y_m"]])
+    metrics = arc_metrics(task, xy, float(result[kr.RESULT_E_MECH]), float(result[kr.RESULT_E_ELEC]))
+    summary = {
+        "status": status,
+        "radius_m": task.radius_m,
+        "steer_deg": list(command.steer_deg),
+        "wheel_rpm": list(command.wheel_rpm),
+        "eps_rms_m": metrics.eps_rms_m,
+        "eps_rms_rel": metrics.eps_rms_rel,
+        "distance_m": metrics.distance_m,
+        "e_dist_mech_J_per_m": metrics.e_dist_mech_J_per_m,
+        "e_dist_elec_J_per_m": metrics.e_dist_elec_J_per_m,
+        "energy_mech_J": float(result[kr.RESULT_E_MECH]),
+        "energy_elec_J": float(result[kr.RESULT_E_ELEC]),
+        "completed": bool(metrics.completed),
+        "swept_angle_deg": math.degrees(metrics.swept_angle_rad),
+        "sim_time_s": float(result[kr.RESULT_TIME]),
+        "duration_s": duration,
+        "steps": int(result[kr.RESULT_STEPS]),
+        "dt_s": dt,
+        "initial_sinkage_m": float(np.mean(eq.sinkage_m)),
+        "initial_sinkage_per_wheel_m": list(eq.sinkage_m),
+        "static_load_per_wheel_N": list(eq.load_N),
+        "static_pitch_deg": math.degrees(eq.pitch_rad),
+        "static_roll_deg": math.degrees(eq.roll_rad),
+        "wall_time_s": wall,
+        "compile_time_s": compile_time,
+        "model": settings.model,
+        "medium": medium.name,
+        "contact_filter_s": settings.contact_filter_s,
+        "triangles_per_wheel": wheels[0].triangle_count,
+    }
+    return SimulationResult(traj, summary, eq)

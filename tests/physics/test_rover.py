@@ -1,0 +1,127 @@
+"""Rover dynamics on sand (SPEC §5–§7): scenario tests that check physics.
+
+Most scenarios use a coarser spiral wheel (segment 3 mm, 8 slices; 5.8k triangles) to keep the
+suite fast: at the rover level its G3 and G6 metrics agree with the default 47.5k-triangle
+wheel to 0.3 % (measured; the regression snapshots use the default wheel).
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from sandsteer.geometry.wheels import SpiralWheel
+from sandsteer.rover.simulate import (GROUPS, Command, SimulationSettings, prepare_wheels, simulate,
+                                      static_equilibrium)
+from sandsteer.rover.spec import RoverSpec
+from sandsteer.task import ArcTask
+from sandsteer.terrain.media import PRESETS
+
+SAND = PRESETS["quartz_sand"]
+COARSE = RoverSpec(wheel=SpiralWheel(segment_mm=3.0, slices=8))
+
+
+@pytest.fixture(scope="module")
+def wheels():
+    return prepare_wheels(COARSE)
+
+
+def _run(wheels, command, duration=None, radius=0.6, equilibrium=None, **settings):
+    s = SimulationSettings(duration_s=duration, stop_at_sector=duration is None, **settings)
+    return simulate(COARSE, SAND, command, ArcTask(radius), s, wheels=wheels, equilibrium=equilibrium)
+
+
+def test_symmetric_straight_drive_does_not_yaw_or_drift(wheels):
+    r = _run(wheels, Command((0.0, 0.0), (6.0,) * 4), duration=10.0)
+    t = r.trajectory
+    assert r.summary["status"] == "ok"
+    assert t["x_m"][-1] > 0.2  # it drives forward
+    assert np.max(np.abs(t["heading_rad"])) < 1e-9
+    assert np.max(np.abs(t["y_m"])) < 1e-9
+
+
+def test_reversing_all_speeds_drives_backward(wheels):
+    r = _run(wheels, Command((0.0, 0.0), (-6.0,) * 4), duration=10.0)
+    assert r.summary["status"] == "ok"
+    assert r.trajectory["x_m"][-1] < -0.2
+
+
+def test_faster_right_wheels_turn_left(wheels):
+    r = _run(wheels, Command((0.0, 0.0), (4.0, 8.0, 4.0, 8.0)), duration=10.0)
+    assert r.summary["status"] == "ok"
+    assert r.trajectory["heading_rad"][-1] > math.radians(10)
+    assert r.trajectory["y_m"][-1] > 0.01
+
+
+def test_static_equilibrium_carries_the_weight_with_the_rear_wheels_loaded_more(wheels):
+    eq = static_equilibrium(COARSE, wheels, SAND)
+    assert sum(eq.load_N) == pytest.approx(COARSE.mass_kg * 9.81, rel=1e-6)
+    assert eq.load_N[2] > eq.load_N[0] and eq.load_N[3] > eq.load_N[1]
+    assert eq.sinkage_m[2] > eq.sinkage_m[0]
+    assert eq.roll_rad == 0.0  # the default rover is its own mirror image
+
+
+def test_equilibrium_moves_with_the_centre_of_mass(wheels):
+    rear = static_equilibrium(COARSE, wheels, SAND)
+    front = static_equilibrium(dataclasses.replace(COARSE, com_x_m=0.03), wheels, SAND)
+    assert front.load_N[0] > front.load_N[2]
+    assert front.sinkage_m[0] > rear.sinkage_m[0]
+
+
+def test_dropped_rover_falls_ballistically_until_contact(wheels):
+    eq = static_equilibrium(COARSE, wheels, SAND)
+    height = 0.02
+    dropped = dataclasses.replace(eq, com_z_m=eq.com_z_m + height)
+    r = _run(wheels, Command((0.0, 0.0), (0.0,) * 4), duration=1.0, equilibrium=dropped)
+    t, z = r.trajectory["time_s"], r.trajectory["z_m"]
+    # free fall: semi-implicit Euler gives z_n = z_0 - g dt^2 n (n + 1) / 2 exactly
+    dt = 0.002
+    n = np.round(t / dt)
+    free = dropped.com_z_m - 9.81 * dt**2 * n * (n + 1) / 2
+    contact = np.argmax(np.abs(z - free) > 1e-12)
+    assert contact > 0
+    # contact happens when the lowest wheel point reaches the surface: about sqrt(2 h / g)
+    assert t[contact] == pytest.approx(math.sqrt(2 * (height + min(eq.sinkage_m)) / 9.81), abs=0.03)
+    assert np.allclose(z[:contact], free[:contact], atol=1e-12, rtol=0)
+
+
+def test_energy_is_positive_and_electrical_exceeds_mechanical(wheels):
+    r = _run(wheels, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)))
+    s, t = r.summary, r.trajectory
+    assert s["status"] == "ok" and s["completed"]
+    assert s["energy_mech_J"] > 0 and s["energy_elec_J"] > s["energy_mech_J"]
+    assert np.all(t["mech_power_W"] >= 0) and np.all(t["elec_power_W"] >= t["mech_power_W"])
+    # E_dist = E / L with L the CoM path length (SPEC §7)
+    xy = np.column_stack([t["x_m"], t["y_m"]])
+    length = np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))
+    assert s["distance_m"] == pytest.approx(length, rel=1e-12)
+    assert s["e_dist_elec_J_per_m"] == pytest.approx(s["energy_elec_J"] / length, rel=1e-12)
+    # the power integral, from the 100 Hz samples, matches the energy integrated every step
+    assert np.sum(t["elec_power_W"][:-1] * np.diff(t["time_s"])) == pytest.approx(s["energy_elec_J"], rel=0.01)
+
+
+def test_same_inputs_give_bit_identical_trajectories(wheels):
+    a = _run(wheels, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), duration=5.0)
+    b = _run(wheels, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), duration=5.0)
+    for key in a.trajectory:
+        assert np.array_equal(a.trajectory[key], b.trajectory[key]), key
+
+
+def test_raw_contact_at_2_ms_chatters_and_is_reported(wheels):
+    """SPEC §5 stiffness warning: plain semi-implicit Euler on the raw forces at 2 ms locks
+    into chatter; the run fails with that reason instead of returning garbage."""
+    r = _run(wheels, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), contact_filter_s=0.0)
+    assert r.summary["status"].startswith("failed: contact chatter")
+
+
+@pytest.mark.parametrize("group", ["G3", "G6"])
+def test_contact_filter_is_converged_against_small_steps(wheels, group):
+    """SPEC §5: at default settings eps_RMS and both E_dist within 2 % of the same run at
+    dt = 0.25 ms with no remedy."""
+    radius, steer, rpm = GROUPS[group]
+    default = _run(wheels, Command(steer, rpm), radius=radius).summary
+    fine = _run(wheels, Command(steer, rpm), radius=radius, dt_s=0.00025, contact_filter_s=0.0).summary
+    assert default["status"] == fine["status"] == "ok"
+    for key in ("eps_rms_m", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m"):
+        assert default[key] == pytest.approx(fine[key], rel=0.02), key
