@@ -345,6 +345,12 @@ def _cmd_simulate(args):
         contact_filter_s=0.0 if args.raw_contact else SimulationSettings.contact_filter_s,
         sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic)
     task = ArcTask(radius)
+    # everything that can be refused is checked before the output folder is created
+    command.check(rover, args.allow_out_of_range)
+    if settings.duration_s is None:
+        from .rover.simulate import default_duration_s
+
+        default_duration_s(task, command, rover.wheel_radius_m)
     if args.out:
         from .rover.outputs import prepare_out_dir
 

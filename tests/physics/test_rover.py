@@ -97,6 +97,13 @@ def test_energy_is_positive_and_electrical_exceeds_mechanical(wheels):
     length = np.sum(np.linalg.norm(np.diff(xy, axis=0), axis=1))
     assert s["distance_m"] == pytest.approx(length, rel=1e-12)
     assert s["e_dist_elec_J_per_m"] == pytest.approx(s["energy_elec_J"] / length, rel=1e-12)
+    # the sampled electrical power is the motor model's, from the sampled drive torques
+    from sandsteer.rover.motor import total_mechanical_power, total_supply_power
+
+    torque = np.column_stack([t[f"{w}_drive_torque_Nm"] for w in ("fl", "fr", "rl", "rr")])
+    speed = np.array([6.0, 7.2, 4.8, 7.2]) * 2 * math.pi / 60
+    assert t["elec_power_W"] == pytest.approx(total_supply_power(COARSE.motor, torque, speed), rel=1e-9)
+    assert t["mech_power_W"] == pytest.approx(total_mechanical_power(torque, speed), rel=1e-9)
     # the power integral, from the 100 Hz samples, matches the energy integrated every step
     assert np.sum(t["elec_power_W"][:-1] * np.diff(t["time_s"])) == pytest.approx(s["energy_elec_J"], rel=0.01)
 

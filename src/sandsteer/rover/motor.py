@@ -24,9 +24,12 @@ _DEFAULT_SOURCE = (
     "gearmotor, gearbox spin losses included). Estimates, to be calibrated against the study's G3 "
     "(184 J/m electrical, SPEC §6): gearbox_efficiency 0.55 (the datasheet's stall extrapolation "
     "implies 0.58 at 74.83:1; one more spur stage at ~0.9), driver_efficiency 0.9 (MOSFET H-bridge "
-    "such as TB6612/DRV8833 under PWM), base_load_W 4.0 (single-board controller, two idle "
+    "such as TB6612/DRV8833 under PWM), base_load_W (single-board controller, two idle "
     "steering servos, encoders and drivers), no_load_current_A (the datasheet figure is at free "
-    "speed; at a fifth of it the friction current may differ). Not yet calibrated."
+    "speed; at a fifth of it the friction current may differ). Calibrated (SPEC §6): base_load_W "
+    "alone, from the first estimate 4.0 W (G3 gave 200.2 J/m) to 3.5 W, so that the default rover "
+    "on quartz_sand with drfm at 2 ms gives G3 = 184 J/m electrical (the study's 184 +- 18 J/m); the "
+    "other numbers keep their datasheet or estimated values."
 )
 
 #: Fields whose defaults are estimates rather than datasheet figures, in the order a
@@ -65,7 +68,7 @@ class MotorSpec:
     winding_resistance_ohm: float = 13.3
     no_load_current_A: float = 0.06
     driver_efficiency: float = 0.9
-    base_load_W: float = 4.0
+    base_load_W: float = 3.5
     supply_voltage_V: float = 12.0
     source: str = _DEFAULT_SOURCE
 

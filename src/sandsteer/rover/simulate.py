@@ -222,8 +222,6 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     if not isinstance(rover, RoverSpec):
         raise TypeError("rover must be a RoverSpec")
     command.check(rover, allow_out_of_range)
-    if any(r < 0 for r in command.wheel_rpm):
-        pass  # reversing is allowed: the wheels roll backward
     wheels = wheels or prepare_wheels(rover)
     steer_rad = tuple(math.radians(a) for a in command.steer_deg)
     eq = equilibrium or static_equilibrium(rover, wheels, medium, settings.model, steer_rad)
@@ -253,7 +251,8 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     args = (wheels[0].kernel_mesh_args(), wheels[1].kernel_mesh_args(), rover.wheel_centres_m(steer_rad),
             _steer_rotations(steer_rad + (0.0, 0.0)), np.array(command.wheel_rpm) * RPM,
             _tilt(eq.pitch_rad, eq.roll_rad), state0, sets, MODELS[settings.model],
-            medium.model_params(settings.model), np.array(rover.motor.params()))
+            medium.model_params(settings.model), np.array(rover.motor.params() + (rover.motor.base_load_W,)))
+    assert args[-1].shape == (7,), "motor parameters: (G, eta_g, k_t, R_w, I_0, eta_d, P_base)"
     compile_start = time.perf_counter()
     compiled = bool(kr.run_rover.signatures)
     if not compiled:
@@ -299,6 +298,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "model": settings.model,
         "medium": medium.name,
         "contact_filter_s": settings.contact_filter_s,
+        "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
     }
     return SimulationResult(traj, summary, eq)

@@ -6,6 +6,7 @@ offset, CoM position or wheel-centre height, so those are estimates here (each m
 overridden from a TOML file (units in the key names) when the real numbers are known.
 """
 
+import json
 import math
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -60,6 +61,8 @@ class RoverSpec:
     motor: MotorSpec = field(default_factory=MotorSpec)
 
     def __post_init__(self):
+        if not isinstance(self.name, str):
+            raise InputError(f"rover: name must be text, got {self.name!r}")
         for name in ("mass_kg", "chassis_length_m", "chassis_width_m", "chassis_height_m", "wheelbase_m",
                      "track_m", "wheel_mass_kg", "steer_limit_deg"):
             _check(name, getattr(self, name), positive=True)
@@ -136,7 +139,7 @@ def _toml_value(value):
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+        return json.dumps(value)  # a JSON string is a valid TOML basic string (escapes included)
     if isinstance(value, int):
         return str(value)
     return repr(float(value))
@@ -165,7 +168,7 @@ def rover_from_dict(data, where="rover"):
         if table is None:
             raise InputError(f"{where}: [wheel] must be a table")
         kind = table.pop("type", "spiral")
-        if kind not in WHEEL_TYPES:
+        if not isinstance(kind, str) or kind not in WHEEL_TYPES:
             raise InputError(f"{where}: unknown wheel type {kind!r} (choose {', '.join(WHEEL_TYPES)})")
         cls = WHEEL_TYPES[kind]
         allowed = {f.name for f in fields(cls)}
@@ -174,7 +177,7 @@ def rover_from_dict(data, where="rover"):
             raise InputError(f"{where}: [wheel] unknown key(s) {', '.join(bad)}")
         try:
             data["wheel"] = cls(**table)
-        except TypeError as exc:
+        except (TypeError, InputError) as exc:
             raise InputError(f"{where}: [wheel] {exc}") from None
     if "motor" in data:
         if not isinstance(data["motor"], dict):

@@ -1,0 +1,70 @@
+"""The study's configurations G1-G6 on the default rover (SPEC §7): each runs with status ok,
+completes the sector within the default T_max, and reproduces its snapshot.
+
+The settings were optimised on the study's own robot; with sandsteer's estimated geometry they
+need not track the arcs closely, and nothing is tuned to make them. Regenerate the snapshot
+after an intended change of the physics with
+
+    python -m tests.regression.test_groups --regenerate
+"""
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from sandsteer.rover.simulate import GROUPS, Command, SimulationSettings, prepare_wheels, simulate
+from sandsteer.rover.spec import RoverSpec
+from sandsteer.task import ArcTask
+from sandsteer.terrain.media import PRESETS
+
+SNAPSHOT = Path(__file__).with_name("groups.json")
+KEYS = ("eps_rms_m", "eps_rms_rel", "distance_m", "e_dist_mech_J_per_m", "e_dist_elec_J_per_m", "sim_time_s",
+        "steps", "initial_sinkage_m")
+ROVER = RoverSpec()
+
+
+def run_group(group, wheels):
+    radius, steer, rpm = GROUPS[group]
+    return simulate(ROVER, PRESETS["quartz_sand"], Command(steer, rpm), ArcTask(radius), SimulationSettings(),
+                    wheels=wheels).summary
+
+
+@pytest.fixture(scope="module")
+def wheels():
+    return prepare_wheels(ROVER)
+
+
+@pytest.fixture(scope="module")
+def snapshot():
+    return json.loads(SNAPSHOT.read_text())
+
+
+@pytest.mark.parametrize("group", sorted(GROUPS))
+def test_group_runs_completes_and_matches_snapshot(group, wheels, snapshot):
+    summary = run_group(group, wheels)
+    assert summary["status"] == "ok"
+    assert summary["completed"] and summary["sim_time_s"] < summary["duration_s"]
+    for key in KEYS:
+        assert summary[key] == pytest.approx(snapshot[group][key], rel=1e-6), key
+    if group == "G3":
+        # SPEC §6: the motor defaults are calibrated so that G3 lands within 10 % of the
+        # study's measured 184 J/m; mechanical work is a few per cent of it
+        assert summary["e_dist_elec_J_per_m"] == pytest.approx(184.0, rel=0.10)
+        assert summary["e_dist_mech_J_per_m"] < 0.1 * summary["e_dist_elec_J_per_m"]
+
+
+def regenerate():
+    wheels = prepare_wheels(ROVER)
+    data = {}
+    for group in sorted(GROUPS):
+        summary = run_group(group, wheels)
+        data[group] = {key: summary[key] for key in KEYS + ("status", "completed")}
+        print(group, data[group], flush=True)
+    SNAPSHOT.write_text(json.dumps(data, indent=2) + "\n")
+
+
+if __name__ == "__main__":
+    if "--regenerate" in sys.argv:
+        regenerate()

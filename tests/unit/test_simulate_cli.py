@@ -1,0 +1,320 @@
+"""``sandsteer simulate`` through ``sandsteer.cli.main(argv)`` (SPEC §5–§7 at the edge).
+
+Every run uses a coarse spiral wheel (4 mm segments, 4 slices) from a rover TOML and, where a
+whole arc is not needed, a 2 s duration, so the file runs in seconds. Physics is checked
+elsewhere; here: the flags reach the simulation unchanged (ratios vs RPM, groups vs explicit
+commands, duration, sampling, model, raw contact), the JSON and the output files agree, and
+bad input ends in one stderr line, exit 2, nothing on stdout and no files written.
+"""
+
+import json
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sandsteer.cli import main
+from sandsteer.rover.spec import RoverSpec, load_rover
+
+COARSE_WHEEL = '[wheel]\ntype = "spiral"\nsegment_mm = 4.0\nslices = 4\n'
+SHORT = ("--duration", "2")
+SUMMARY_KEYS = ("eps_rms_m", "eps_rms_rel", "e_dist_mech_J_per_m", "e_dist_elec_J_per_m", "distance_m",
+                "completed", "sim_time_s", "steps", "initial_sinkage_m", "wall_time_s", "compile_time_s", "status")
+TIMING_KEYS = ("wall_time_s", "compile_time_s")
+CHATTER = "failed: contact chatter"
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def rover_file(tmp_path_factory):
+    path = tmp_path_factory.mktemp("rover") / "coarse_rover.toml"
+    path.write_text("# the default rover with a coarse wheel, for speed\n" + COARSE_WHEEL, encoding="utf-8")
+    return path
+
+
+def run(capsys, *argv):
+    """(exit status, stdout, stderr) of one in-process CLI call."""
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def simulate_json(capsys, rover_file, *argv):
+    """The summary a successful ``simulate --json`` prints, checking it is all that is printed."""
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, *argv, "--json")
+    assert code == 0, err
+    assert err == ""
+    assert len(out.splitlines()) == 1
+    summary = json.loads(out)
+    assert isinstance(summary, dict)
+    return summary
+
+
+def without_timings(summary):
+    return {k: v for k, v in summary.items() if k not in TIMING_KEYS}
+
+
+def assert_same_numbers(a, b, rel=0.0):
+    """Two summaries agree in every field except the timings (numbers to ``rel``)."""
+    a, b = without_timings(a), without_timings(b)
+    assert a.keys() == b.keys()
+    for key in a:
+        if isinstance(a[key], float) or (isinstance(a[key], list) and a[key] and isinstance(a[key][0], float)):
+            assert a[key] == pytest.approx(b[key], rel=rel, abs=1e-15), key
+        else:
+            assert a[key] == b[key], key
+
+
+def assert_one_line_error(code, out, err):
+    assert code == 2
+    assert out == ""
+    assert err.endswith("\n")
+    assert len(err.splitlines()) == 1, err
+    for noise in ("Traceback", "Warning", "usage:"):
+        assert noise not in err
+
+
+# --- --print-rover -----------------------------------------------------------------------------
+
+
+def test_print_rover_round_trips(capsys, rover_file, tmp_path):
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, "--print-rover")
+    assert code == 0 and err == ""
+    printed = tmp_path / "printed.toml"
+    printed.write_text(out, encoding="utf-8")
+    assert load_rover(printed) == load_rover(rover_file)
+    assert load_rover(printed).wheel.segment_mm == 4.0
+
+
+def test_print_default_rover(capsys, tmp_path):
+    code, out, err = run(capsys, "simulate", "--print-rover")
+    assert code == 0 and err == ""
+    printed = tmp_path / "default.toml"
+    printed.write_text(out, encoding="utf-8")
+    assert load_rover(printed) == RoverSpec()
+
+
+# --- --json ------------------------------------------------------------------------------------
+
+
+def test_json_summary(capsys, rover_file):
+    s = simulate_json(capsys, rover_file, *SHORT)
+    for key in SUMMARY_KEYS:
+        assert key in s, key
+    assert s["status"] == "ok"
+    assert s["eps_rms_rel"] == pytest.approx(s["eps_rms_m"] / 0.6, rel=1e-12)
+    assert s["radius_m"] == 0.6
+    assert s["dt_s"] == 0.002
+    assert s["steps"] == round(s["sim_time_s"] / 0.002)
+    assert s["sim_time_s"] == pytest.approx(2.0, abs=1e-9)
+    assert s["completed"] is False  # 2 s at 6 RPM cannot sweep 90 deg
+    assert s["wheel_rpm"] == [6.0, 6.0, 6.0, 6.0] and s["steer_deg"] == [0.0, 0.0]
+    assert s["model"] == "drfm" and s["medium"] == "quartz_sand"
+    assert s["contact_filter_s"] > 0
+    assert 0 < s["initial_sinkage_m"] < 0.06
+    assert s["distance_m"] > 0
+    assert 0 < s["e_dist_mech_J_per_m"] < s["e_dist_elec_J_per_m"]
+    assert s["wall_time_s"] >= 0 and s["compile_time_s"] >= 0
+    for key in SUMMARY_KEYS[:-1]:
+        assert isinstance(s[key], (int, float)), key
+
+
+def test_json_is_deterministic(capsys, rover_file):
+    a = simulate_json(capsys, rover_file, *SHORT)
+    b = simulate_json(capsys, rover_file, *SHORT)
+    assert_same_numbers(a, b)
+
+
+def test_text_report(capsys, rover_file):
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, *SHORT)
+    assert code == 0 and err == ""
+    for word in ("status", "eps_RMS", "J/m", "steps"):
+        assert word in out
+
+
+def test_full_arc_stops_at_the_sector_or_at_t_max(capsys, rover_file):
+    s = simulate_json(capsys, rover_file, "--group", "G3")
+    assert s["status"] == "ok"
+    # T_max: twice the arc time at the FL rim speed (6 RPM, 0.06 m), SPEC §7
+    t_max = 2 * 0.6 * (math.pi / 2) / (6 * 2 * math.pi / 60 * 0.06)
+    assert s["duration_s"] == pytest.approx(t_max, rel=1e-9)
+    if s["completed"]:
+        assert s["swept_angle_deg"] >= 90.0 - 1e-6
+        assert s["sim_time_s"] < t_max
+    else:
+        assert s["sim_time_s"] == pytest.approx(t_max, abs=0.002)
+    assert s["steps"] == round(s["sim_time_s"] / 0.002)
+
+
+# --- --out -------------------------------------------------------------------------------------
+
+
+def test_out_writes_the_four_files(capsys, rover_file, tmp_path):
+    out_dir = tmp_path / "run"
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, *SHORT, "--out", out_dir)
+    assert code == 0 and err == ""
+    assert str(out_dir) in out
+    assert sorted(p.name for p in out_dir.iterdir()) == sorted(
+        ["trajectory.parquet", "summary.json", "forces.png", "trajectory.png"])
+
+    frame = pd.read_parquet(out_dir / "trajectory.parquet")
+    for column in ("time_s", "x_m", "y_m", "elec_power_W"):
+        assert column in frame.columns
+    for w in ("fl", "fr", "rl", "rr"):
+        for column in (f"{w}_force_x_N", f"{w}_force_z_N", f"{w}_drive_torque_Nm", f"{w}_current_A"):
+            assert column in frame.columns, column
+    assert np.isfinite(frame.to_numpy()).all()
+    t = frame["time_s"].to_numpy()
+    assert t[0] == 0.0
+    np.testing.assert_allclose(np.diff(t)[:-1], 0.01, atol=1e-9)
+    assert 0 < t[-1] - t[-2] <= 0.01 + 1e-9
+    assert t[-1] == pytest.approx(2.0, abs=1e-9)
+    assert (frame["elec_power_W"] > 0).all()
+    assert frame[[f"{w}_force_z_N" for w in ("fl", "fr", "rl", "rr")]].to_numpy().sum(axis=1).mean() \
+        == pytest.approx(3.0 * 9.81, rel=0.2)  # on average the sand carries the weight
+
+    summary = json.loads((out_dir / "summary.json").read_text(encoding="utf-8"))
+    printed = simulate_json(capsys, rover_file, *SHORT)
+    assert_same_numbers(summary, printed)
+
+    for name in ("forces.png", "trajectory.png"):
+        data = (out_dir / name).read_bytes()
+        assert data.startswith(PNG_SIGNATURE), name
+        assert len(data) > 5000, name
+    assert not [p for p in out_dir.iterdir() if p.name.startswith(".")]  # no temporaries left
+
+
+def test_out_creates_missing_parents(capsys, rover_file, tmp_path):
+    out_dir = tmp_path / "a" / "b"
+    code, _, err = run(capsys, "simulate", "--rover", rover_file, "--duration", "0.5", "--out", out_dir, "--json")
+    assert code == 0, err
+    assert (out_dir / "summary.json").is_file()
+
+
+def test_sample_hz_halves_the_rows(capsys, rover_file, tmp_path):
+    rows = {}
+    for hz in (100, 50):
+        out_dir = tmp_path / f"hz{hz}"
+        code, _, err = run(capsys, "simulate", "--rover", rover_file, *SHORT, "--sample-hz", hz, "--out", out_dir,
+                           "--json")
+        assert code == 0, err
+        frame = pd.read_parquet(out_dir / "trajectory.parquet")
+        rows[hz] = len(frame)
+        t = frame["time_s"].to_numpy()
+        np.testing.assert_allclose(np.diff(t)[:-1], 1.0 / hz, atol=1e-9)
+    assert abs(rows[50] - rows[100] / 2) <= 1, rows
+
+
+# --- flags that must mean the same run --------------------------------------------------------
+
+
+def test_ratios_equal_rpm(capsys, rover_file):
+    by_ratios = simulate_json(capsys, rover_file, *SHORT, "--ratios", "1.2", "0.8", "1.2", "--ref-rpm", "6")
+    by_rpm = simulate_json(capsys, rover_file, *SHORT, "--rpm", "6", "7.2", "4.8", "7.2")
+    # 6 * 1.2 and 6 * 0.8 are one ulp off 7.2 and 4.8: the same run to round-off
+    assert_same_numbers(by_ratios, by_rpm, rel=1e-9)
+    assert by_ratios["wheel_rpm"] == pytest.approx([6.0, 7.2, 4.8, 7.2], rel=1e-12)
+
+
+def test_group_equals_explicit_command(capsys, rover_file):
+    group = simulate_json(capsys, rover_file, *SHORT, "--group", "G3")
+    explicit = simulate_json(capsys, rover_file, *SHORT, "--radius", "0.6", "--steer-deg", "7", "12",
+                             "--rpm", "6", "7.2", "4.8", "7.2")
+    assert_same_numbers(group, explicit)
+    assert group["steer_deg"] == [7.0, 12.0] and group["radius_m"] == 0.6
+    lower_case = simulate_json(capsys, rover_file, *SHORT, "--group", "g3")
+    assert_same_numbers(group, lower_case)
+
+
+def test_group_radius_can_be_overridden(capsys, rover_file):
+    s = simulate_json(capsys, rover_file, "--duration", "0.5", "--group", "G3", "--radius", "0.9")
+    assert s["radius_m"] == 0.9 and s["steer_deg"] == [7.0, 12.0]
+
+
+def test_fixed_duration_mode(capsys, rover_file):
+    s = simulate_json(capsys, rover_file, "--duration", "3", "--no-stop-at-sector")
+    assert s["sim_time_s"] == pytest.approx(3.0, abs=1e-9)
+    assert s["steps"] == 1500
+    assert s["duration_s"] == 3.0
+
+
+def test_dt_changes_the_step_count(capsys, rover_file):
+    s = simulate_json(capsys, rover_file, "--duration", "1", "--dt", "0.001")
+    assert s["dt_s"] == 0.001 and s["steps"] == 1000
+    assert s["sim_time_s"] == pytest.approx(1.0, abs=1e-9)
+
+
+def test_raw_contact_runs(capsys, rover_file):
+    s = simulate_json(capsys, rover_file, *SHORT, "--raw-contact")
+    assert s["status"] == "ok" or s["status"].startswith(CHATTER), s["status"]
+    assert s["contact_filter_s"] == 0
+
+
+def test_rft3d_differs_from_drfm(capsys, rover_file):
+    drfm = simulate_json(capsys, rover_file, *SHORT)
+    rft3d = simulate_json(capsys, rover_file, *SHORT, "--model", "rft3d")
+    assert rft3d["model"] == "rft3d"
+    assert rft3d["status"] == "ok"
+    assert rft3d["initial_sinkage_m"] != drfm["initial_sinkage_m"]
+    assert rft3d["e_dist_elec_J_per_m"] != drfm["e_dist_elec_J_per_m"]
+    assert rft3d["distance_m"] != drfm["distance_m"]
+
+
+def test_allow_out_of_range(capsys, rover_file):
+    s = simulate_json(capsys, rover_file, *SHORT, "--steer-deg", "20", "0", "--allow-out-of-range")
+    assert s["steer_deg"] == [20.0, 0.0]
+    assert s["status"] == "ok"
+
+
+# --- bad input ---------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def bad_rover(tmp_path_factory):
+    path = tmp_path_factory.mktemp("bad") / "broken_rover.toml"
+    path.write_text("mass_kg = [3.0\n", encoding="utf-8")
+    return path
+
+
+BAD_INPUT = {
+    "steering above 15 deg": (["--steer-deg", "20", "0"], "steering"),
+    "negative steering": (["--steer-deg", "5", "-1"], "steering"),
+    "NaN steering": (["--steer-deg", "nan", "0"], "--steer-deg"),
+    "negative ratio": (["--ratios", "1.2", "-0.1", "1.2"], "--ratios"),
+    "zero dt": (["--dt", "0"], "--dt"),
+    "negative dt": (["--dt", "-1"], "--dt"),
+    "dt too large": (["--dt", "0.05"], "--dt"),
+    "zero duration": (["--duration", "0"], "--duration"),
+    "sample rate above 1/dt": (["--sample-hz", "1000"], "--sample-hz"),
+    "unknown group": (["--group", "G9"], "G9"),
+    "group with rpm": (["--group", "G3", "--rpm", "6", "6", "6", "6"], "--group"),
+    "group with steering": (["--group", "G3", "--steer-deg", "5", "5"], "--group"),
+    "rpm and ratios": (["--rpm", "6", "6", "6", "6", "--ratios", "1", "1", "1"], "--ratios"),
+    "malformed rover file": (["--rover", "{bad_rover}"], "broken_rover.toml"),
+    "missing rover file": (["--rover", "{tmp}/no_rover.toml"], "no_rover.toml"),
+    "unknown medium": (["--medium", "quicksand"], "unknown medium"),
+    "unknown model": (["--model", "rft2d"], "unknown force model"),
+    "unknown flag": (["--bogus"], "--bogus"),
+}
+
+
+@pytest.mark.parametrize("argv, fragment", BAD_INPUT.values(), ids=BAD_INPUT.keys())
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, rover_file, bad_rover, tmp_path, argv, fragment):
+    argv = [a.format(bad_rover=bad_rover, tmp=tmp_path) for a in argv]
+    out_dir = tmp_path / "out"
+    rover = [] if "--rover" in argv else ["--rover", rover_file]
+    code, out, err = run(capsys, "simulate", *rover, *SHORT, *argv, "--out", out_dir, "--json")
+    assert_one_line_error(code, out, err)
+    assert fragment in err
+    assert not out_dir.exists()
+
+
+def test_out_is_an_existing_file(capsys, rover_file, tmp_path):
+    target = tmp_path / "taken"
+    target.write_text("keep me\n", encoding="utf-8")
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, *SHORT, "--out", target)
+    assert_one_line_error(code, out, err)
+    assert "--out" in err
+    assert target.read_text(encoding="utf-8") == "keep me\n"
+    assert list(tmp_path.iterdir()) == [target]
