@@ -115,6 +115,12 @@ def _parser():
                           help="speed ratios to the FL wheel at --ref-rpm")
     simulate.add_argument("--ref-rpm", type=_finite, default=6.0, help="FL wheel speed with --ratios (default 6)")
     simulate.add_argument("--rover", metavar="FILE.toml", help="rover description (default: the study's robot)")
+    simulate.add_argument("--wheel", metavar="smooth|spiral|grouser|PATH",
+                          help="replace the rover's wheels: a built-in wheel or a mesh file (left-hand wheel)")
+    simulate.add_argument("--mesh-units", choices=("m", "mm"), default="m", help="length unit of a mesh file")
+    simulate.add_argument("--axle", choices=("x", "y", "z"), default="y", help="axle axis of a mesh file")
+    simulate.add_argument("--centre-mm", nargs=3, type=_finite, metavar=("X", "Y", "Z"),
+                          help="axle centre in file coordinates [mm]; default the bounding-box centre")
     simulate.add_argument("--print-rover", action="store_true", help="print the resolved rover TOML and exit")
     simulate.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
     simulate.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
@@ -317,6 +323,13 @@ def _cmd_simulate(args):
     from .terrain.media import MODELS, load_medium
 
     rover = load_rover(args.rover) if args.rover else RoverSpec()
+    if args.wheel is not None:
+        from .geometry.io import FileWheel
+
+        wheel = _generator(args.wheel) if args.wheel in WHEEL_NAMES else FileWheel(
+            args.wheel, args.mesh_units, args.axle, tuple(args.centre_mm) if args.centre_mm else None)
+        wheel.mesh()  # a bad file is refused here, before anything runs
+        rover = dataclasses.replace(rover, wheel=wheel)
     if args.print_rover:
         print(rover.to_toml(), end="")
         return 0

@@ -261,3 +261,24 @@ def test_printed_toml_loads_back_with_control_characters_in_the_name(tmp_path):
 def test_name_must_be_text():
     with pytest.raises(InputError, match="name"):
         RoverSpec(name=5)
+
+
+def test_file_wheel_round_trips_through_toml_and_matches_the_generated_mesh(tmp_path):
+    from sandsteer.geometry.io import FileWheel, export_stl
+
+    generated = SmoothWheel(segment_mm=4.0)
+    stl = tmp_path / "wheel.stl"
+    export_stl(generated.mesh(), stl)
+    rover = RoverSpec(wheel=FileWheel(str(stl)))
+    loaded = load_rover(write(tmp_path, rover.to_toml()))
+    assert loaded == rover
+    assert loaded.wheel_radius_m == pytest.approx(generated.radius_m, rel=1e-6)
+    assert np.allclose(loaded.wheel.mesh().centroids, generated.mesh().centroids, atol=1e-8)
+
+
+def test_file_wheel_that_does_not_exist_is_refused_on_use(tmp_path):
+    from sandsteer.geometry.io import FileWheel
+
+    wheel = FileWheel(str(tmp_path / "missing.stl"))
+    with pytest.raises(InputError, match="no such file"):
+        wheel.mesh()

@@ -318,3 +318,19 @@ def test_out_is_an_existing_file(capsys, rover_file, tmp_path):
     assert "--out" in err
     assert target.read_text(encoding="utf-8") == "keep me\n"
     assert list(tmp_path.iterdir()) == [target]
+
+
+def test_wheel_flag_with_a_mesh_file_equals_the_built_in_wheel(tmp_path, capsys):
+    from sandsteer.geometry.io import export_stl
+    from sandsteer.geometry.wheels import SmoothWheel
+
+    stl = tmp_path / "smooth.stl"
+    export_stl(SmoothWheel().mesh(), stl)
+    common = ["simulate", "--group", "G3", "--duration", "1", "--json"]
+    assert main(common + ["--wheel", "smooth"]) == 0
+    built_in = json.loads(capsys.readouterr().out)
+    assert main(common + ["--wheel", str(stl)]) == 0
+    from_file = json.loads(capsys.readouterr().out)
+    # binary STL stores float32 coordinates: the same wheel to about 1e-7
+    for key in ("eps_rms_m", "distance_m", "e_dist_elec_J_per_m", "initial_sinkage_m"):
+        assert from_file[key] == pytest.approx(built_in[key], rel=1e-4), key

@@ -308,7 +308,8 @@ def test_smooth_wheel_area_and_volume_are_exactly_the_polygon_prism():
     wheel = SmoothWheel()
     mesh = wheel.mesh()
     n = len(end_profile(mesh, 0.5 * wheel.width_m)[0])
-    assert n == math.ceil(2.0 * math.pi * wheel.radius_m / (wheel.segment_mm * 1e-3))
+    # an even number of sides, at most one segment long (fore-aft symmetric)
+    assert n == 2 * math.ceil(math.pi * wheel.radius_m / (wheel.segment_mm * 1e-3))
     r, w = wheel.radius_m, wheel.width_m
     polygon = 0.5 * n * r * r * math.sin(2.0 * math.pi / n)
     perimeter = 2.0 * n * r * math.sin(math.pi / n)

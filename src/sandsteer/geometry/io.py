@@ -4,6 +4,8 @@ export STL (SPEC §3: any mesh from a file, with a unit scale and axis mapping a
 import logging
 import os
 import tempfile
+from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -96,3 +98,36 @@ def export_stl(mesh, path):
         if isinstance(exc, OSError):  # e.g. the path is a folder: bad input, not a crash
             raise InputError(f"export file {path}: cannot be written ({exc.strerror})") from None
         raise
+
+
+@dataclass(frozen=True)
+class FileWheel:
+    """A wheel whose mesh comes from a file (``--wheel PATH``, or ``type = "file"`` in a rover
+    TOML): the path and how to read it, as for :func:`load_mesh`. Loaded once, on first use."""
+
+    path: str
+    mesh_units: str = "m"
+    axle: str = "y"
+    centre_mm: tuple | None = None
+
+    kind = "file"
+
+    def __post_init__(self):
+        object.__setattr__(self, "path", str(self.path))
+        if self.centre_mm is not None:
+            object.__setattr__(self, "centre_mm", tuple(float(c) for c in self.centre_mm))
+        if self.mesh_units not in UNITS_M:
+            raise InputError(f"unknown mesh units {self.mesh_units!r} (choose m or mm)")
+        if self.axle not in AXLE_TO_BODY:
+            raise InputError(f"unknown axle axis {self.axle!r} (choose x, y or z)")
+
+    @cached_property
+    def _mesh(self):
+        return load_mesh(self.path, self.mesh_units, self.axle, self.centre_mm)
+
+    def mesh(self):
+        return self._mesh
+
+    @property
+    def outer_radius_m(self):
+        return self._mesh.outer_radius_m

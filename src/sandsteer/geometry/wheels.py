@@ -338,7 +338,9 @@ class SmoothWheel:
 
     def mesh(self):
         segment_m = self.segment_mm * 1e-3
-        count = max(12, math.ceil(2.0 * math.pi * self.radius_m / segment_m))
+        # an even count keeps the cylinder symmetric fore and aft (and its bounding-box centre
+        # on the axle, where a re-imported file puts it by default)
+        count = max(12, 2 * math.ceil(math.pi * self.radius_m / segment_m))
         psi = -math.pi + 2.0 * math.pi * np.arange(count) / count
         y = _slices(self.width_m, self.slices)
         return swept_profile_mesh(psi, np.full(count, self.radius_m), y, np.zeros_like(y), segment_m, "smooth wheel")

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..geometry.io import FileWheel
 from ..geometry.wheels import WHEEL_TYPES, SpiralWheel
 from .motor import MotorSpec
 
@@ -129,7 +130,7 @@ class RoverSpec:
             note = f"  # {ESTIMATES[f.name]}" if f.name in ESTIMATES else ""
             lines.append(f"{f.name} = {_toml_value(value)}{note}")
         lines += ["", "[wheel]", f'type = "{self.wheel.kind}"']
-        lines += [f"{k} = {_toml_value(v)}" for k, v in asdict(self.wheel).items()]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in asdict(self.wheel).items() if v is not None]
         lines += ["", "[motor]"]
         lines += [f"{k} = {_toml_value(v)}" for k, v in self.motor.to_dict().items()]
         return "\n".join(lines) + "\n"
@@ -142,6 +143,8 @@ def _toml_value(value):
         return json.dumps(value)  # a JSON string is a valid TOML basic string (escapes included)
     if isinstance(value, int):
         return str(value)
+    if isinstance(value, tuple):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return repr(float(value))
 
 
@@ -168,9 +171,10 @@ def rover_from_dict(data, where="rover"):
         if table is None:
             raise InputError(f"{where}: [wheel] must be a table")
         kind = table.pop("type", "spiral")
-        if not isinstance(kind, str) or kind not in WHEEL_TYPES:
-            raise InputError(f"{where}: unknown wheel type {kind!r} (choose {', '.join(WHEEL_TYPES)})")
-        cls = WHEEL_TYPES[kind]
+        kinds = {**WHEEL_TYPES, "file": FileWheel}
+        if not isinstance(kind, str) or kind not in kinds:
+            raise InputError(f"{where}: unknown wheel type {kind!r} (choose {', '.join(kinds)})")
+        cls = kinds[kind]
         allowed = {f.name for f in fields(cls)}
         bad = sorted(set(table) - allowed)
         if bad:
