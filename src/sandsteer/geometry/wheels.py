@@ -18,7 +18,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..errors import InputError
-from .mesh import TriMesh, check_mesh
+from .mesh import TriMesh
 
 # --- the profile -------------------------------------------------------------------------
 

@@ -11,7 +11,7 @@ indices below, so that a kernel takes only arrays and floats.
 
 import math
 
-from .jit import jit, jit_inline
+from .jit import jit_inline
 
 #: Model identifiers (the upper layer maps names to these).
 MODEL_DRFM = 0

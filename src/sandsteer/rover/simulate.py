@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..force import PreparedWheel
 from ..kernels import rover as kr
 from ..kernels.wrench import new_wrench_buffer, wheel_wrench
-from ..task import ArcTask, arc_metrics
+from ..task import arc_metrics
 from ..terrain.media import MODELS
 from .spec import RoverSpec
 

@@ -8,12 +8,11 @@ overridden from a TOML file (units in the key names) when the real numbers are k
 
 import json
 import math
-import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
-from pathlib import Path
 
 import numpy as np
 
+from ..config import read_toml
 from ..errors import InputError
 from ..geometry.io import FileWheel
 from ..geometry.wheels import WHEEL_TYPES, SpiralWheel
@@ -195,13 +194,5 @@ def rover_from_dict(data, where="rover"):
 
 def load_rover(path):
     """A rover from a TOML file (validated)."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise InputError(f"rover file {path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"rover file {path}: cannot be read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"rover file {path}: not valid TOML ({exc})") from None
+    data = read_toml(path, "rover file")
     return rover_from_dict(data, where=f"rover file {path}")

@@ -10,12 +10,12 @@ field names (units in the key names).
 import json
 import math
 import numbers
-import tomllib
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import numpy as np
 
+from ..config import read_toml
 from ..errors import InputError
 from ..kernels import stress
 
@@ -157,7 +157,7 @@ class Medium:
     def to_toml(self):
         """TOML text that :func:`load_medium` reads back to an equal medium."""
         data = asdict(self)
-        lines = [f"# sandsteer medium", f"name = {_toml_str(self.name)}", f"source = {_toml_str(self.source)}"]
+        lines = ["# sandsteer medium", f"name = {_toml_str(self.name)}", f"source = {_toml_str(self.source)}"]
         for key, value in data.items():
             if key in ("name", "source", "li_coefficients") or value is None:
                 continue
@@ -248,14 +248,7 @@ def load_medium(spec):
     path = Path(spec)
     if path.suffix.lower() != ".toml" and not path.exists():
         raise InputError(f"unknown medium {spec!r}: give a preset ({', '.join(PRESETS)}) or a .toml file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))  # TOML is UTF-8 by definition
-    except FileNotFoundError:
-        raise InputError(f"medium file {spec}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"medium file {spec}: cannot be read ({exc})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise InputError(f"medium file {spec}: not valid TOML ({exc})") from None
+    data = read_toml(path, "medium file")
     return medium_from_dict(data, where=f"medium file {spec}")
 
 
