@@ -124,6 +124,8 @@ def _parser():
     simulate.add_argument("--print-rover", action="store_true", help="print the resolved rover TOML and exit")
     simulate.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
     simulate.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
+    simulate.add_argument("--initial-sinkage-mm", nargs=4, type=_non_negative, metavar=("FL", "FR", "RL", "RR"),
+                          help="measured static sinkage of each wheel, instead of solving the equilibrium")
     simulate.add_argument("--duration", type=_positive, help="T_max [s] (default twice the no-slip arc time)")
     simulate.add_argument("--dt", type=_positive, default=0.002, help="time step [s] (default 0.002)")
     simulate.add_argument("--no-stop-at-sector", action="store_true", help="run the whole duration")
@@ -360,6 +362,8 @@ def _cmd_simulate(args):
     task = ArcTask(radius)
     # everything that can be refused is checked before the output folder is created
     command.check(rover, args.allow_out_of_range)
+    if args.initial_sinkage_mm and max(args.initial_sinkage_mm) * 1e-3 >= rover.wheel_radius_m:
+        raise InputError("--initial-sinkage-mm: a sinkage is deeper than the wheel radius")
     if settings.duration_s is None:
         from .rover.simulate import default_duration_s
 
@@ -368,7 +372,15 @@ def _cmd_simulate(args):
         from .rover.outputs import prepare_out_dir
 
         prepare_out_dir(args.out)
-    result = simulate(rover, medium, command, task, settings, allow_out_of_range=args.allow_out_of_range)
+    wheels = equilibrium = None
+    if args.initial_sinkage_mm:
+        from .rover.simulate import equilibrium_from_sinkage, prepare_wheels
+
+        wheels = prepare_wheels(rover)
+        equilibrium = equilibrium_from_sinkage(rover, wheels, medium, [v * 1e-3 for v in args.initial_sinkage_mm],
+                                               settings.model, tuple(math.radians(a) for a in command.steer_deg))
+    result = simulate(rover, medium, command, task, settings, wheels=wheels, equilibrium=equilibrium,
+                      allow_out_of_range=args.allow_out_of_range)
     if args.out:
         from .rover.outputs import write_run
 

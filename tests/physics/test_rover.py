@@ -133,3 +133,40 @@ def test_contact_filter_is_converged_against_small_steps(wheels, group, model):
     assert default["status"] == fine["status"] == "ok"
     for key in ("eps_rms_m", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m"):
         assert default[key] == pytest.approx(fine[key], rel=0.02), key
+
+
+def test_a_rover_that_sinks_while_driving_fails_with_the_reason(wheels):
+    """Sand a tenth as stiff carries the rover at rest (33 mm static sinkage) but not
+    rolling (about twice the static sinkage, SPEC §5)."""
+    mud = SAND.with_overrides(zeta_N_per_m3=1e5, name="soft")
+    s = SimulationSettings(duration_s=5.0, stop_at_sector=False)
+    r = simulate(COARSE, mud, Command((0.0, 0.0), (6.0,) * 4), ArcTask(0.6), s, wheels=wheels)
+    assert r.summary["status"] == "failed: a wheel centre sank below the surface"
+    assert 0.5 < r.summary["sim_time_s"] < 5.0
+    assert r.summary["initial_sinkage_m"] < COARSE.wheel_radius_m
+    # the run returns what it has, up to the failure, rather than raising
+    assert len(r.trajectory["time_s"]) > 1 and np.all(np.isfinite(r.trajectory["z_m"]))
+
+
+def test_leaving_the_domain_stops_the_run(wheels):
+    s = SimulationSettings(duration_s=20.0, stop_at_sector=False, domain_m=0.1)
+    r = simulate(COARSE, SAND, Command((0.0, 0.0), (6.0,) * 4), ArcTask(0.6), s, wheels=wheels)
+    assert r.summary["status"] == "failed: left the simulated domain"
+    t = r.trajectory
+    assert math.hypot(t["x_m"][-1], t["y_m"][-1]) > 0.1
+    assert math.hypot(t["x_m"][-2], t["y_m"][-2]) <= 0.1 + 1e-3
+
+
+def test_measured_sinkage_recovers_the_solved_pose(wheels):
+    from sandsteer.rover.simulate import equilibrium_from_sinkage
+
+    solved = static_equilibrium(COARSE, wheels, SAND)
+    given = equilibrium_from_sinkage(COARSE, wheels, SAND, solved.sinkage_m)
+    assert given.com_z_m == pytest.approx(solved.com_z_m, abs=1e-7)
+    assert given.pitch_rad == pytest.approx(solved.pitch_rad, abs=1e-6)
+    assert given.roll_rad == pytest.approx(solved.roll_rad, abs=1e-6)
+    assert given.load_N == pytest.approx(solved.load_N, rel=1e-3)
+    # deeper measured sinkage: the rover starts lower and the sand carries more than its weight
+    deeper = equilibrium_from_sinkage(COARSE, wheels, SAND, [s + 0.002 for s in solved.sinkage_m])
+    assert deeper.com_z_m == pytest.approx(solved.com_z_m - 0.002, abs=1e-6)
+    assert sum(deeper.load_N) > COARSE.mass_kg * 9.81

@@ -151,33 +151,33 @@ def prepare_wheels(rover):
     return PreparedWheel.from_mesh(mesh), PreparedWheel.from_mesh(mesh.mirrored_y())
 
 
+def _static_loads(rover, wheels, medium, model, steer_rad, pose):
+    """Vertical load on each wheel [N] and the moment of the sand about the CoM [N m] for a
+    rover at rest at pose (z, pitch, roll), every element pressing straight down."""
+    z, pitch, roll = pose
+    params = medium.model_params(model)
+    tilt = _tilt(pitch, roll)
+    steer = _steer_rotations(tuple(steer_rad) + (0.0, 0.0))
+    centres_b = rover.wheel_centres_m(steer_rad)
+    out = new_wrench_buffer()
+    zero = np.zeros(3)
+    forces, moment = [], np.zeros(3)
+    for i in range(4):
+        r = tilt @ centres_b[i]
+        wheel_wrench(*wheels[i % 2].kernel_mesh_args(), tilt @ steer[i], np.array([0, 0, z]) + r, zero, zero, 0.0,
+                     MODELS[model], params, 0.0, out, True)
+        forces.append(out[2])
+        moment += np.cross(r, out[:3]) + out[3:]
+    return np.array(forces), moment
+
+
 def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0)):
     """Solve heave, pitch and roll so that the sand carries the weight with no net roll or
     pitch moment about the CoM, all wheels pressing straight down (SPEC §5)."""
-    left, right = wheels
-    params = medium.model_params(model)
-    model_id = MODELS[model]
-    centres_b = rover.wheel_centres_m(steer_rad)
-    steer = _steer_rotations(tuple(steer_rad) + (0.0, 0.0))
     weight = rover.mass_kg * kr.GRAVITY_M_S2
-    out = new_wrench_buffer()
-    zero = np.zeros(3)
-
-    def loads(pose):
-        z, pitch, roll = pose
-        tilt = _tilt(pitch, roll)
-        forces, moment = [], np.zeros(3)
-        for i in range(4):
-            r = tilt @ centres_b[i]
-            mesh = left if i % 2 == 0 else right
-            wheel_wrench(*mesh.kernel_mesh_args(), tilt @ steer[i], np.array([0, 0, z]) + r, zero, zero, 0.0,
-                         model_id, params, 0.0, out, True)
-            forces.append(out[2])
-            moment += np.cross(r, out[:3]) + out[3:]
-        return np.array(forces), moment
 
     def residual(pose):
-        forces, moment = loads(pose)
+        forces, moment = _static_loads(rover, wheels, medium, model, steer_rad, pose)
         return [(forces.sum() - weight) / weight, moment[0] / (weight * rover.track_m),
                 moment[1] / (weight * rover.wheelbase_m)]
 
@@ -190,22 +190,48 @@ def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0)
     if symmetric:
         fit = least_squares(lambda p: residual((p[0], p[1], 0.0))[::2], [z0, 0.0], x_scale=[0.005, 0.01],
                             diff_step=1e-4, bounds=(lower[:2], upper[:2]), xtol=1e-12, ftol=1e-12)
-        pose = (fit.x[0], fit.x[1], 0.0)
+        pose = (float(fit.x[0]), float(fit.x[1]), 0.0)
     else:
         fit = least_squares(residual, [z0, 0.0, 0.0], x_scale=[0.005, 0.01, 0.01], diff_step=1e-4,
                             bounds=(lower, upper), xtol=1e-12, ftol=1e-12)
-        pose = tuple(fit.x)
-    z, pitch, roll = pose
-    forces, _ = loads(pose)
-    tilt = _tilt(pitch, roll)
-    sink = []
-    for i in range(4):
-        mesh = (left if i % 2 == 0 else right).mesh
-        rot = tilt @ steer[i]
-        lowest = float((mesh.vertices @ rot[2]).min())
-        sink.append(-(z + (tilt @ centres_b[i])[2] + lowest))
-    return Equilibrium(float(z), float(pitch), float(roll), tuple(sink), tuple(map(float, forces)),
+        pose = tuple(float(v) for v in fit.x)
+    forces, _ = _static_loads(rover, wheels, medium, model, steer_rad, pose)
+    sink = _wheel_sinkages(rover, wheels, pose, steer_rad)
+    return Equilibrium(pose[0], pose[1], pose[2], tuple(map(float, sink)), tuple(map(float, forces)),
                        float(np.abs(fit.fun).max()))
+
+
+def _wheel_sinkages(rover, wheels, pose, steer_rad):
+    """Depth of each wheel's lowest mesh point below the surface [m] at pose (z, pitch, roll)."""
+    z, pitch, roll = pose
+    tilt = _tilt(pitch, roll)
+    steer = _steer_rotations(tuple(steer_rad) + (0.0, 0.0))
+    centres_b = rover.wheel_centres_m(steer_rad)
+    out = []
+    for i in range(4):
+        mesh = wheels[i % 2].mesh
+        lowest = float((mesh.vertices @ (tilt @ steer[i])[2]).min())
+        out.append(-(z + (tilt @ centres_b[i])[2] + lowest))
+    return np.array(out)
+
+
+def equilibrium_from_sinkage(rover, wheels, medium, sinkage_m, model="drfm", steer_rad=(0.0, 0.0)):
+    """The pose that best matches measured per-wheel sinkages FL, FR, RL, RR [m] (SPEC §5:
+    "or measured sinkage given"), by least squares over heave, pitch and roll; the loads are
+    those the sand then carries (they need not add up to the weight)."""
+    sinkage_m = np.asarray(sinkage_m, dtype=float)
+    if sinkage_m.shape != (4,) or not np.all(np.isfinite(sinkage_m)) or np.any(sinkage_m < 0):
+        raise InputError("initial sinkage needs four non-negative numbers FL FR RL RR")
+    if np.any(sinkage_m >= rover.wheel_radius_m):
+        raise InputError("an initial sinkage is deeper than the wheel radius")
+    z0 = rover.com_height_above_axles_m + rover.wheel_radius_m - float(sinkage_m.mean())
+    fit = least_squares(lambda p: _wheel_sinkages(rover, wheels, p, steer_rad) - sinkage_m, [z0, 0.0, 0.0],
+                        x_scale=[0.005, 0.01, 0.01], diff_step=1e-6, xtol=1e-14, ftol=1e-14)
+    pose = tuple(float(v) for v in fit.x)
+    loads = _static_loads(rover, wheels, medium, model, steer_rad, pose)[0]
+    sink = _wheel_sinkages(rover, wheels, pose, steer_rad)
+    return Equilibrium(pose[0], pose[1], pose[2], tuple(map(float, sink)), tuple(map(float, loads)),
+                       float(np.abs(sink - sinkage_m).max()))
 
 
 def default_duration_s(task, command, wheel_radius_m):
