@@ -170,3 +170,19 @@ def test_measured_sinkage_recovers_the_solved_pose(wheels):
     deeper = equilibrium_from_sinkage(COARSE, wheels, SAND, [s + 0.002 for s in solved.sinkage_m])
     assert deeper.com_z_m == pytest.approx(solved.com_z_m - 0.002, abs=1e-6)
     assert sum(deeper.load_N) > COARSE.mass_kg * 9.81
+
+
+def test_a_rover_that_cannot_move_has_no_energy_per_metre(wheels):
+    """Held 5 cm above the sand for 0.02 s with the wheels still, it falls straight down:
+    no horizontal path, so E_dist is null (JSON has no infinity), and the energy is still
+    reported (the base load)."""
+    eq = static_equilibrium(COARSE, wheels, SAND)
+    r = _run(wheels, Command((0.0, 0.0), (0.0,) * 4), duration=0.02,
+             equilibrium=dataclasses.replace(eq, com_z_m=eq.com_z_m + 0.05))
+    s = r.summary
+    assert s["distance_m"] == 0.0
+    assert s["e_dist_elec_J_per_m"] is None and s["e_dist_mech_J_per_m"] is None
+    assert s["energy_elec_J"] == pytest.approx(COARSE.motor.base_load_W * 0.02, rel=1e-9)
+    import json
+
+    json.loads(json.dumps(s), parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))

@@ -327,4 +327,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
     }
+    # JSON has no infinity or NaN: a quantity that does not exist (energy per metre of a rover
+    # that did not move) is null
+    summary = {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in summary.items()}
     return SimulationResult(traj, summary, eq)
