@@ -389,15 +389,20 @@ def _cmd_simulate(args):
     if args.json:
         print(json.dumps(s, default=float))
         return 0
+
+    def num(value, scale=1.0, fmt=".1f"):
+        return "n/a" if value is None else format(value * scale, fmt)
+
     print(f"status        {s['status']}")
     print(f"command       steering {s['steer_deg'][0]:g}/{s['steer_deg'][1]:g} deg, wheels "
           + "/".join(f"{r:g}" for r in s['wheel_rpm']) + " RPM, arc R = " + f"{radius:g} m")
     print(f"run           {s['sim_time_s']:.2f} s simulated in {s['steps']} steps of {s['dt_s'] * 1e3:g} ms, "
           f"completed {'yes' if s['completed'] else 'no'} (swept {s['swept_angle_deg']:.1f} deg), "
           f"initial sinkage {s['initial_sinkage_m'] * 1e3:.2f} mm")
-    print(f"tracking      eps_RMS {s['eps_rms_m'] * 1e3:.1f} mm = {100 * s['eps_rms_rel']:.2f} % of R, "
+    print(f"tracking      eps_RMS {num(s['eps_rms_m'], 1e3)} mm = {num(s['eps_rms_rel'], 100, '.2f')} % of R, "
           f"path {s['distance_m']:.3f} m")
-    print(f"energy        {s['e_dist_elec_J_per_m']:.1f} J/m electrical, {s['e_dist_mech_J_per_m']:.2f} J/m mechanical")
+    print(f"energy        {num(s['e_dist_elec_J_per_m'])} J/m electrical, "
+          f"{num(s['e_dist_mech_J_per_m'], 1.0, '.2f')} J/m mechanical")
     print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
           f"compile {s['compile_time_s']:.1f} s")
     if args.out:

@@ -186,3 +186,13 @@ def test_a_rover_that_cannot_move_has_no_energy_per_metre(wheels):
     import json
 
     json.loads(json.dumps(s), parse_constant=lambda c: pytest.fail(f"non-standard JSON constant {c}"))
+
+
+def test_sand_that_cannot_carry_the_rover_at_rest_is_reported(wheels):
+    heavy = dataclasses.replace(COARSE, mass_kg=30.0)
+    s = SimulationSettings(duration_s=5.0, stop_at_sector=False)
+    r = simulate(heavy, PRESETS["glass_beads"], Command((0.0, 0.0), (6.0,) * 4), ArcTask(0.6), s,
+                 wheels=prepare_wheels(heavy))
+    assert r.summary["status"].startswith("failed: the sand cannot carry the rover at rest")
+    assert r.summary["static_residual"] > 1e-6
+    assert r.summary["steps"] == 0

@@ -214,7 +214,8 @@ def run_rover(
             p_elec += p_supply
             current[i] = i_motor
         # --- checks of the state reached (before it is used further)
-        if not (math.isfinite(fx_tot) and math.isfinite(fz_tot) and math.isfinite(tz_tot) and math.isfinite(z)):
+        if not (math.isfinite(fx_tot + fy_tot + fz_tot + tz_tot) and math.isfinite(x + y + z + theta)
+                and math.isfinite(vx + vy + vz + omega)):
             status = STATUS_NON_FINITE
         elif (x - x0) ** 2 + (y - y0) ** 2 > domain * domain:
             status = STATUS_DOMAIN

@@ -22,6 +22,11 @@ from ..terrain.media import MODELS
 from .spec import RoverSpec
 
 RPM = 2.0 * math.pi / 60.0
+#: Largest relative imbalance (force over the weight, moments over weight x wheelbase or
+#: track) of a solved static equilibrium that is still a starting pose. The sand force is a
+#: fine staircase in depth (centroid rule), so the solver lands within about 1e-4 on soft
+#: sand and 1e-10 on the default; a pose stuck at the solver's bound is off by percents.
+EQUILIBRIUM_TOLERANCE = 1e-3
 
 STATUS_TEXT = {
     kr.STATUS_OK: "ok",
@@ -252,12 +257,15 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     steer_rad = tuple(math.radians(a) for a in command.steer_deg)
     eq = equilibrium or static_equilibrium(rover, wheels, medium, settings.model, steer_rad)
     duration = settings.duration_s or default_duration_s(task, command, rover.wheel_radius_m)
+    # a pose the solver could not balance (sand too soft for the rover, the solve stopped at its
+    # bound) is no starting point: the run reports it instead of starting from garbage
+    unbalanced = equilibrium is None and eq.residual > EQUILIBRIUM_TOLERANCE
     dt = settings.dt_s
     sample_every = max(1, int(round(1.0 / (settings.sample_hz * dt))))
     n_samples = int(math.ceil(duration / (dt * sample_every))) + 2
     sets = np.zeros(kr.SETTINGS_SIZE)
     sets[kr.SET_DT] = dt
-    sets[kr.SET_T_MAX] = duration
+    sets[kr.SET_T_MAX] = 0.0 if unbalanced else duration
     sets[kr.SET_MASS] = rover.mass_kg
     sets[kr.SET_IZZ] = rover.yaw_inertia
     sets[kr.SET_FILTER_TAU] = settings.contact_filter_s
@@ -294,6 +302,9 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     traj = {name: samples[:n, j].copy() for j, name in enumerate(kr.SAMPLE_COLUMNS)}
     traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
     status = STATUS_TEXT[int(result[kr.RESULT_STATUS])]
+    if unbalanced:
+        status = (f"failed: the sand cannot carry the rover at rest (static equilibrium off by "
+                  f"{100 * eq.residual:.2g} % of the weight)")
     xy = np.column_stack([traj["x_m"], traj["y_m"]])
     metrics = arc_metrics(task, xy, float(result[kr.RESULT_E_MECH]), float(result[kr.RESULT_E_ELEC]))
     summary = {
@@ -319,6 +330,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "static_load_per_wheel_N": list(eq.load_N),
         "static_pitch_deg": math.degrees(eq.pitch_rad),
         "static_roll_deg": math.degrees(eq.roll_rad),
+        "static_residual": eq.residual,
         "wall_time_s": wall,
         "compile_time_s": compile_time,
         "model": settings.model,
