@@ -5,12 +5,9 @@ and the spin angle of each wheel. Roll and pitch are static (solved once, SPEC �
 indexed 0 FL, 1 FR, 2 RL, 3 RR; left wheels (0, 2) use the left-hand mesh, right wheels (1, 3)
 its mirror image.
 
-One step, in order:
-    1. sand wrench of each wheel at the current pose (kernels.wrench, mesh turned by spin,
-       steering and heading; element velocities include the yaw rate);
-    2. body force and yaw torque (SPEC §5), optionally through a one-pole low-pass;
-    3. drive torques and the energies of the step (unfiltered, SPEC §5/§6);
-    4. semi-implicit Euler: velocities first, then positions with the new velocities.
+One step, in order (``run_rover``): the sand on the wheels at the current pose; the motor
+powers from the raw drive torques; the end tests; a sample; the low-pass on the wrench; the
+semi-implicit Euler update (velocities first, then positions with the new velocities).
 """
 
 import math
@@ -108,6 +105,117 @@ def matmul3(a, b, out):
 
 
 @jit
+def sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin, surface_z, model,
+                   params, dyn, force_w, drive):
+    """Step 1 (SPEC §4, §5): the wrench of the sand on each wheel at the current pose.
+
+    The mesh of wheel i is turned by R_body R_z(delta_i) R_y(phi_i); its centre moves with
+    v_c = v + omega z x r and turns with Omega = phi_dot axle + omega z. Writes each wheel's
+    world-frame force into force_w (4, 3) [N] and its drive torque -(M . axle) into drive (4,)
+    [N m]; returns the total sand force (3) [N] and the yaw torque about the CoM [N m]
+    (r x F plus each wheel's own moment about its centre).
+    """
+    R_frame = np.empty((3, 3))
+    R_spin = np.empty((3, 3))
+    R_wheel = np.empty((3, 3))
+    centre = np.empty(3)
+    v_centre = np.empty(3)
+    w_wheel = np.empty(3)
+    out = np.empty(6)
+    x, y, z, vx, vy, vz, omega = state[0], state[1], state[2], state[4], state[5], state[6], state[7]
+    fx_tot = fy_tot = fz_tot = tz_tot = 0.0
+    for i in range(4):
+        matmul3(R_body, B_R_steer[i], R_frame)
+        rot_y(spin[i], R_spin)
+        matmul3(R_frame, R_spin, R_wheel)
+        rx = R_body[0, 0] * B_wheel_centre[i, 0] + R_body[0, 1] * B_wheel_centre[i, 1] + R_body[0, 2] * B_wheel_centre[i, 2]
+        ry = R_body[1, 0] * B_wheel_centre[i, 0] + R_body[1, 1] * B_wheel_centre[i, 1] + R_body[1, 2] * B_wheel_centre[i, 2]
+        rz = R_body[2, 0] * B_wheel_centre[i, 0] + R_body[2, 1] * B_wheel_centre[i, 1] + R_body[2, 2] * B_wheel_centre[i, 2]
+        centre[0] = x + rx
+        centre[1] = y + ry
+        centre[2] = z + rz
+        # roll and pitch are static: only the yaw rate moves the wheel centre relative to the CoM
+        v_centre[0] = vx - omega * ry
+        v_centre[1] = vy + omega * rx
+        v_centre[2] = vz
+        w_wheel[0] = R_frame[0, 1] * wheel_speed[i]
+        w_wheel[1] = R_frame[1, 1] * wheel_speed[i]
+        w_wheel[2] = R_frame[2, 1] * wheel_speed[i] + omega
+        if i % 2 == 0:
+            wheel_wrench(*left, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out, True)
+        else:
+            wheel_wrench(*right, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out, True)
+        force_w[i, 0] = out[0]
+        force_w[i, 1] = out[1]
+        force_w[i, 2] = out[2]
+        fx_tot += out[0]
+        fy_tot += out[1]
+        fz_tot += out[2]
+        tz_tot += rx * out[1] - ry * out[0] + out[5]
+        drive[i] = -(out[3] * R_frame[0, 1] + out[4] * R_frame[1, 1] + out[5] * R_frame[2, 1])
+    return fx_tot, fy_tot, fz_tot, tz_tot
+
+
+@jit_inline
+def motor_powers(drive, wheel_speed, motor, current):
+    """Mechanical power sum max(tau_i omega_i, 0) and supply power sum P_i + P_base [W] of
+    the drive (SPEC §6), from the raw drive torques; writes the motor currents [A]."""
+    p_mech = 0.0
+    p_elec = motor[6]
+    for i in range(4):
+        p_mech += mechanical_power(drive[i], wheel_speed[i])
+        p_supply, current[i] = motor_supply_power(drive[i], wheel_speed[i], motor[0], motor[1], motor[2], motor[3],
+                                                  motor[4], motor[5])
+        p_elec += p_supply
+    return p_mech, p_elec
+
+
+@jit_inline
+def failure(state, start, R_body, B_wheel_centre, wrench_sum, surface_z, domain):
+    """SPEC §5: a non-finite state, leaving the domain, absurd speed or a wheel centre below
+    the surface ends the run; returns the status (STATUS_RUNNING if none)."""
+    if not (math.isfinite(wrench_sum) and math.isfinite(state.sum())):
+        return STATUS_NON_FINITE
+    if (state[0] - start[0]) ** 2 + (state[1] - start[1]) ** 2 > domain * domain:
+        return STATUS_DOMAIN
+    if abs(state[4]) + abs(state[5]) + abs(state[6]) > 5.0 or abs(state[7]) > 50.0:
+        return STATUS_SPEED
+    for i in range(4):
+        cz = state[2] + R_body[2, 0] * B_wheel_centre[i, 0] + R_body[2, 1] * B_wheel_centre[i, 1] + R_body[2, 2] * B_wheel_centre[i, 2]
+        if cz < surface_z:
+            return STATUS_SUNK
+    return STATUS_RUNNING
+
+
+@jit_inline
+def write_sample(row, t, state, R_body, force_w, drive, current, p_mech, p_elec):
+    """One row of SAMPLE_COLUMNS: the state, body-frame wheel forces R_body^T F, drive
+    torques, motor currents and the two powers at time t."""
+    row[0] = t
+    for a in range(8):
+        row[1 + a] = state[a]
+    for i in range(4):
+        for a in range(3):
+            row[9 + 4 * a + i] = R_body[0, a] * force_w[i, 0] + R_body[1, a] * force_w[i, 1] + R_body[2, a] * force_w[i, 2]
+        row[21 + i] = drive[i]
+        row[25 + i] = current[i]
+    row[29] = p_mech
+    row[30] = p_elec
+
+
+@jit_inline
+def semi_implicit_euler(state, wrench, mass, izz, dt):
+    """SPEC §5: velocities from the accelerations a = F/m + g, omega_dot = tau_z/I_zz first,
+    then positions from the new velocities."""
+    state[4] += wrench[0] / mass * dt
+    state[5] += wrench[1] / mass * dt
+    state[6] += (wrench[2] / mass - GRAVITY_M_S2) * dt
+    state[7] += wrench[3] / izz * dt
+    for a in range(4):
+        state[a] += state[4 + a] * dt
+
+
+@jit
 def run_rover(
     left, right, B_wheel_centre, B_R_steer, wheel_speed, tilt, state0, settings, model, params, motor,
     samples, result,
@@ -121,169 +229,74 @@ def run_rover(
     rolls forward); tilt (3, 3) the static pitch/roll rotation; state0 (8,) x, y, z, theta,
     vx, vy, vz, omega; settings (SETTINGS_SIZE,) see SET_*; model, params the force model;
     motor (7,) gear ratio, gearbox efficiency, k_t [N m/A], R_w [ohm], I_0 [A], driver
-    efficiency, base load [W]. Writes samples (n, N_SAMPLE_COLUMNS) and
-    result (RESULT_SIZE,).
+    efficiency, base load [W]. Writes samples (n, N_SAMPLE_COLUMNS) and result (RESULT_SIZE,).
     """
     dt = settings[SET_DT]
-    t_max = settings[SET_T_MAX]
     mass = settings[SET_MASS]
-    izz = settings[SET_IZZ]
-    tau_f = settings[SET_FILTER_TAU]
     arc_r = settings[SET_ARC_RADIUS]
-    sector = settings[SET_SECTOR]
     stop_at_sector = settings[SET_STOP_AT_SECTOR] > 0.5
     sample_every = int(settings[SET_SAMPLE_EVERY])
-    surface_z = settings[SET_SURFACE_Z]
-    dyn = settings[SET_DYN]
-    chatter_after = settings[SET_CHATTER_AFTER]
-    chatter_limit = settings[SET_CHATTER_LIMIT]
-    domain = settings[SET_DOMAIN]
     # one-pole low-pass on the sand wrench (F_x, F_y, F_z, tau_z): a = dt / (tau + dt)
+    tau_f = settings[SET_FILTER_TAU]
     blend = 1.0 if tau_f <= 0.0 else dt / (tau_f + dt)
-    gear, eta_g, k_t, r_w, i_0, eta_d, p_base = motor[0], motor[1], motor[2], motor[3], motor[4], motor[5], motor[6]
-
-    x, y, z, theta = state0[0], state0[1], state0[2], state0[3]
-    vx, vy, vz, omega = state0[4], state0[5], state0[6], state0[7]
-    x0, y0 = x, y
+    max_steps = int(math.ceil(settings[SET_T_MAX] / dt - 1e-9))
+    state = state0.copy()
+    start = state0[:2].copy()
     spin = np.zeros(4)
     R_heading = np.empty((3, 3))
     R_body = np.empty((3, 3))
-    R_wheel = np.empty((3, 3))
-    R_spin = np.empty((3, 3))
-    R_frame = np.empty((3, 3))
-    centre = np.empty(3)
-    v_centre = np.empty(3)
-    w_wheel = np.empty(3)
-    out = np.zeros(6)
     force_w = np.zeros((4, 3))
     drive = np.zeros(4)
     current = np.zeros(4)
+    raw = np.zeros(4)
     filt = np.zeros(4)
-    e_mech = 0.0
-    e_elec = 0.0
+    e_mech = e_elec = 0.0
     fz_prev = mass * GRAVITY_M_S2
     chatter_ms = 0.0
-    status = STATUS_RUNNING
     n_samples = 0
-    max_samples = samples.shape[0]
-    max_steps = int(math.ceil(t_max / dt - 1e-9))
     step = 0
     t = 0.0
     while True:
-        # --- 1. wheel wrenches at the current pose
-        rot_z(theta, R_heading)
+        rot_z(state[3], R_heading)
         matmul3(R_heading, tilt, R_body)
-        fx_tot = fy_tot = fz_tot = tz_tot = 0.0
-        p_mech = 0.0
-        p_elec = p_base
-        for i in range(4):
-            matmul3(R_body, B_R_steer[i], R_frame)
-            rot_y(spin[i], R_spin)
-            matmul3(R_frame, R_spin, R_wheel)
-            rx = R_body[0, 0] * B_wheel_centre[i, 0] + R_body[0, 1] * B_wheel_centre[i, 1] + R_body[0, 2] * B_wheel_centre[i, 2]
-            ry = R_body[1, 0] * B_wheel_centre[i, 0] + R_body[1, 1] * B_wheel_centre[i, 1] + R_body[1, 2] * B_wheel_centre[i, 2]
-            rz = R_body[2, 0] * B_wheel_centre[i, 0] + R_body[2, 1] * B_wheel_centre[i, 1] + R_body[2, 2] * B_wheel_centre[i, 2]
-            centre[0] = x + rx
-            centre[1] = y + ry
-            centre[2] = z + rz
-            # v_c = v_CoM + omega z x r (roll and pitch are static)
-            v_centre[0] = vx - omega * ry
-            v_centre[1] = vy + omega * rx
-            v_centre[2] = vz
-            # Omega = spin about the axle (wheel frame y) + yaw rate
-            w_wheel[0] = R_frame[0, 1] * wheel_speed[i]
-            w_wheel[1] = R_frame[1, 1] * wheel_speed[i]
-            w_wheel[2] = R_frame[2, 1] * wheel_speed[i] + omega
-            if i % 2 == 0:
-                wheel_wrench(*left, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out, True)
-            else:
-                wheel_wrench(*right, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out, True)
-            force_w[i, 0] = out[0]
-            force_w[i, 1] = out[1]
-            force_w[i, 2] = out[2]
-            fx_tot += out[0]
-            fy_tot += out[1]
-            fz_tot += out[2]
-            # yaw torque about the CoM: r x F plus the wheel's own moment about its centre
-            tz_tot += rx * out[1] - ry * out[0] + out[5]
-            # drive torque = -(moment . axle) (SPEC §4 step 5)
-            tau = -(out[3] * R_frame[0, 1] + out[4] * R_frame[1, 1] + out[5] * R_frame[2, 1])
-            drive[i] = tau
-            p_mech += mechanical_power(tau, wheel_speed[i])
-            p_supply, i_motor = motor_supply_power(tau, wheel_speed[i], gear, eta_g, k_t, r_w, i_0, eta_d)
-            p_elec += p_supply
-            current[i] = i_motor
-        # --- checks of the state reached (before it is used further)
-        if not (math.isfinite(fx_tot + fy_tot + fz_tot + tz_tot) and math.isfinite(x + y + z + theta)
-                and math.isfinite(vx + vy + vz + omega)):
-            status = STATUS_NON_FINITE
-        elif (x - x0) ** 2 + (y - y0) ** 2 > domain * domain:
-            status = STATUS_DOMAIN
-        elif abs(vx) + abs(vy) + abs(vz) > 5.0 or abs(omega) > 50.0:
-            status = STATUS_SPEED
-        if status == STATUS_RUNNING:
-            for i in range(4):
-                cz = z + R_body[2, 0] * B_wheel_centre[i, 0] + R_body[2, 1] * B_wheel_centre[i, 1] + R_body[2, 2] * B_wheel_centre[i, 2]
-                if cz < surface_z:
-                    status = STATUS_SUNK
-        # chatter detector (SPEC §5): exponentially weighted rms of the step-to-step change of
-        # the total vertical sand force, time constant 0.2 s, judged after chatter_after
-        dfz = fz_tot - fz_prev
-        fz_prev = fz_tot
-        k = dt / (0.2 + dt)
-        chatter_ms += k * (dfz * dfz - chatter_ms)
-        if status == STATUS_RUNNING and t > chatter_after and math.sqrt(chatter_ms) > chatter_limit:
+        # 1. the sand on each wheel at the current pose
+        raw[0], raw[1], raw[2], raw[3] = sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer,
+                                                        wheel_speed, spin, settings[SET_SURFACE_Z], model, params,
+                                                        settings[SET_DYN], force_w, drive)
+        # 2. what the motors deliver and draw, from the raw (unfiltered) torques
+        p_mech, p_elec = motor_powers(drive, wheel_speed, motor, current)
+        # 3. is the run over? failures, chatter (SPEC §5: exponentially weighted rms of the
+        #    step-to-step change of the vertical sand force, 0.2 s, judged after a while),
+        #    sector swept, T_max
+        status = failure(state, start, R_body, B_wheel_centre, raw.sum(), settings[SET_SURFACE_Z],
+                         settings[SET_DOMAIN])
+        dfz = raw[2] - fz_prev
+        fz_prev = raw[2]
+        chatter_ms += dt / (0.2 + dt) * (dfz * dfz - chatter_ms)
+        if (status == STATUS_RUNNING and t > settings[SET_CHATTER_AFTER]
+                and math.sqrt(chatter_ms) > settings[SET_CHATTER_LIMIT]):
             status = STATUS_CHATTER
-        # --- stop? (the state at time t is the last one when it is)
         if status == STATUS_RUNNING:
-            if stop_at_sector and step > 0 and math.atan2(x, arc_r - y) >= sector:
+            if stop_at_sector and step > 0 and math.atan2(state[0], arc_r - state[1]) >= settings[SET_SECTOR]:
                 status = STATUS_OK
             elif step >= max_steps:
                 status = STATUS_OK
-        # --- sample the state and forces at time t, always including the last state
-        if (step % sample_every == 0 or status != STATUS_RUNNING) and n_samples < max_samples:
-            row = samples[n_samples]
-            row[0] = t
-            row[1] = x
-            row[2] = y
-            row[3] = z
-            row[4] = theta
-            row[5] = vx
-            row[6] = vy
-            row[7] = vz
-            row[8] = omega
-            for i in range(4):
-                # body-frame force: R_body^T F
-                for a in range(3):
-                    row[9 + 4 * a + i] = R_body[0, a] * force_w[i, 0] + R_body[1, a] * force_w[i, 1] + R_body[2, a] * force_w[i, 2]
-                row[21 + i] = drive[i]
-                row[25 + i] = current[i]
-            row[29] = p_mech
-            row[30] = p_elec
+        # 4. sample the state at time t (always the last one)
+        if (step % sample_every == 0 or status != STATUS_RUNNING) and n_samples < samples.shape[0]:
+            write_sample(samples[n_samples], t, state, R_body, force_w, drive, current, p_mech, p_elec)
             n_samples += 1
         if status != STATUS_RUNNING:
             break
-        # --- 2. body force and yaw torque through the low-pass (energy uses the raw torques)
+        # 5. the dynamics see the low-passed wrench, started from the first raw one (the weight
+        #    at equilibrium, nothing for a rover dropped from above)
         if step == 0:
-            # the filter starts from the first raw wrench: at equilibrium that is the weight,
-            # for a rover dropped from above it is nothing
-            filt[0], filt[1], filt[2], filt[3] = fx_tot, fy_tot, fz_tot, tz_tot
-        filt[0] += blend * (fx_tot - filt[0])
-        filt[1] += blend * (fy_tot - filt[1])
-        filt[2] += blend * (fz_tot - filt[2])
-        filt[3] += blend * (tz_tot - filt[3])
-        # --- 3. energy of the step
+            filt[:] = raw
+        for a in range(4):
+            filt[a] += blend * (raw[a] - filt[a])
         e_mech += p_mech * dt
         e_elec += p_elec * dt
-        # --- 4. semi-implicit Euler
-        vx += filt[0] / mass * dt
-        vy += filt[1] / mass * dt
-        vz += (filt[2] / mass - GRAVITY_M_S2) * dt
-        omega += filt[3] / izz * dt
-        x += vx * dt
-        y += vy * dt
-        z += vz * dt
-        theta += omega * dt
+        # 6. semi-implicit Euler; the wheels turn at their prescribed speeds
+        semi_implicit_euler(state, filt, mass, settings[SET_IZZ], dt)
         for i in range(4):
             spin[i] += wheel_speed[i] * dt
         step += 1
