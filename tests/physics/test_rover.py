@@ -196,3 +196,21 @@ def test_sand_that_cannot_carry_the_rover_at_rest_is_reported(wheels):
     assert r.summary["status"].startswith("failed: the sand cannot carry the rover at rest")
     assert r.summary["static_residual"] > 1e-6
     assert r.summary["steps"] == 0
+
+
+def test_mirrored_command_gives_the_mirrored_run(wheels):
+    """The rover is its own mirror image: steering (a, b) with speeds (FL, FR, RL, RR) and
+    steering (-b, -a) with (FR, FL, RR, RL) drive mirror-image paths (y -> -y, heading ->
+    -heading) with the same energy. Checks steering geometry, the mirrored right-hand mesh
+    and every sign of the yaw dynamics at once."""
+    s = SimulationSettings(duration_s=6.0, stop_at_sector=False)
+    task = ArcTask(0.6)
+    a = simulate(COARSE, SAND, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), task, s, wheels=wheels).trajectory
+    b = simulate(COARSE, SAND, Command((-12.0, -7.0), (7.2, 6.0, 7.2, 4.8)), task, s, wheels=wheels,
+                 allow_out_of_range=True).trajectory
+    assert np.max(np.abs(a["heading_rad"])) > 0.05  # it does turn
+    scale = np.max(np.abs(a["x_m"]))
+    assert b["x_m"] == pytest.approx(a["x_m"], abs=1e-9 * scale)
+    assert b["y_m"] == pytest.approx(-a["y_m"], abs=1e-9 * scale)
+    assert b["heading_rad"] == pytest.approx(-a["heading_rad"], abs=1e-9)
+    assert b["elec_power_W"] == pytest.approx(a["elec_power_W"], rel=1e-9)
