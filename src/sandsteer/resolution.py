@@ -24,7 +24,8 @@ PHASES = 32
 
 @dataclass(frozen=True)
 class ResolutionCheck:
-    """Relative change of the lug-period-averaged F_z and axle moment M_y at one sinkage."""
+    """Relative change of the lug-period-averaged F_z and axle moment M_y at one sinkage (and
+    of the side force F_y and yaw moment M_z when the wheel skids sideways)."""
 
     sinkage_m: float
     triangles: int
@@ -33,6 +34,8 @@ class ResolutionCheck:
     moment_y_Nm: float
     change_force_z: float
     change_moment_y: float
+    change_force_y: float = 0.0
+    change_moment_z: float = 0.0
 
     @property
     def converged(self):
@@ -48,12 +51,13 @@ def lug_pitch_rad(generator, mesh):
     return 2.0 * math.pi / max(1, int(round(2.0 * math.pi * mesh.outer_radius_m / (generator.segment_mm * 1e-3))))
 
 
-def _averaged(generator, sinkage_m, medium, model, rpm, slip, phases):
+def _averaged(generator, sinkage_m, medium, model, rpm, slip, phases, side_ratio=0.0):
     mesh = generator.mesh()
     wheel = PreparedWheel.from_mesh(mesh)
     omega = rpm * 2.0 * math.pi / 60.0
     radius = mesh.outer_radius_m
-    velocity = ((1.0 - slip) * omega * radius, 0.0, 0.0)
+    forward = (1.0 - slip) * omega * radius
+    velocity = (forward, side_ratio * forward, 0.0)
 
     def state_at(spin_rad):
         return WheelState(spin_rad, radius - sinkage_m, velocity, omega)
@@ -63,18 +67,24 @@ def _averaged(generator, sinkage_m, medium, model, rpm, slip, phases):
     return force, moment, wheel.triangle_count
 
 
+def _change(coarse, fine):
+    return float(fine / coarse - 1.0) if coarse else float(np.inf)
+
+
 def check_resolution(generator, medium, model="drfm", sinkages_m=(DEFAULT_SINKAGE_M,), rpm=DEFAULT_RPM,
-                     slip=DEFAULT_SLIP, phases=PHASES):
-    """Compare ``generator``'s mesh with ``generator.refined()`` (4x the triangles)."""
+                     slip=DEFAULT_SLIP, phases=PHASES, side_ratio=0.0):
+    """Compare ``generator``'s mesh with ``generator.refined()`` (4x the triangles).
+    ``side_ratio`` v_y / v_x makes the wheel skid sideways, so that its flat side faces lead."""
     checks = []
     fine = generator.refined()
     for sinkage_m in sinkages_m:
-        f0, m0, n0 = _averaged(generator, sinkage_m, medium, model, rpm, slip, phases)
-        f1, m1, n1 = _averaged(fine, sinkage_m, medium, model, rpm, slip, phases)
+        f0, m0, n0 = _averaged(generator, sinkage_m, medium, model, rpm, slip, phases, side_ratio)
+        f1, m1, n1 = _averaged(fine, sinkage_m, medium, model, rpm, slip, phases, side_ratio)
         checks.append(ResolutionCheck(
             sinkage_m=float(sinkage_m), triangles=n0, refined_triangles=n1,
             force_z_N=float(f0[2]), moment_y_Nm=float(m0[1]),
-            change_force_z=float(f1[2] / f0[2] - 1.0) if f0[2] else float(np.inf),
-            change_moment_y=float(m1[1] / m0[1] - 1.0) if m0[1] else float(np.inf),
+            change_force_z=_change(f0[2], f1[2]), change_moment_y=_change(m0[1], m1[1]),
+            change_force_y=_change(f0[1], f1[1]) if side_ratio else 0.0,
+            change_moment_z=_change(m0[2], m1[2]) if side_ratio else 0.0,
         ))
     return checks

@@ -39,3 +39,13 @@ def test_coarse_spiral_wheel_is_not_converged():
     coarse = SpiralWheel(segment_mm=2.0, slices=12)
     (check,) = check_resolution(coarse, SAND, "drfm", phases=64)
     assert not check.converged
+
+
+@pytest.mark.parametrize("generator", [SmoothWheel(), GrouserWheel(), SpiralWheel()], ids=lambda g: g.kind)
+def test_side_faces_converged_when_the_wheel_skids(generator):
+    """Rolling straight, the flat side faces carry nothing; skidding sideways (v_y = v_x / 2,
+    a 27 deg slip angle) they lead. Their coarser rings (side_factor) still converge at the
+    default 8 mm and at 20 mm."""
+    for check in check_resolution(generator, SAND, "drfm", sinkages_m=(0.008, 0.02), side_ratio=0.5):
+        for change in (check.change_force_y, check.change_force_z, check.change_moment_y, check.change_moment_z):
+            assert abs(change) <= 0.01, check

@@ -1,8 +1,7 @@
 """Rover dynamics on sand (SPEC §5–§7): scenario tests that check physics.
 
-Most scenarios use a coarser spiral wheel (segment 3 mm, 8 slices; 5.8k triangles) to keep the
-suite fast: at the rover level its G3 and G6 metrics agree with the default 47.5k-triangle
-wheel to 0.3 % (measured; the regression snapshots use the default wheel).
+Most scenarios use a coarser spiral wheel (segment 3 mm, 8 slices; 4.6k triangles) to keep the
+suite fast; the regression snapshots (tests/regression) use the default wheel.
 """
 
 import dataclasses
@@ -213,4 +212,5 @@ def test_mirrored_command_gives_the_mirrored_run(wheels):
     assert b["x_m"] == pytest.approx(a["x_m"], abs=1e-9 * scale)
     assert b["y_m"] == pytest.approx(-a["y_m"], abs=1e-9 * scale)
     assert b["heading_rad"] == pytest.approx(-a["heading_rad"], abs=1e-9)
-    assert b["elec_power_W"] == pytest.approx(a["elec_power_W"], rel=1e-9)
+    # the wheels are summed in another order: round-off, amplified by the abrupt contact switches
+    assert b["elec_power_W"] == pytest.approx(a["elec_power_W"], rel=1e-6)

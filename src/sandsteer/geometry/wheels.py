@@ -118,8 +118,9 @@ class _Points:
         return self.first_id + len(self.psi) - 1
 
 
-def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m):
-    """Triangulate the flat side face under a star-shaped profile.
+def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m, side_factor):
+    """Triangulate the flat side face under a star-shaped profile, with rings
+    ``side_factor`` times the segment apart at the rim.
 
     Returns (psi, rho) of the new interior vertices (ids from ``first_id``) and the triangles
     as id triples (orientation not yet fixed)."""
@@ -132,7 +133,7 @@ def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m):
         # one segment at the rim, four at the axle: fine where the sand reaches first, coarse
         # toward the hub, and proportional to the segment everywhere (so that halving the
         # segment quadruples the side-face triangles)
-        return segment_m * (1.0 + 3.0 * (r_max - radius) / r_max)
+        return side_factor * segment_m * (1.0 + 3.0 * (r_max - radius) / r_max)
 
     rings, radius = [], r_max
     while radius - spacing(radius) > r_band + 0.5 * spacing(radius):
@@ -177,12 +178,14 @@ def _zip_rings(a_psi, a_ids, b_psi, b_ids):
     return _zipper(a_key, b_key, list(a_ids) + [a_ids[0]], list(b_ids) + [b_ids[0]])
 
 
-def swept_profile_mesh(profile_psi, profile_rho, y_m, twist_rad, segment_m, name):
+def swept_profile_mesh(profile_psi, profile_rho, y_m, twist_rad, segment_m, name, side_factor=1.0):
     """Closed mesh of a star-shaped side profile swept across slices y_m with twist.
 
     profile_psi, profile_rho (K,) the profile [rad, m], psi strictly increasing over one turn;
     y_m (S+1,) ascending slice positions [m]; twist_rad (S+1,) rotation of the profile at each
-    slice about the axle [rad]; segment_m the target edge length on the side faces [m].
+    slice about the axle [rad]; segment_m the target edge length [m]; side_factor the ring
+    spacing of the flat side faces at the rim in segments (depth is linear over a flat face,
+    so the centroid rule needs fewer triangles there than on the tread).
     Tread quads split along their shorter diagonal, ties mirrored about y = 0, so a profile
     swept with a twist that is even in y gives a mesh mirror-symmetric about y = 0,
     triangulation included.
@@ -214,7 +217,8 @@ def swept_profile_mesh(profile_psi, profile_rho, y_m, twist_rad, segment_m, name
                 faces += [(a, d, b), (b, d, c)]
     vertices = [tread]
     next_id = len(tread)
-    face_psi, face_rho, face_tris = _side_face(profile_psi, profile_rho, list(range(k_count)), k_count, segment_m)
+    face_psi, face_rho, face_tris = _side_face(profile_psi, profile_rho, list(range(k_count)), k_count, segment_m,
+                                               side_factor)
     for s, outward in ((0, -1.0), (s_count - 1, 1.0)):
         # the template numbers boundary vertices 0..K-1 and its interior vertices from K on
         interior = np.arange(len(face_psi)) + next_id
@@ -261,7 +265,8 @@ class SpiralWheel:
     both side faces, so the mid-plane leads; single-sided means twist_deg from one side face
     to the other. ``segment_mm`` is the target edge length around the profile and on the side
     faces; ``slices`` the number of intervals across the width. Both set the resolution;
-    halving the one and doubling the other gives four times the triangles.
+    halving the one and doubling the other gives four times the triangles. ``side_factor``:
+    ring spacing of the flat side faces at the rim, in segments.
     """
 
     tip_radius_m: float = 0.06
@@ -273,6 +278,7 @@ class SpiralWheel:
     flank_fraction: float = 0.9
     segment_mm: float = 1.0
     slices: int = 24
+    side_factor: float = 3.0
 
     kind = "spiral"
 
@@ -281,7 +287,7 @@ class SpiralWheel:
         return self.tip_radius_m
 
     def __post_init__(self):
-        for name in ("tip_radius_m", "root_radius_m", "width_m", "segment_mm"):
+        for name in ("tip_radius_m", "root_radius_m", "width_m", "segment_mm", "side_factor"):
             _positive(name, getattr(self, name))
         if not self.root_radius_m < self.tip_radius_m:
             raise InputError("wheel parameter root_radius_m must be smaller than tip_radius_m")
@@ -309,17 +315,19 @@ class SpiralWheel:
             twist_at = twist * np.abs(y) / (0.5 * self.width_m)
         else:
             twist_at = twist * (y / self.width_m + 0.5)
-        return swept_profile_mesh(psi, rho, y, twist_at, segment_m, "spiral wheel")
+        return swept_profile_mesh(psi, rho, y, twist_at, segment_m, "spiral wheel", self.side_factor)
 
 
 @dataclass(frozen=True)
 class SmoothWheel:
-    """A closed cylinder with flat side faces (SPEC §3: radius 0.06 m, width 0.06 m)."""
+    """A closed cylinder with flat side faces (SPEC §3: radius 0.06 m, width 0.06 m);
+    resolution as for :class:`SpiralWheel`."""
 
     radius_m: float = 0.06
     width_m: float = 0.06
     segment_mm: float = 2.0
     slices: int = 4
+    side_factor: float = 3.0
 
     kind = "smooth"
 
@@ -328,7 +336,7 @@ class SmoothWheel:
         return self.radius_m
 
     def __post_init__(self):
-        for name in ("radius_m", "width_m", "segment_mm"):
+        for name in ("radius_m", "width_m", "segment_mm", "side_factor"):
             _positive(name, getattr(self, name))
         if not (_is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
             raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
@@ -343,13 +351,16 @@ class SmoothWheel:
         count = max(12, 2 * math.ceil(math.pi * self.radius_m / segment_m))
         psi = -math.pi + 2.0 * math.pi * np.arange(count) / count
         y = _slices(self.width_m, self.slices)
-        return swept_profile_mesh(psi, np.full(count, self.radius_m), y, np.zeros_like(y), segment_m, "smooth wheel")
+        return swept_profile_mesh(psi, np.full(count, self.radius_m), y, np.zeros_like(y), segment_m, "smooth wheel",
+                                  self.side_factor)
 
 
 @dataclass(frozen=True)
 class GrouserWheel:
     """The smooth cylinder with ``grousers`` straight radial plates across the full width
-    (SPEC §3), each ``grouser_height_mm`` tall and ``grouser_thickness_mm`` thick."""
+    (SPEC §3), each ``grouser_height_mm`` tall and ``grouser_thickness_mm`` thick. Its side
+    faces keep the tread's resolution (side_factor 1): coarser rings cut through the plates'
+    narrow ends and cost 2-4 % of the skidding force at shallow sinkage."""
 
     radius_m: float = 0.06
     width_m: float = 0.06
@@ -358,6 +369,7 @@ class GrouserWheel:
     grouser_thickness_mm: float = 2.0
     segment_mm: float = 1.5
     slices: int = 4
+    side_factor: float = 1.0
 
     kind = "grouser"
 
@@ -366,7 +378,7 @@ class GrouserWheel:
         return self.radius_m + 1e-3 * self.grouser_height_mm
 
     def __post_init__(self):
-        for name in ("radius_m", "width_m", "grouser_height_mm", "grouser_thickness_mm", "segment_mm"):
+        for name in ("radius_m", "width_m", "grouser_height_mm", "grouser_thickness_mm", "segment_mm", "side_factor"):
             _positive(name, getattr(self, name))
         if not (_is_count(self.grousers) and self.grousers >= 1):
             raise InputError(f"wheel parameter grousers must be a positive integer, got {self.grousers!r}")
@@ -385,7 +397,7 @@ class GrouserWheel:
             self.radius_m, self.grouser_height_mm * 1e-3, self.grouser_thickness_mm * 1e-3, self.grousers, segment_m
         )
         y = _slices(self.width_m, self.slices)
-        return swept_profile_mesh(psi, rho, y, np.zeros_like(y), segment_m, "grouser wheel")
+        return swept_profile_mesh(psi, rho, y, np.zeros_like(y), segment_m, "grouser wheel", self.side_factor)
 
 
 #: Generators by the name users give them (``--wheel smooth|spiral|grouser``).
