@@ -16,6 +16,7 @@ import pytest
 import trimesh
 
 from sandsteer.cli import main
+from tests.unit.cli_checks import assert_one_line_error
 from sandsteer.geometry.wheels import SmoothWheel
 
 LOAD_N = 7.36  # the default of `sandsteer sinkage`: a quarter of the 3 kg rover
@@ -45,15 +46,6 @@ def assert_same_vector(actual, expected, rel):
     """|actual - expected| <= rel |expected| (componentwise relative checks fail on zero components)."""
     actual, expected = np.asarray(actual), np.asarray(expected)
     assert np.linalg.norm(actual - expected) <= rel * np.linalg.norm(expected), (actual, expected)
-
-
-def assert_one_line_error(code, out, err):
-    assert code == 2
-    assert out == ""
-    assert err.endswith("\n")
-    assert len(err.splitlines()) == 1, err
-    for noise in ("Traceback", "Warning", "usage:"):
-        assert noise not in err
 
 
 # --- bad input ---------------------------------------------------------------------------------

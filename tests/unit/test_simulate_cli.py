@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 
 from sandsteer.cli import main
+from tests.unit.cli_checks import assert_one_line_error
 from sandsteer.rover.spec import RoverSpec, load_rover
 
 COARSE_WHEEL = '[wheel]\ntype = "spiral"\nsegment_mm = 4.0\nslices = 4\n'
@@ -64,15 +65,6 @@ def assert_same_numbers(a, b, rel=0.0):
             assert a[key] == pytest.approx(b[key], rel=rel, abs=1e-15), key
         else:
             assert a[key] == b[key], key
-
-
-def assert_one_line_error(code, out, err):
-    assert code == 2
-    assert out == ""
-    assert err.endswith("\n")
-    assert len(err.splitlines()) == 1, err
-    for noise in ("Traceback", "Warning", "usage:"):
-        assert noise not in err
 
 
 # --- --print-rover -----------------------------------------------------------------------------

@@ -104,24 +104,26 @@ def matmul3(a, b, out):
             out[r, c] = a[r, 0] * b[0, c] + a[r, 1] * b[1, c] + a[r, 2] * b[2, c]
 
 
+@jit_inline
+def new_wheel_scratch():
+    """Work buffers of :func:`sand_on_wheels`: three rotations, three vectors, one wrench."""
+    return (np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3)), np.empty(3), np.empty(3), np.empty(3),
+            np.empty(6))
+
+
 @jit
 def sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin, surface_z, model,
-                   params, dyn, force_w, drive):
+                   params, dyn, force_w, drive, scratch):
     """Step 1 (SPEC §4, §5): the wrench of the sand on each wheel at the current pose.
 
     The mesh of wheel i is turned by R_body R_z(delta_i) R_y(phi_i); its centre moves with
     v_c = v + omega z x r and turns with Omega = phi_dot axle + omega z. Writes each wheel's
     world-frame force into force_w (4, 3) [N] and its drive torque -(M . axle) into drive (4,)
     [N m]; returns the total sand force (3) [N] and the yaw torque about the CoM [N m]
-    (r x F plus each wheel's own moment about its centre).
+    (r x F plus each wheel's own moment about its centre). ``scratch`` is
+    :func:`new_wheel_scratch`'s buffers, allocated once per run rather than every step.
     """
-    R_frame = np.empty((3, 3))
-    R_spin = np.empty((3, 3))
-    R_wheel = np.empty((3, 3))
-    centre = np.empty(3)
-    v_centre = np.empty(3)
-    w_wheel = np.empty(3)
-    out = np.empty(6)
+    R_frame, R_spin, R_wheel, centre, v_centre, w_wheel, out = scratch
     x, y, z, vx, vy, vz, omega = state[0], state[1], state[2], state[4], state[5], state[6], state[7]
     fx_tot = fy_tot = fz_tot = tz_tot = 0.0
     for i in range(4):
@@ -245,6 +247,7 @@ def run_rover(
     spin = np.zeros(4)
     R_heading = np.empty((3, 3))
     R_body = np.empty((3, 3))
+    scratch = new_wheel_scratch()
     force_w = np.zeros((4, 3))
     drive = np.zeros(4)
     current = np.zeros(4)
@@ -262,7 +265,7 @@ def run_rover(
         # 1. the sand on each wheel at the current pose
         raw[0], raw[1], raw[2], raw[3] = sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer,
                                                         wheel_speed, spin, settings[SET_SURFACE_Z], model, params,
-                                                        settings[SET_DYN], force_w, drive)
+                                                        settings[SET_DYN], force_w, drive, scratch)
         # 2. what the motors deliver and draw, from the raw (unfiltered) torques
         p_mech, p_elec = motor_powers(drive, wheel_speed, motor, current)
         # 3. is the run over? failures, chatter (SPEC §5: exponentially weighted rms of the
