@@ -85,6 +85,50 @@ def test_dropped_rover_falls_ballistically_until_contact(wheels):
     assert np.allclose(z[:contact], free[:contact], atol=1e-12, rtol=0)
 
 
+STILL = Command((0.0, 0.0), (0.0,) * 4)
+
+
+def test_a_rover_set_down_with_wheels_still_stays_at_the_static_sinkage(wheels):
+    """Set down at the solved static pose, wheels still, for 5 s: no drift at all (x, y and
+    heading exactly as started) and no vertical oscillation (bound: 1 nm; measured 0), the run
+    ends ok, without chatter. A pose pushed 0.5 mm deeper stays where it is too: sand at rest
+    is plastic and does not push the rover back up."""
+    eq = static_equilibrium(COARSE, wheels, SAND)
+    for offset in (0.0, -0.0005):
+        r = _run(wheels, STILL, duration=5.0, equilibrium=dataclasses.replace(eq, com_z_m=eq.com_z_m + offset))
+        t = r.trajectory
+        assert r.summary["status"] == "ok"
+        assert np.all(t["x_m"] == 0.0) and np.all(t["y_m"] == 0.0) and np.all(t["heading_rad"] == 0.0)
+        assert np.abs(t["z_m"] - (eq.com_z_m + offset)).max() <= 1e-9
+
+
+def test_a_rover_released_just_above_its_static_pose_sinks_and_comes_to_rest(wheels):
+    """Released 0.5 mm above the static pose (wheels in the sand but not carried), it sinks
+    until the sand carries it, overshooting the static sinkage (the sand yields plastically:
+    no rebound), then rests exactly: the last second is motionless, and the lugs' sideways
+    push while it sank moved it by about a millimetre (under 2 mm)."""
+    eq = static_equilibrium(COARSE, wheels, SAND)
+    r = _run(wheels, STILL, duration=3.0, equilibrium=dataclasses.replace(eq, com_z_m=eq.com_z_m + 0.0005))
+    t = r.trajectory
+    assert r.summary["status"] == "ok"
+    late = t["time_s"] >= 2.0
+    for key in ("x_m", "y_m", "z_m", "heading_rad"):
+        assert np.ptp(t[key][late]) == 0.0, key
+    assert -0.005 < t["z_m"][-1] - eq.com_z_m < 0.0
+    assert math.hypot(t["x_m"][-1], t["y_m"][-1]) < 2e-3
+
+
+def test_without_the_rest_hold_a_parked_rover_creeps(wheels):
+    """Why the hold exists (kernels.rover.parked): on the raw resistive forces at rest the
+    chevron lugs push the parked rover along and it keeps sinking, and the micro-motion flips
+    the vertical force step to step until the chatter test stops the run."""
+    r = _run(wheels, STILL, duration=5.0, rest_hold_m_s=0.0)
+    t = r.trajectory
+    assert r.summary["status"].startswith("failed: contact chatter")
+    assert abs(t["x_m"][-1]) > 1e-3
+    assert t["z_m"][-1] < t["z_m"][0] - 1e-3
+
+
 def test_energy_is_positive_and_electrical_exceeds_mechanical(wheels):
     r = _run(wheels, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)))
     s, t = r.summary, r.trajectory

@@ -63,7 +63,8 @@ SET_DYN = 10
 SET_CHATTER_AFTER = 11
 SET_CHATTER_LIMIT = 12
 SET_DOMAIN = 13
-SETTINGS_SIZE = 14
+SET_REST_HOLD = 14  # 0: off; else the speed [m/s] below which a rover with still wheels is held
+SETTINGS_SIZE = 15
 
 
 @jit_inline
@@ -206,13 +207,47 @@ def write_sample(row, t, state, R_body, force_w, drive, current, p_mech, p_elec)
 
 
 @jit_inline
-def semi_implicit_euler(state, wrench, mass, izz, dt):
+def parked(state, wheel_speed, reach_m, hold_speed):
+    """Rest hold, SPEC §4 step 2 made static: is the rover parked on the sand? True when every
+    wheel is commanded still and no point of the chassis within ``reach_m`` of the CoM moves
+    faster than ``hold_speed`` [m/s] (0 switches the hold off).
+
+    Resistive-force theory describes sand that yields and flows under a moving element; it has
+    no static strength. At rest it returns the stresses of an element pressing straight down
+    (SPEC §4 step 2), whose horizontal parts (a lug face inclined to the axle pushes sideways
+    and forwards as it sinks) have nothing to balance them: a parked rover creeps and sinks
+    without end, and micrometre motions flip every element between sinking and lifting, so the
+    vertical force chatters. Sand at rest is a rigid-plastic solid: it carries any load inside
+    its yield limit. The hold stands in for that (Karnopp's stick phase of dry friction): while
+    parked, the horizontal motion and the yaw are held, and so is the vertical motion as long
+    as the sand's force at rest carries the weight; if it does not, the rover sinks under the
+    resistive forces until it does. A turning wheel never triggers the hold, so no driving run
+    is changed by it.
+    """
+    if hold_speed <= 0.0:
+        return False
+    for i in range(4):
+        if wheel_speed[i] != 0.0:
+            return False
+    speed = math.sqrt(state[4] * state[4] + state[5] * state[5] + state[6] * state[6])
+    return speed + abs(state[7]) * reach_m < hold_speed
+
+
+@jit_inline
+def semi_implicit_euler(state, wrench, mass, izz, dt, hold_horizontal, hold_vertical):
     """SPEC §5: velocities from the accelerations a = F/m + g, omega_dot = tau_z/I_zz first,
-    then positions from the new velocities."""
+    then positions from the new velocities. The hold flags (see :func:`parked`) keep the
+    horizontal velocity and yaw rate, and the vertical velocity, at zero."""
     state[4] += wrench[0] / mass * dt
     state[5] += wrench[1] / mass * dt
     state[6] += (wrench[2] / mass - GRAVITY_M_S2) * dt
     state[7] += wrench[3] / izz * dt
+    if hold_horizontal:
+        state[4] = 0.0
+        state[5] = 0.0
+        state[7] = 0.0
+    if hold_vertical:
+        state[6] = 0.0
     for a in range(4):
         state[a] += state[4 + a] * dt
 
@@ -242,6 +277,9 @@ def run_rover(
     tau_f = settings[SET_FILTER_TAU]
     blend = 1.0 if tau_f <= 0.0 else dt / (tau_f + dt)
     max_steps = int(math.ceil(settings[SET_T_MAX] / dt - 1e-9))
+    reach = 0.0
+    for i in range(4):
+        reach = max(reach, math.sqrt(B_wheel_centre[i, 0] ** 2 + B_wheel_centre[i, 1] ** 2))
     state = state0.copy()
     start = state0[:2].copy()
     spin = np.zeros(4)
@@ -298,8 +336,11 @@ def run_rover(
             filt[a] += blend * (raw[a] - filt[a])
         e_mech += p_mech * dt
         e_elec += p_elec * dt
-        # 6. semi-implicit Euler; the wheels turn at their prescribed speeds
-        semi_implicit_euler(state, filt, mass, settings[SET_IZZ], dt)
+        # 6. semi-implicit Euler (a parked rover is held by the sand's static strength, vertically
+        #    while the raw force at rest carries the weight); the wheels turn at their speeds
+        hold = parked(state, wheel_speed, reach, settings[SET_REST_HOLD])
+        semi_implicit_euler(state, filt, mass, settings[SET_IZZ], dt, hold,
+                            hold and raw[2] >= mass * GRAVITY_M_S2)
         for i in range(4):
             spin[i] += wheel_speed[i] * dt
         step += 1

@@ -86,7 +86,9 @@ class SimulationSettings:
     """How to integrate (SPEC §5): dt_s the step; duration_s T_max (None: twice the arc time
     at the FL wheel's rim speed, SPEC §7); stop_at_sector ends the run at sector completion;
     contact_filter_s the time constant of the one-pole low-pass on the sand wrench (0: raw
-    contact, plain semi-implicit Euler); sample_hz the trajectory sampling."""
+    contact, plain semi-implicit Euler); sample_hz the trajectory sampling; rest_hold_m_s the
+    speed below which a rover with every wheel still is held horizontally by the sand's static
+    strength (0: off; see ``kernels.rover.parked``; a turning wheel never triggers it)."""
 
     dt_s: float = 0.002
     duration_s: float | None = None
@@ -98,6 +100,7 @@ class SimulationSettings:
     chatter_after_s: float = 2.0
     chatter_fraction: float = 0.1
     domain_m: float = 10.0
+    rest_hold_m_s: float = 1e-3
 
     def __post_init__(self):
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
@@ -106,6 +109,8 @@ class SimulationSettings:
             raise InputError(f"--duration must be positive, got {self.duration_s}")
         if not (math.isfinite(self.contact_filter_s) and self.contact_filter_s >= 0):
             raise InputError("contact filter time constant must not be negative")
+        if not (math.isfinite(self.rest_hold_m_s) and self.rest_hold_m_s >= 0):
+            raise InputError("rest-hold speed must not be negative")
         if not (math.isfinite(self.sample_hz) and 0 < self.sample_hz <= 1.0 / self.dt_s + 1e-9):
             raise InputError(f"--sample-hz must lie in (0, 1/dt], got {self.sample_hz:g}")
         if self.model not in MODELS:
@@ -278,6 +283,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     sets[kr.SET_CHATTER_AFTER] = settings.chatter_after_s
     sets[kr.SET_CHATTER_LIMIT] = settings.chatter_fraction * rover.mass_kg * kr.GRAVITY_M_S2
     sets[kr.SET_DOMAIN] = settings.domain_m
+    sets[kr.SET_REST_HOLD] = settings.rest_hold_m_s
     x0, y0, heading0 = task.start_pose()
     state0 = np.array([x0, y0, eq.com_z_m, heading0, 0.0, 0.0, 0.0, 0.0])
     samples = np.zeros((n_samples, kr.N_SAMPLE_COLUMNS))
@@ -336,6 +342,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "model": settings.model,
         "medium": medium.name,
         "contact_filter_s": settings.contact_filter_s,
+        "rest_hold_m_s": settings.rest_hold_m_s,
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
     }
