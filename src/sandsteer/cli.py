@@ -1,4 +1,4 @@
-"""Command line: ``sandsteer force | wheel | sinkage``.
+"""Command line: ``sandsteer force | wheel | sinkage | simulate | optimize | select | compare``.
 
 Each command parses and checks its flags, calls one library function and prints. Bad input
 of any kind ends in exactly one line on stderr and exit status 2.
@@ -8,8 +8,10 @@ import argparse
 import dataclasses
 import json
 import math
+import os
 import sys
 import warnings
+from pathlib import Path
 
 from .errors import InputError
 
@@ -138,7 +140,64 @@ def _parser():
     simulate.add_argument("--allow-out-of-range", action="store_true", help="permit steering outside 0-15 deg")
     simulate.add_argument("--out", metavar="DIR", help="write trajectory.parquet, summary.json, forces.png, trajectory.png")
     simulate.add_argument("--json", action="store_true", help="print the summary as JSON only")
+
+    optimize = sub.add_parser("optimize", allow_abbrev=False,
+                              help="Sobol sweep of steering strategies on one arc, then selection (SPEC §7)")
+    optimize.add_argument("--out", required=True, metavar="DIR", help="sweep folder (resumed when it holds this sweep)")
+    _add_sweep_flags(optimize)
+    optimize.add_argument("--fresh", action="store_true", help="clear DIR's results and start over")
+    _add_selection_flags(optimize)
+
+    select = sub.add_parser("select", allow_abbrev=False, help="select again on a sweep folder, without simulating")
+    select.add_argument("dir", metavar="DIR", help="sweep folder written by optimize")
+    _add_selection_flags(select)
+
+    compare = sub.add_parser("compare", allow_abbrev=False,
+                             help="front steering against differential steering, optimised per radius")
+    compare.add_argument("--radii", nargs="+", type=_positive, metavar="R", help="arc radii [m] (default 0.45 0.6 0.9)")
+    compare.add_argument("--out", required=True, metavar="DIR", help="study folder: one sweep folder per radius and strategy")
+    _add_sweep_flags(compare, radius=False, strategy=False)
+    _add_selection_flags(compare)
     return parser
+
+
+def _add_sweep_flags(p, radius=True, strategy=True):
+    p.add_argument("--config", metavar="FILE.toml", help="any of these options as TOML keys (flags override it)")
+    if radius:
+        p.add_argument("--radius", type=_positive, help="arc radius [m] (required for a new sweep)")
+    if strategy:
+        p.add_argument("--strategy", choices=("fs", "ds"), help="fs: all five free (default); ds: no steering")
+    p.add_argument("--samples", type=int, help="Sobol points (default 8000)")
+    p.add_argument("--seed", type=int, help="Sobol scrambling seed (default 0)")
+    p.add_argument("--range", nargs=3, action="append", metavar=("NAME", "LO", "HI"),
+                   help="range of a parameter (steer_fl_deg, steer_fr_deg, ratio_fr, ratio_rl, ratio_rr), repeatable")
+    p.add_argument("--prune", action="store_true", default=None,
+                   help="stop runs whose eps_RMS provably exceeds eps_acc (recorded as pruned)")
+    p.add_argument("--workers", type=int, help="processes (default: every core)")
+    p.add_argument("--rover", metavar="FILE.toml", help="rover description (default: the study's robot)")
+    p.add_argument("--wheel", metavar="smooth|spiral|grouser|PATH", help="replace the rover's wheels")
+    p.add_argument("--mesh-units", choices=("m", "mm"), help="length unit of a mesh file (default m)")
+    p.add_argument("--axle", choices=("x", "y", "z"), help="axle axis of a mesh file (default y)")
+    p.add_argument("--centre-mm", nargs=3, type=_finite, metavar=("X", "Y", "Z"), help="axle centre of a mesh file [mm]")
+    p.add_argument("--medium", metavar="NAME|FILE.toml", help="medium preset or TOML file (default quartz_sand)")
+    p.add_argument("--model", help="force model: drfm (default) or rft3d")
+    p.add_argument("--duration", type=_positive, help="T_max [s] (default twice the no-slip arc time)")
+    p.add_argument("--dt", type=_positive, help="time step [s] (default 0.002)")
+    p.add_argument("--ref-rpm", type=_positive, help="FL wheel speed the ratios multiply (default 6)")
+    p.add_argument("--no-dynamic", action="store_true", default=None, help="switch off the dynamic term")
+    p.add_argument("--allow-out-of-range", action="store_true", default=None, help="permit steering ranges beyond 0-15 deg")
+
+
+def _add_selection_flags(p):
+    p.add_argument("--eps-acc", type=_positive, metavar="M", help="accuracy threshold eps_acc [m]")
+    p.add_argument("--eps-acc-rel", type=_positive, metavar="FRACTION",
+                   help="accuracy threshold as a fraction of R (default 0.05)")
+    p.add_argument("--objective", choices=("elec", "mech"), help="energy per metre to minimise (default elec)")
+    p.add_argument("--allow-incomplete", action="store_true", default=None, help="also select runs that did not finish the arc")
+    p.add_argument("--refine", action="store_true", default=None, help="local search (COBYLA) from the best feasible runs")
+    p.add_argument("--refine-budget", type=int, metavar="N", help="extra simulations for --refine (default 200)")
+    p.add_argument("--no-figures", action="store_true", default=None, help="skip the figures")
+    p.add_argument("--json", action="store_true", help="print best.json (compare: the comparison) only")
 
 
 # --- shared resolution of flags into library objects ---------------------------------------
@@ -413,7 +472,126 @@ def _cmd_simulate(args):
     return 0
 
 
-COMMANDS = {"force": _cmd_force, "wheel": _cmd_wheel, "sinkage": _cmd_sinkage, "simulate": _cmd_simulate}
+EXIT_NO_FEASIBLE = 3
+
+
+def _selection_options(opts):
+    budget = opts.get("refine_budget", 200)
+    if budget <= 0:
+        raise InputError(f"--refine-budget must be positive, got {budget}")
+    return {"objective": opts.get("objective", "elec"), "allow_incomplete": bool(opts.get("allow_incomplete", False)),
+            "figures": bool(opts.get("figures", True)), "refine_budget": budget if opts.get("refine") else 0}
+
+
+def _report_selection(store, eps, choice, as_json):
+    from .sweep.outputs import summary_lines, write_selection
+
+    record, refined, message = write_selection(store, eps, **choice)
+    if as_json:
+        print(json.dumps(record))
+    else:
+        print("\n".join(summary_lines(record, refined)))
+        print(f"written       {store.dir}/ (best.json, table.md, pareto.csv"
+              + (", scatter.png, parameters.png" if choice["figures"] else "")
+              + (", optimum/" if record["run_id"] is not None else "")
+              + (", refined.json" if refined else "") + ")")
+    if message:
+        print(f"sandsteer: {message}", file=sys.stderr)
+        return EXIT_NO_FEASIBLE
+    return 0
+
+
+def _check_workers(opts):
+    workers = opts.get("workers")
+    if workers is not None and workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    return workers
+
+
+def _cmd_optimize(args):
+    from .sweep import options as so
+    from .sweep.run import SweepConfig, run_sweep
+    from .sweep.store import read_manifest
+
+    opts = so.options_from(args)
+    manifest = None if args.fresh else read_manifest(args.out) if os.path.isdir(args.out) else None
+    base = SweepConfig.from_identity(manifest["identity"]) if manifest else None
+    config = so.sweep_config(opts, base)
+    eps = so.eps_acc_m(opts, config.radius_m)
+    choice = _selection_options(opts)
+    workers = _check_workers(opts)
+    if config.samples < 8000 and base is None:
+        print(f"sandsteer: {config.samples} Sobol samples (the study used 8,000)", file=sys.stderr)
+    store = run_sweep(config, args.out, workers, fresh=args.fresh)
+    return _report_selection(store, eps, choice, args.json)
+
+
+def _cmd_select(args):
+    from .sweep import options as so
+    from .sweep.run import SweepConfig
+    from .sweep.store import SweepStore
+
+    opts = so.options_from(args)
+    store = SweepStore.open(args.dir)
+    config = SweepConfig.from_identity(store.identity)
+    eps = so.eps_acc_m(opts, config.radius_m)
+    if config.prune_eps_m and eps > config.prune_eps_m * (1 + 1e-12):
+        print(f"sandsteer: warning: runs were pruned at eps_acc {1e3 * config.prune_eps_m:.1f} mm; at "
+              f"{1e3 * eps:.1f} mm some pruned runs might have been feasible", file=sys.stderr)
+    return _report_selection(store, eps, _selection_options(opts), args.json)
+
+
+def _cmd_compare(args):
+    from . import select as sel
+    from .sweep import options as so
+    from .sweep.outputs import write_selection
+    from .sweep.run import SweepConfig, run_sweep
+    from .sweep.store import atomic_write, read_manifest
+
+    opts = so.options_from(args)
+    radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]
+    choice = _selection_options(opts)
+    workers = _check_workers(opts)
+    out = Path(args.out)
+    plans = []
+    for radius in radii:  # every configuration is resolved and checked before any run starts
+        for strategy in ("fs", "ds"):
+            folder = out / f"r{radius:g}_{strategy}"
+            manifest = read_manifest(folder) if folder.is_dir() else None
+            base = SweepConfig.from_identity(manifest["identity"]) if manifest else None
+            config = so.sweep_config(opts, base, radius_m=float(radius), strategy=strategy)
+            plans.append((radius, strategy, folder, config, so.eps_acc_m(opts, float(radius))))
+    records = {}
+    for radius, strategy, folder, config, eps in plans:
+        print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
+        store = run_sweep(config, folder, workers)
+        record, _, message = write_selection(store, eps, **choice)
+        if message:
+            print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {message}", file=sys.stderr)
+        records[radius, strategy] = record
+    rows = sel.comparison_rows([(r, records[r, "fs"], records[r, "ds"]) for r in radii])
+    markdown, frame = sel.comparison_table(rows)
+    atomic_write(out / "comparison.md", lambda p: Path(p).write_text(markdown + "\n", encoding="utf-8"))
+    atomic_write(out / "comparison.csv", lambda p: frame.to_csv(p, index=False))
+    if choice["figures"]:
+        import matplotlib.pyplot as plt
+
+        from .plots import comparison_figure
+
+        fig = comparison_figure(rows)
+        atomic_write(out / "comparison.png", lambda p: fig.savefig(p, format="png", dpi=110))
+        plt.close(fig)
+    if args.json:
+        print(json.dumps({"rows": rows, "objective": choice["objective"]}))
+    else:
+        print(markdown)
+        print(f"written       {out}/ (comparison.md, comparison.csv" + (", comparison.png" if choice["figures"] else "")
+              + ", one sweep folder per radius and strategy)")
+    return 0
+
+
+COMMANDS = {"force": _cmd_force, "wheel": _cmd_wheel, "sinkage": _cmd_sinkage, "simulate": _cmd_simulate,
+            "optimize": _cmd_optimize, "select": _cmd_select, "compare": _cmd_compare}
 
 
 def main(argv=None):

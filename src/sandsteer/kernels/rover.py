@@ -28,6 +28,7 @@ STATUS_SUNK = 2
 STATUS_CHATTER = 3
 STATUS_DOMAIN = 4
 STATUS_SPEED = 5
+STATUS_PRUNED = 6
 
 #: Sampled columns (the upper layer names them); per-wheel blocks are 4 wide, FL FR RL RR.
 SAMPLE_COLUMNS = (
@@ -46,7 +47,8 @@ RESULT_TIME = 2
 RESULT_E_MECH = 3
 RESULT_E_ELEC = 4
 RESULT_SAMPLES = 5
-RESULT_SIZE = 6
+RESULT_SSE = 6
+RESULT_SIZE = 7
 
 # layout of the settings array
 SET_DT = 0
@@ -64,7 +66,8 @@ SET_CHATTER_AFTER = 11
 SET_CHATTER_LIMIT = 12
 SET_DOMAIN = 13
 SET_REST_HOLD = 14  # 0: off; else the speed [m/s] below which a rover with still wheels is held
-SETTINGS_SIZE = 15
+SET_PRUNE_SSE = 15  # 0: off; else the sum of squared arc distances [m^2] that proves infeasible
+SETTINGS_SIZE = 16
 
 
 @jit_inline
@@ -191,6 +194,19 @@ def failure(state, start, R_body, B_wheel_centre, wrench_sum, surface_z, domain)
 
 
 @jit_inline
+def arc_distance(x, y, radius, sector):
+    """Distance [m] from (x, y) to the continuous reference arc (SPEC §7): centre (0, R),
+    points (R sin s, R - R cos s) for s in [0, sector]. No sampled arc point is nearer, so
+    this bounds the distance that epsilon_RMS uses from below."""
+    s = math.atan2(x, radius - y)
+    if 0.0 <= s <= sector:
+        return abs(math.hypot(x, y - radius) - radius)
+    d_start = math.hypot(x, y)
+    d_end = math.hypot(x - radius * math.sin(sector), y - radius + radius * math.cos(sector))
+    return min(d_start, d_end)
+
+
+@jit_inline
 def write_sample(row, t, state, R_body, force_w, drive, current, p_mech, p_elec):
     """One row of SAMPLE_COLUMNS: the state, body-frame wheel forces R_body^T F, drive
     torques, motor currents and the two powers at time t."""
@@ -292,6 +308,8 @@ def run_rover(
     raw = np.zeros(4)
     filt = np.zeros(4)
     e_mech = e_elec = 0.0
+    sse = 0.0
+    prune_sse = settings[SET_PRUNE_SSE]
     fz_prev = mass * GRAVITY_M_S2
     chatter_ms = 0.0
     n_samples = 0
@@ -322,10 +340,16 @@ def run_rover(
                 status = STATUS_OK
             elif step >= max_steps:
                 status = STATUS_OK
-        # 4. sample the state at time t (always the last one)
+        # 4. sample the state at time t (always the last one); pruning: with at most
+        #    M_max = len(samples) samples, eps_RMS^2 >= (partial sum of squared arc distances)
+        #    / M_max, so once that sum passes eps_acc^2 M_max the run cannot be accurate enough
         if (step % sample_every == 0 or status != STATUS_RUNNING) and n_samples < samples.shape[0]:
             write_sample(samples[n_samples], t, state, R_body, force_w, drive, current, p_mech, p_elec)
             n_samples += 1
+            d = arc_distance(state[0], state[1], arc_r, settings[SET_SECTOR])
+            sse += d * d
+            if status == STATUS_RUNNING and prune_sse > 0.0 and sse > prune_sse:
+                status = STATUS_PRUNED
         if status != STATUS_RUNNING:
             break
         # 5. the dynamics see the low-passed wrench, started from the first raw one (the weight
@@ -351,4 +375,5 @@ def run_rover(
     result[RESULT_E_MECH] = e_mech
     result[RESULT_E_ELEC] = e_elec
     result[RESULT_SAMPLES] = n_samples
+    result[RESULT_SSE] = sse
     return status

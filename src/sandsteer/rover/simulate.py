@@ -35,7 +35,11 @@ STATUS_TEXT = {
     kr.STATUS_CHATTER: "failed: contact chatter detected (step-to-step rms of the vertical sand force above the limit)",
     kr.STATUS_DOMAIN: "failed: left the simulated domain",
     kr.STATUS_SPEED: "failed: speed beyond sense",
+    kr.STATUS_PRUNED: "pruned",
 }
+#: Slack on the pruning bound: the distance to the continuous arc and the distance to the
+#: nearest sampled arc point are computed by different round-offs (about 1e-16 relative).
+PRUNE_SLACK = 1e-9
 
 #: The study's configurations (SPEC §7): radius [m], steering FL/FR [deg], speeds FL FR RL RR [RPM].
 GROUPS = {
@@ -88,7 +92,10 @@ class SimulationSettings:
     contact_filter_s the time constant of the one-pole low-pass on the sand wrench (0: raw
     contact, plain semi-implicit Euler); sample_hz the trajectory sampling; rest_hold_m_s the
     speed below which a rover with every wheel still is held horizontally by the sand's static
-    strength (0: off; see ``kernels.rover.parked``; a turning wheel never triggers it)."""
+    strength (0: off; see ``kernels.rover.parked``; a turning wheel never triggers it);
+    prune_eps_m, when positive, stops a run (status "pruned") as soon as its eps_RMS provably
+    exceeds that value: with at most M_max samples, eps_RMS^2 >= sum_{j<=m} d_j^2 / M_max for
+    the distances d_j to the continuous arc, which no sampled arc point undercuts."""
 
     dt_s: float = 0.002
     duration_s: float | None = None
@@ -101,6 +108,7 @@ class SimulationSettings:
     chatter_fraction: float = 0.1
     domain_m: float = 10.0
     rest_hold_m_s: float = 1e-3
+    prune_eps_m: float = 0.0
 
     def __post_init__(self):
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
@@ -109,6 +117,8 @@ class SimulationSettings:
             raise InputError(f"--duration must be positive, got {self.duration_s}")
         if not (math.isfinite(self.contact_filter_s) and self.contact_filter_s >= 0):
             raise InputError("contact filter time constant must not be negative")
+        if not (math.isfinite(self.prune_eps_m) and self.prune_eps_m >= 0):
+            raise InputError("pruning threshold must not be negative")
         if not (math.isfinite(self.rest_hold_m_s) and self.rest_hold_m_s >= 0):
             raise InputError("rest-hold speed must not be negative")
         if not (math.isfinite(self.sample_hz) and 0 < self.sample_hz <= 1.0 / self.dt_s + 1e-9):
@@ -197,18 +207,36 @@ def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0)
     # a rover that is its own mirror image (CoM on the mid-plane, FR steered as the mirror of
     # FL) has zero roll exactly; solving for it would leave a round-off roll that yaws the rover
     symmetric = rover.com_y_m == 0.0 and steer_rad[0] == -steer_rad[1]
+    # finite differences with fixed absolute steps (50 um heave, 0.5 mrad pitch and roll): a
+    # step relative to the variable, SciPy's diff_step, shrinks to nothing at zero pitch or roll
+    # and then meets the staircase of the centroid rule in depth as an infinite slope
+    steps = np.array([5e-5, 5e-4, 5e-4])
     if symmetric:
-        fit = least_squares(lambda p: residual((p[0], p[1], 0.0))[::2], [z0, 0.0], x_scale=[0.005, 0.01],
-                            diff_step=1e-4, bounds=(lower[:2], upper[:2]), xtol=1e-12, ftol=1e-12)
+        fun = lambda p: residual((p[0], p[1], 0.0))[::2]  # noqa: E731
+        fit = least_squares(fun, [z0, 0.0], jac=_forward_jacobian(fun, steps[:2]), x_scale=[0.005, 0.01],
+                            bounds=(lower[:2], upper[:2]), xtol=1e-12, ftol=1e-12)
         pose = (float(fit.x[0]), float(fit.x[1]), 0.0)
     else:
-        fit = least_squares(residual, [z0, 0.0, 0.0], x_scale=[0.005, 0.01, 0.01], diff_step=1e-4,
+        fit = least_squares(residual, [z0, 0.0, 0.0], jac=_forward_jacobian(residual, steps), x_scale=[0.005, 0.01, 0.01],
                             bounds=(lower, upper), xtol=1e-12, ftol=1e-12)
         pose = tuple(float(v) for v in fit.x)
     forces, _ = _static_loads(rover, wheels, medium, model, steer_rad, pose)
     sink = _wheel_sinkages(rover, wheels, pose, steer_rad)
     return Equilibrium(pose[0], pose[1], pose[2], tuple(map(float, sink)), tuple(map(float, forces)),
                        float(np.abs(fit.fun).max()))
+
+
+def _forward_jacobian(fun, steps):
+    """Jacobian of ``fun`` by forward differences with the absolute ``steps``."""
+    def jac(p):
+        f0 = np.asarray(fun(p), dtype=float)
+        cols = []
+        for k, h in enumerate(steps):
+            q = np.array(p, dtype=float)
+            q[k] += h
+            cols.append((np.asarray(fun(q), dtype=float) - f0) / h)
+        return np.column_stack(cols)
+    return jac
 
 
 def _wheel_sinkages(rover, wheels, pose, steer_rad):
@@ -284,6 +312,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     sets[kr.SET_CHATTER_LIMIT] = settings.chatter_fraction * rover.mass_kg * kr.GRAVITY_M_S2
     sets[kr.SET_DOMAIN] = settings.domain_m
     sets[kr.SET_REST_HOLD] = settings.rest_hold_m_s
+    sets[kr.SET_PRUNE_SSE] = settings.prune_eps_m**2 * n_samples * (1.0 + PRUNE_SLACK)
     x0, y0, heading0 = task.start_pose()
     state0 = np.array([x0, y0, eq.com_z_m, heading0, 0.0, 0.0, 0.0, 0.0])
     samples = np.zeros((n_samples, kr.N_SAMPLE_COLUMNS))
@@ -343,6 +372,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "medium": medium.name,
         "contact_filter_s": settings.contact_filter_s,
         "rest_hold_m_s": settings.rest_hold_m_s,
+        "prune_eps_m": settings.prune_eps_m,
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
     }

@@ -1,0 +1,299 @@
+"""Running a sweep (SPEC §7, Algorithm 1): every run of the design simulated once, over every
+core, into the resumable store.
+
+A sweep is described by a :class:`SweepConfig`; its :meth:`SweepConfig.identity` (plain JSON,
+rover and medium as resolved TOML) goes into the manifest, so a folder says exactly what was
+run and a resumed sweep rebuilds the same configuration from it. Runs are independent and
+deterministic: the same design gives the same rows whatever the number of workers.
+"""
+
+import collections
+import concurrent.futures as cf
+import math
+import multiprocessing
+import os
+import sys
+import time
+import tomllib
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from ..errors import InputError
+from ..rover.simulate import Command, SimulationSettings, prepare_wheels, simulate
+from ..rover.spec import RoverSpec, rover_from_dict
+from ..task import ArcTask
+from ..terrain.media import MODELS, PRESETS, Medium, medium_from_dict
+from .space import PARAMETERS, ParameterSpace, sobol_design
+from .store import SweepStore
+
+#: Columns of a result row (the contract of DIR/results/), after the five parameters.
+RESULT_COLUMNS = ("status", "completed", "eps_rms_m", "eps_rms_rel", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m",
+                  "distance_m", "sim_time_s", "wall_time_s", "steps", "swept_angle_deg", "energy_elec_J",
+                  "energy_mech_J", "initial_sinkage_m")
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """Everything that decides a sweep's numbers: the arc radius [m], the parameter space and
+    its design (samples, seed), the rover, the medium and model, the integration (dt_s,
+    duration_s = T_max or None for the default of SPEC §7), the FL reference speed [RPM], the
+    dynamic term, and pruning (prune_eps_m > 0 stops runs whose eps_RMS provably exceeds it)."""
+
+    radius_m: float
+    space: ParameterSpace = field(default_factory=ParameterSpace)
+    samples: int = 8000
+    seed: int = 0
+    rover: RoverSpec = field(default_factory=RoverSpec)
+    medium: Medium = PRESETS["quartz_sand"]
+    model: str = "drfm"
+    dt_s: float = 0.002
+    duration_s: float | None = None
+    ref_rpm: float = 6.0
+    dynamic: bool = True
+    prune_eps_m: float = 0.0
+
+    def __post_init__(self):
+        ArcTask(self.radius_m)  # validates the radius
+        if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples <= 0:
+            raise InputError(f"--samples must be a positive whole number, got {self.samples!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
+            raise InputError(f"--seed must be a non-negative whole number, got {self.seed!r}")
+        if not (math.isfinite(self.ref_rpm) and self.ref_rpm > 0):
+            raise InputError(f"--ref-rpm must be positive, got {self.ref_rpm:g}")
+        if self.model not in MODELS:
+            raise InputError(f"unknown force model {self.model!r} (choose from {', '.join(MODELS)})")
+        self.settings()  # validates dt, duration and the pruning threshold
+
+    def settings(self):
+        return SimulationSettings(dt_s=self.dt_s, duration_s=self.duration_s, model=self.model,
+                                  dynamic=self.dynamic, prune_eps_m=self.prune_eps_m)
+
+    def task(self):
+        return ArcTask(self.radius_m)
+
+    def identity(self):
+        """The sweep as plain JSON: what the manifest stores and the config hash covers."""
+        return {
+            "radius_m": self.radius_m,
+            "space": self.space.to_dict(),
+            "samples": self.samples,
+            "seed": self.seed,
+            "rover_toml": self.rover.to_toml(),
+            "medium_toml": self.medium.to_toml(),
+            "model": self.model,
+            "dt_s": self.dt_s,
+            "duration_s": self.duration_s,
+            "ref_rpm": self.ref_rpm,
+            "dynamic": self.dynamic,
+            "prune_eps_m": self.prune_eps_m,
+        }
+
+    @classmethod
+    def from_identity(cls, identity):
+        """The configuration a manifest describes."""
+        try:
+            rover = rover_from_dict(tomllib.loads(identity["rover_toml"]), where="manifest rover")
+            medium = medium_from_dict(tomllib.loads(identity["medium_toml"]), where="manifest medium")
+            return cls(radius_m=identity["radius_m"], space=ParameterSpace.from_dict(identity["space"]),
+                       samples=identity["samples"], seed=identity["seed"], rover=rover, medium=medium,
+                       model=identity["model"], dt_s=identity["dt_s"], duration_s=identity["duration_s"],
+                       ref_rpm=identity["ref_rpm"], dynamic=identity["dynamic"],
+                       prune_eps_m=identity["prune_eps_m"])
+        except (KeyError, TypeError, tomllib.TOMLDecodeError) as exc:
+            raise InputError(f"sweep manifest: incomplete or malformed ({exc})") from None
+
+    def design(self):
+        return sobol_design(self.space, self.samples, self.seed)
+
+    def command(self, params):
+        """The command of one design row: params = the five parameters (PARAMETERS order)."""
+        steer = (float(params[0]), float(params[1]))
+        return Command.from_ratios(steer, tuple(float(p) for p in params[2:]), self.ref_rpm)
+
+
+class RunContext:
+    """What every run of a sweep shares, built once per process: meshes, task, settings."""
+
+    def __init__(self, config):
+        self.config = config
+        self.wheels = prepare_wheels(config.rover)
+        self.task = config.task()
+        self.settings = config.settings()
+
+    def run(self, run_id, params):
+        """One simulation of the design row ``run_id`` with ``params`` (PARAMETERS order), as
+        a result row. Never raises: a run that cannot be done is a row with the reason."""
+        params = [float(v) for v in np.asarray(params, dtype=float)]
+        row = {"run_id": int(run_id)}
+        row.update(zip(PARAMETERS, params))
+        try:
+            command = self.config.command(params)
+            result = simulate(self.config.rover, self.config.medium, command, self.task, self.settings,
+                              wheels=self.wheels, allow_out_of_range=self.config.space.allow_out_of_range)
+            s = result.summary
+            for key in RESULT_COLUMNS:
+                value = s[key]
+                row[key] = float("nan") if value is None else value
+        except Exception as exc:  # a run never takes the sweep down: it is recorded with its reason
+            reason = " ".join(f"{type(exc).__name__}: {exc}".split())
+            row.update({key: float("nan") for key in RESULT_COLUMNS})
+            row.update(status=f"failed: {reason}", completed=False, steps=0)
+        row["completed"] = bool(row["completed"])
+        row["steps"] = int(row["steps"])
+        return row
+
+    def run_batch(self, batch):
+        return [self.run(run_id, params) for run_id, params in batch]
+
+
+_CONTEXT = None
+
+
+def _worker_init(identity):
+    global _CONTEXT
+    _CONTEXT = RunContext(SweepConfig.from_identity(identity))
+
+
+def _worker_batch(batch):
+    return _CONTEXT.run_batch(batch)
+
+
+class Progress:
+    """Runs done, rate and ETA on stderr: one updating line on a terminal, a plain line every
+    ``every_s`` seconds otherwise."""
+
+    def __init__(self, total, done=0, stream=None, every_s=10.0):
+        self.stream = stream or sys.stderr
+        self.total = total
+        self.start_done = done
+        self.done = done
+        self.start = time.perf_counter()
+        self.last = self.start
+        self.every_s = every_s
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+
+    def update(self, n, final=False):
+        self.done += n
+        now = time.perf_counter()
+        if not (final or self.tty or now - self.last >= self.every_s):
+            return
+        self.last = now
+        new = self.done - self.start_done
+        elapsed = now - self.start
+        rate = new / elapsed * 60.0 if elapsed > 0 else 0.0
+        left = self.total - self.done
+        eta = f"{left / rate:.1f} min" if rate > 0 else "?"
+        line = f"sweep: {self.done}/{self.total} runs, {rate:.1f} runs/min, ETA {eta}"
+        if self.tty:
+            self.stream.write("\r" + line + ("\n" if final else ""))
+        else:
+            self.stream.write(line + "\n")
+        self.stream.flush()
+
+
+def default_workers():
+    """Every core this process may use."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not Linux
+        return os.cpu_count() or 1
+
+
+def _batches(pending, workers):
+    """Consecutive design rows in batches: large enough that scheduling costs nothing next to
+    a run (>= 0.1 s each), small enough that an interrupt loses few runs and every worker
+    stays busy to the end."""
+    size = int(np.clip(len(pending) // (workers * 8), 1, 8))
+    return [pending[i:i + size] for i in range(0, len(pending), size)]
+
+
+def run_sweep(config, out_dir, workers=None, fresh=False, progress=True):
+    """Simulate every run of ``config``'s design not yet in ``out_dir`` (SPEC §7, Algorithm 1)
+    and return the :class:`SweepStore`. Finished batches are stored as they come, so a crash or
+    Ctrl-C loses at most the runs in flight; rerunning resumes."""
+    workers = default_workers() if workers is None else int(workers)
+    if workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    design = config.design()
+    store = SweepStore.create_or_resume(out_dir, config.identity(), design, fresh=fresh)
+    done = store.done_ids()
+    values = design[list(PARAMETERS)].to_numpy()
+    pending = [(int(i), tuple(values[k])) for k, i in enumerate(design["run_id"]) if int(i) not in done]
+    bar = Progress(len(design), len(design) - len(pending)) if progress else None
+    if not pending:
+        return store
+    batches = _batches(pending, workers)
+    if workers == 1:
+        context = RunContext(config)
+        for batch in batches:
+            store.write_batch(context.run_batch(batch))
+            if bar:
+                bar.update(len(batch))
+    else:
+        _run_pool(config, store, batches, workers, bar)
+    if bar:
+        bar.update(0, final=True)
+    return store
+
+
+def _run_pool(config, store, batches, workers, bar):
+    """Batches over a pool of ``workers`` spawned processes, each with its own RunContext
+    (meshes prepared and kernels loaded once per process, not per run). A worker that dies
+    (killed, out of memory) breaks the pool: the batches in flight are then rerun one run at a
+    time, alone, in a fresh pool, so that the run that kills a worker is found and recorded as
+    failed while every other run still gets done."""
+    identity = config.identity()
+    context = multiprocessing.get_context("spawn")  # no fork of a process that may hold threads
+    queue = collections.deque(batches)
+    suspects = collections.deque()
+    started = False
+    while queue or suspects:
+        pool = cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(identity,))
+        in_flight = {}
+        try:
+            while queue or suspects or in_flight:
+                if suspects:
+                    if not in_flight:
+                        batch = suspects.popleft()
+                        in_flight[pool.submit(_worker_batch, batch)] = (batch, True)
+                else:
+                    while queue and len(in_flight) < 2 * workers:
+                        batch = queue.popleft()
+                        in_flight[pool.submit(_worker_batch, batch)] = (batch, False)
+                finished, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
+                for future in finished:
+                    batch, _ = in_flight.pop(future)
+                    store.write_batch(future.result())
+                    started = True
+                    if bar:
+                        bar.update(len(batch))
+        except cf.process.BrokenProcessPool as exc:
+            if not started:
+                # no batch has ever come back: the workers themselves cannot start
+                pool.shutdown(wait=False, cancel_futures=True)
+                raise RuntimeError(f"sweep workers fail to start ({exc}); try --workers 1") from None
+            for batch, alone in in_flight.values():
+                if alone:
+                    store.write_batch([_died(run_id, params) for run_id, params in batch])
+                    if bar:
+                        bar.update(len(batch))
+                else:
+                    suspects.extend([run] for run in batch)
+        except BaseException:
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
+
+
+def _died(run_id, params):
+    row = {"run_id": int(run_id)}
+    row.update({name: float(v) for name, v in zip(PARAMETERS, params)})
+    row.update({key: float("nan") for key in RESULT_COLUMNS})
+    row.update(status="failed: the worker process running it died", completed=False, steps=0)
+    return row
+
+
+def with_overrides(config, **values):
+    """``dataclasses.replace`` for a config (validated again)."""
+    return replace(config, **values)

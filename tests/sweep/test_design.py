@@ -1,0 +1,76 @@
+"""The parameter space and its Sobol design (SPEC §7, Table I)."""
+
+import numpy as np
+import pytest
+
+from sandsteer.errors import InputError
+from sandsteer.sweep.space import PARAMETERS, TABLE_I, ParameterSpace, sobol_design
+
+
+def test_design_covers_table_one_and_stays_inside():
+    design = sobol_design(ParameterSpace(), 512, seed=0)
+    assert list(design.columns) == ["run_id", *PARAMETERS]
+    assert design["run_id"].tolist() == list(range(512))
+    for name, (lo, hi) in TABLE_I.items():
+        values = design[name].to_numpy()
+        assert values.min() >= lo and values.max() <= hi
+        # a low-discrepancy design fills every tenth of each range
+        counts = np.histogram(values, bins=10, range=(lo, hi))[0]
+        assert counts.min() >= 40, (name, counts)
+
+
+def test_design_is_reproducible_from_the_seed():
+    a = sobol_design(ParameterSpace(), 100, seed=7)
+    b = sobol_design(ParameterSpace(), 100, seed=7)
+    c = sobol_design(ParameterSpace(), 100, seed=8)
+    assert a.equals(b)
+    assert not np.allclose(a[list(PARAMETERS)], c[list(PARAMETERS)])
+
+
+def test_any_n_is_the_first_n_points_of_the_next_power_of_two():
+    # SPEC §7: draw the next power of two and keep the first N (no balance warning: pytest
+    # turns warnings into errors)
+    assert sobol_design(ParameterSpace(), 100, seed=3).equals(sobol_design(ParameterSpace(), 128, seed=3).head(100))
+
+
+def test_differential_steering_has_zero_steering_and_a_three_dimensional_design():
+    design = sobol_design(ParameterSpace("ds"), 64, seed=0)
+    assert (design["steer_fl_deg"] == 0).all() and (design["steer_fr_deg"] == 0).all()
+    for name in ("ratio_fr", "ratio_rl", "ratio_rr"):
+        counts = np.histogram(design[name], bins=8, range=(0.0, 1.5))[0]
+        assert (counts == 8).all()  # 64 Sobol points are balanced in every dimension
+
+
+def test_overridden_and_fixed_ranges():
+    space = ParameterSpace("fs", {"steer_fl_deg": (5.0, 5.0), "ratio_rl": (0.5, 1.0)})
+    design = sobol_design(space, 32, seed=1)
+    assert (design["steer_fl_deg"] == 5.0).all()
+    assert design["ratio_rl"].between(0.5, 1.0).all()
+    assert design["ratio_fr"].between(0.0, 1.5).all()
+    # scale and unit are inverse on the free parameters
+    values = design[list(PARAMETERS)].to_numpy()
+    assert np.allclose(space.scale(space.unit(values))[:, 1:], values[:, 1:])
+
+
+@pytest.mark.parametrize(("space", "match"), [
+    (dict(ranges={"ratio_fr": (1.0, 0.5)}), "lower bound 1 above upper bound 0.5"),
+    (dict(ranges={"ratio_rl": (-0.1, 1.0)}), "speed ratios cannot be negative"),
+    (dict(ranges={"steer_fl_deg": (0.0, 20.0)}), "leaves 0-15 deg"),
+    (dict(ranges={"steer_xx": (0.0, 1.0)}), "unknown parameter 'steer_xx'"),
+    (dict(ranges={"ratio_fr": (0.0, float("nan"))}), "must be finite"),
+    (dict(strategy="xs"), "unknown strategy"),
+])
+def test_bad_spaces_are_refused(space, match):
+    with pytest.raises(InputError, match=match):
+        ParameterSpace(**space)
+
+
+def test_out_of_range_steering_can_be_allowed():
+    space = ParameterSpace(ranges={"steer_fl_deg": (-5.0, 20.0)}, allow_out_of_range=True)
+    assert space.ranges["steer_fl_deg"] == (-5.0, 20.0)
+
+
+@pytest.mark.parametrize("samples", [0, -3, 2.5, True])
+def test_samples_must_be_a_positive_whole_number(samples):
+    with pytest.raises(InputError, match="--samples"):
+        sobol_design(ParameterSpace(), samples)

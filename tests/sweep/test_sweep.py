@@ -1,0 +1,155 @@
+"""Sweeps end to end (SPEC §7, Algorithm 1): determinism over workers, resume after a kill,
+pruning that never discards a feasible run, failures recorded, selection files.
+
+Small sweeps on the smooth wheel (3,060 triangles) and a 2 s T_max keep this fast."""
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pandas as pd
+import pytest
+
+from sandsteer.geometry.wheels import SmoothWheel
+from sandsteer.rover.spec import RoverSpec
+from sandsteer.sweep.outputs import write_selection
+from sandsteer.sweep.run import RunContext, SweepConfig, run_sweep
+from sandsteer.sweep.store import SweepStore
+
+ROVER = RoverSpec(wheel=SmoothWheel())
+SMALL = SweepConfig(0.6, samples=8, rover=ROVER, duration_s=2.0)
+CLI_SMALL = ["--radius", "0.6", "--samples", "8", "--wheel", "smooth", "--duration", "2"]
+
+
+def _frame(store):
+    return store.results().drop(columns=["wall_time_s"])
+
+
+@pytest.fixture(scope="module")
+def one_worker(tmp_path_factory):
+    return run_sweep(SMALL, tmp_path_factory.mktemp("w1") / "sweep", workers=1, progress=False)
+
+
+def test_same_seed_gives_identical_results_with_one_or_two_workers(one_worker, tmp_path):
+    two = run_sweep(SMALL, tmp_path / "w2", workers=2, progress=False)
+    a, b = _frame(one_worker), _frame(two)
+    assert len(a) == 8 and a["run_id"].tolist() == list(range(8))
+    pd.testing.assert_frame_equal(a, b)
+    # the rows are the simulations themselves: one run again gives the same numbers
+    row = RunContext(SMALL).run(3, a.loc[3, ["steer_fl_deg", "steer_fr_deg", "ratio_fr", "ratio_rl", "ratio_rr"]])
+    for key in ("eps_rms_m", "e_dist_elec_J_per_m", "distance_m", "steps"):
+        assert row[key] == a.loc[3, key]
+
+
+def test_results_are_plain_parquet_with_the_contract_columns(one_worker):
+    frame = pd.read_parquet(one_worker.dir / "results")
+    for column in ("run_id", "steer_fl_deg", "steer_fr_deg", "ratio_fr", "ratio_rl", "ratio_rr", "status",
+                   "completed", "eps_rms_m", "eps_rms_rel", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m",
+                   "distance_m", "sim_time_s", "wall_time_s"):
+        assert column in frame.columns, column
+    assert sorted(frame["run_id"]) == list(range(8))
+    assert (frame["status"] == "ok").all()
+    assert frame["eps_rms_rel"].to_numpy() == pytest.approx(frame["eps_rms_m"].to_numpy() / 0.6, rel=1e-12)
+    manifest = json.loads((one_worker.dir / "manifest.json").read_text())
+    assert manifest["identity"]["seed"] == 0 and manifest["runs"] == 8
+    assert len(pd.read_parquet(one_worker.dir / "design.parquet")) == 8
+
+
+def test_rerunning_resumes_and_redoes_nothing(one_worker):
+    before = {p.name: p.stat().st_mtime_ns for p in one_worker.parts()}
+    again = run_sweep(SMALL, one_worker.dir, workers=1, progress=False)
+    assert {p.name: p.stat().st_mtime_ns for p in again.parts()} == before
+
+
+def test_a_killed_sweep_resumes_to_the_uninterrupted_result(one_worker, tmp_path):
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "sandsteer", "optimize", *CLI_SMALL, "--workers", "1", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and len(list((out / "results").glob("*.parquet"))) < 2:
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+    partial = SweepStore.open(out).done_ids()
+    assert 2 <= len(partial) < 8, "the kill should land partway through the sweep"
+    resumed = run_sweep(SMALL, out, workers=1, progress=False)
+    frame = resumed.results()
+    assert sorted(frame["run_id"]) == list(range(8))  # every run id exactly once
+    pd.testing.assert_frame_equal(_frame(resumed), _frame(one_worker))
+    assert not list(out.glob(".*.tmp")) and not list((out / "results").glob(".*.tmp"))
+
+
+def test_pruning_never_discards_a_feasible_run(tmp_path):
+    """SPEC §7 --prune: eps_RMS^2 >= (partial sum of squared arc distances) / M_max, so a
+    pruned run would have missed eps_acc; with eps_acc = 4 mm some of these runs are pruned."""
+    eps = 0.004
+    config = SweepConfig(0.6, samples=16, rover=ROVER, duration_s=4.0)
+    full = run_sweep(config, tmp_path / "full", workers=2, progress=False).results()
+    pruned = run_sweep(SweepConfig(0.6, samples=16, rover=ROVER, duration_s=4.0, prune_eps_m=eps),
+                       tmp_path / "pruned", workers=2, progress=False).results()
+    was_pruned = pruned["status"] == "pruned"
+    assert 0 < was_pruned.sum() < 16
+    assert (full.loc[was_pruned, "eps_rms_m"] > eps).all()
+    # a pruned run stops early; every other run is the same run
+    assert (pruned.loc[was_pruned, "sim_time_s"] < full.loc[was_pruned, "sim_time_s"]).all()
+    kept = ~was_pruned
+    pd.testing.assert_frame_equal(pruned[kept].drop(columns="wall_time_s"), full[kept].drop(columns="wall_time_s"))
+    feasible = lambda f: set(f.loc[(f["status"] == "ok") & (f["eps_rms_m"] <= eps), "run_id"])  # noqa: E731
+    assert feasible(pruned) == feasible(full) and feasible(full)
+
+
+def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypatch):
+    from sandsteer.sweep import run as sweep_run
+
+    real = sweep_run.simulate
+
+    def flaky(rover, medium, command, *args, **kwargs):
+        if command.wheel_rpm[1] == SMALL.design().loc[2, "ratio_fr"] * 6.0:
+            raise RuntimeError("solver\nexploded")
+        return real(rover, medium, command, *args, **kwargs)
+
+    monkeypatch.setattr(sweep_run, "simulate", flaky)
+    frame = run_sweep(SMALL, tmp_path / "flaky", workers=1, progress=False).results()
+    assert frame.loc[2, "status"] == "failed: RuntimeError: solver exploded"
+    assert not frame.loc[2, "completed"] and math.isnan(frame.loc[2, "eps_rms_m"])
+    assert (frame.drop(index=2)["status"] == "ok").all()
+
+
+def test_soft_sand_fails_runs_with_their_reason_not_the_sweep(tmp_path):
+    mud = SMALL.medium.with_overrides(zeta_N_per_m3=5e4, name="soft")
+    config = SweepConfig(0.6, samples=2, rover=ROVER, medium=mud, duration_s=5.0)
+    frame = run_sweep(config, tmp_path / "mud", workers=1, progress=False).results()
+    assert (frame["status"] == "failed: a wheel centre sank below the surface").all()
+
+
+def test_selection_files_and_no_feasible_run(one_worker):
+    record, refined, message = write_selection(one_worker, 0.05, allow_incomplete=True, figures=False,
+                                               optimum=False)
+    results = one_worker.results()
+    best = results.loc[results["e_dist_elec_J_per_m"].idxmin()]
+    assert record["run_id"] == best["run_id"] and message is None and refined is None
+    assert record["rpm"] == pytest.approx([6.0, 6.0 * best["ratio_fr"], 6.0 * best["ratio_rl"], 6.0 * best["ratio_rr"]])
+    assert json.loads((one_worker.dir / "best.json").read_text()) == record
+    # the runs end at T_max = 2 s, far from completing the arc: by default none is feasible
+    record, _, message = write_selection(one_worker, 0.05, figures=False, optimum=False)
+    assert record["run_id"] is None and record["feasible_runs"] == 0 and record["total_runs"] == 8
+    assert message.startswith("no feasible run: none of 8 runs") and "the most accurate has eps_RMS" in message
+
+
+def test_refine_improves_or_keeps_the_best_sample_within_its_budget(one_worker):
+    results_before = {p.name: p.read_bytes() for p in one_worker.parts()}
+    record, refined, _ = write_selection(one_worker, 0.05, allow_incomplete=True, figures=False, optimum=False,
+                                         refine_budget=6, refine_starts=2)
+    assert refined["extra_simulations"] <= 6 and refined["budget"] == 6
+    assert refined["best_sample"]["run_id"] == record["run_id"]
+    assert refined["refined"]["e_dist_J_per_m"] <= record["e_dist_J_per_m"]
+    assert refined["refined"]["eps_rms_m"] <= 0.05
+    assert refined["improvement_rel"] >= 0.0
+    assert json.loads((one_worker.dir / "refined.json").read_text()) == refined
+    assert {p.name: p.read_bytes() for p in one_worker.parts()} == results_before  # never into results/
