@@ -12,6 +12,7 @@ import concurrent.futures as cf
 import math
 import multiprocessing
 import os
+import signal
 import sys
 import time
 import tomllib
@@ -152,6 +153,8 @@ _CONTEXT = None
 
 def _worker_init(identity):
     global _CONTEXT
+    # Ctrl-C is the parent's to handle (it stops the workers); a worker never prints a traceback
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     _CONTEXT = RunContext(SweepConfig.from_identity(identity))
 
 
@@ -281,6 +284,9 @@ def _run_pool(config, store, batches, workers, bar):
                 else:
                     suspects.extend([run] for run in batch)
         except BaseException:
+            # Ctrl-C or an error here: what is stored stays, the runs in flight are dropped
+            for process in list(getattr(pool, "_processes", {}).values()):
+                process.terminate()
             pool.shutdown(wait=False, cancel_futures=True)
             raise
         pool.shutdown(wait=True)

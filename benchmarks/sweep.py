@@ -1,0 +1,67 @@
+"""Speed of a sweep: runs per minute, the projected time of the study's 8,000 runs, the scaling
+from 1 to 2 workers, and peak memory, measured in the same run.
+
+    python benchmarks/sweep.py                      # 256 FS runs, R = 0.6 m, default wheel, --prune
+    python benchmarks/sweep.py --samples 32 --scaling-samples 8
+
+The sweep uses the default spiral wheel and the default T_max (twice the no-slip arc time), with
+pruning at eps_acc = 0.05 R unless --no-prune. Scaling runs the first --scaling-samples runs of
+the same design once with 1 worker and once with 2. Peak memory: the largest resident set of the
+parent plus that of the largest worker times the number of workers (an upper bound).
+"""
+
+import argparse
+import os
+import resource
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from sandsteer.sweep.run import SweepConfig, run_sweep  # noqa: E402
+
+
+def _sweep(config, workers):
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.perf_counter()
+        store = run_sweep(config, os.path.join(tmp, "sweep"), workers=workers, progress=False)
+        wall = time.perf_counter() - start
+        results = store.results()
+    return wall, results
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=256)
+    parser.add_argument("--scaling-samples", type=int, default=32)
+    parser.add_argument("--radius", type=float, default=0.6)
+    parser.add_argument("--no-prune", action="store_true")
+    args = parser.parse_args()
+    prune = 0.0 if args.no_prune else 0.05 * args.radius
+    config = SweepConfig(args.radius, samples=args.samples, prune_eps_m=prune)
+    wall, results = _sweep(config, 2)
+    rate = len(results) / wall * 60.0
+    statuses = results["status"].value_counts().to_dict()
+    steps = results["steps"].sum()
+    print(f"sweep       {len(results)} FS runs at R = {args.radius:g} m, default wheel, default T_max, "
+          f"prune {'off' if not prune else f'at {1e3 * prune:.0f} mm'}, 2 workers")
+    print(f"            statuses {statuses}; mean simulated {results['sim_time_s'].mean():.1f} s per run")
+    print(f"wall        {wall:.1f} s = {rate:.1f} runs/min; {1e6 * results['wall_time_s'].sum() / steps:.0f} us per step "
+          f"inside runs; projected 8,000 runs: {8000 / rate:.0f} min ({8000 / rate / 60:.1f} h)")
+    small = SweepConfig(args.radius, samples=args.samples, prune_eps_m=prune)
+    k = min(args.scaling_samples, args.samples)
+    from dataclasses import replace
+
+    small = replace(small, samples=k)
+    one, _ = _sweep(small, 1)
+    two, _ = _sweep(small, 2)
+    print(f"scaling     first {k} runs: 1 worker {one:.1f} s, 2 workers {two:.1f} s -> {one / two:.2f}x")
+    parent = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    print(f"memory      peak resident: parent {parent:.0f} MB, largest worker {child:.0f} MB; "
+          f"whole sweep at most {parent + 2 * child:.0f} MB")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,115 @@
+"""``sandsteer optimize | select | compare`` from the command line: JSON contract, resume,
+--config, and bad input refused with one line, exit 2 and nothing in DIR changed."""
+
+import json
+
+import pytest
+
+from sandsteer.cli import main
+from tests.unit.cli_checks import assert_one_line_error
+
+SMALL = ["--radius", "0.6", "--samples", "4", "--wheel", "smooth", "--duration", "2", "--workers", "1"]
+
+
+def _snapshot(folder):
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cli") / "sweep"
+    assert main(["optimize", *SMALL, "--allow-incomplete", "--no-figures", "--out", str(out)]) == 0
+    return out
+
+
+def test_optimize_json_is_best_json_and_resume_redoes_nothing(sweep, capsys):
+    before = _snapshot(sweep / "results")
+    code = main(["optimize", "--out", str(sweep), "--allow-incomplete", "--no-figures", "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0
+    record = json.loads(out)  # exactly one JSON object on stdout
+    assert record == json.loads((sweep / "best.json").read_text())
+    assert record["total_runs"] == 4 and record["feasible_runs"] >= 1 and record["run_id"] is not None
+    for key in ("run_id", "steer_deg", "rpm", "ratios", "eps_rms_m", "eps_rms_rel", "e_dist_J_per_m", "objective",
+                "feasible_runs", "total_runs"):
+        assert key in record
+    assert _snapshot(sweep / "results") == before  # options left out came from the manifest
+    assert (sweep / "optimum" / "trajectory.parquet").exists()
+
+
+def test_select_with_no_feasible_run_exits_3_and_writes_a_null_best(sweep, capsys):
+    code = main(["select", str(sweep), "--json"])  # completion required: 2 s runs never finish the arc
+    out, err = capsys.readouterr()
+    assert code == 3
+    record = json.loads(out)
+    assert record["run_id"] is None and record["feasible_runs"] == 0
+    assert len(err.splitlines()) == 1 and "most accurate has eps_RMS" in err
+    assert json.loads((sweep / "best.json").read_text()) == record
+    assert not (sweep / "optimum").exists()
+
+
+@pytest.mark.parametrize(("flags", "match"), [
+    (["--radius", "0.45"], "holds a different sweep (radius_m differs"),
+    (["--samples", "8"], "samples differs"),
+    (["--range", "ratio_fr", "1.0", "0.5"], "lower bound 1 above upper bound 0.5"),
+    (["--range", "ratio_rl", "-0.5", "1.0"], "speed ratios cannot be negative"),
+    (["--samples", "0"], "--samples must be a positive whole number"),
+    (["--radius", "0"], "must be positive"),
+    (["--radius", "-1"], "must be positive"),
+    (["--eps-acc", "0"], "must be positive"),
+    (["--eps-acc-rel", "-0.1"], "must be positive"),
+    (["--eps-acc", "0.01", "--eps-acc-rel", "0.05"], "not both"),
+    (["--workers", "0"], "--workers must be at least 1"),
+    (["--medium", "nonsense"], "unknown medium"),
+    (["--range", "steer_xx", "0", "1"], "unknown parameter"),
+])
+def test_bad_input_is_refused_and_dir_is_unchanged(sweep, capsys, flags, match):
+    before = _snapshot(sweep)
+    code = main(["optimize", "--out", str(sweep), *flags])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert match in err
+    assert _snapshot(sweep) == before
+
+
+def test_select_refuses_bad_thresholds_and_missing_sweeps(sweep, tmp_path, capsys):
+    before = _snapshot(sweep)
+    for argv in (["select", str(sweep), "--eps-acc", "-1"], ["select", str(tmp_path / "none")]):
+        code = main(argv)
+        out, err = capsys.readouterr()
+        assert_one_line_error(code, out, err)
+    assert _snapshot(sweep) == before
+
+
+def test_a_config_file_describes_the_sweep_and_flags_override_it(tmp_path, capsys):
+    config = tmp_path / "sweep.toml"
+    config.write_text('radius = 0.45\nsamples = 2\nwheel = "smooth"\nduration = 1.0\nworkers = 1\n'
+                      'strategy = "ds"\nallow_incomplete = true\nfigures = false\n'
+                      '[ranges]\nratio_fr = [1.0, 1.2]\n', encoding="utf-8")
+    code = main(["optimize", "--config", str(config), "--samples", "3", "--out", str(tmp_path / "s"), "--json"])
+    out, _ = capsys.readouterr()
+    assert code == 0
+    manifest = json.loads((tmp_path / "s" / "manifest.json").read_text())["identity"]
+    assert manifest["radius_m"] == 0.45 and manifest["samples"] == 3 and manifest["space"]["strategy"] == "ds"
+    assert manifest["space"]["ranges"]["ratio_fr"] == [1.0, 1.2]
+    assert manifest["space"]["ranges"]["steer_fl_deg"] == [0.0, 0.0]
+    assert json.loads(out)["total_runs"] == 3
+    config.write_text("radius = 0.45\nsampels = 2\n", encoding="utf-8")
+    code = main(["optimize", "--config", str(config), "--out", str(tmp_path / "t")])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "unknown key 'sampels'" in err and not (tmp_path / "t").exists()
+
+
+def test_compare_gives_fs_and_ds_per_radius_with_the_saving(tmp_path, capsys):
+    code = main(["compare", "--radii", "0.6", "--samples", "2", "--wheel", "smooth", "--duration", "1",
+                 "--workers", "1", "--allow-incomplete", "--no-figures", "--out", str(tmp_path / "study"), "--json"])
+    out, _ = capsys.readouterr()
+    assert code == 0
+    rows = json.loads(out)["rows"]
+    assert [(r["radius_m"], r["strategy"]) for r in rows] == [(0.6, "fs"), (0.6, "ds")]
+    fs, ds = rows
+    assert ds["steer_deg"] == [0.0, 0.0]
+    assert fs["saving_rel"] == pytest.approx((ds["e_dist_J_per_m"] - fs["e_dist_J_per_m"]) / ds["e_dist_J_per_m"])
+    for name in ("comparison.md", "comparison.csv", "r0.6_fs/best.json", "r0.6_ds/best.json"):
+        assert (tmp_path / "study" / name).exists(), name
