@@ -546,7 +546,8 @@ def _cmd_compare(args):
     from .sweep import options as so
     from .sweep.outputs import write_selection
     from .sweep.run import SweepConfig, run_sweep
-    from .sweep.store import atomic_write, read_manifest
+    from .files import atomic_write
+    from .sweep.store import read_manifest
 
     opts = so.options_from(args)
     radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]

@@ -92,11 +92,16 @@ def sweep_scatter(results, selection, front, eps_acc_m, ax=None):
         ax = _pyplot().subplots(figsize=(7, 5), constrained_layout=True)[1]
     column = OBJECTIVES[selection.objective]
     ok = _ok_runs(results)
-    ax.scatter(1e3 * ok["eps_rms_m"].to_numpy(float), ok[column].to_numpy(float), s=6, c="0.6",
-               alpha=0.35, lw=0, label=f"status ok ({len(ok)})")
+    size = float(np.clip(3000.0 / max(1, len(ok)), 6.0, 30.0))  # visible for 10 runs, not a blot at 8,000
+    eps_mm = 1e3 * ok["eps_rms_m"].to_numpy(float)
+    ax.scatter(eps_mm, ok[column].to_numpy(float), s=size, c="0.55", alpha=0.5, lw=0,
+               label=f"status ok ({len(ok)})")
     feasible = selection.feasible
-    ax.scatter(1e3 * feasible["eps_rms_m"].to_numpy(float), feasible[column].to_numpy(float), s=10,
+    ax.scatter(1e3 * feasible["eps_rms_m"].to_numpy(float), feasible[column].to_numpy(float), s=1.5 * size,
                c="tab:blue", lw=0, label=f"feasible ({len(feasible)})")
+    positive = eps_mm[np.isfinite(eps_mm) & (eps_mm > 0)]
+    if len(positive) and positive.max() > 10.0 * positive.min():
+        ax.set_xscale("log")  # a sweep's errors span millimetres to metres
     if len(front):
         ax.step(1e3 * front["eps_rms_m"].to_numpy(float), front[column].to_numpy(float), where="post",
                 c="tab:orange", lw=1.2, label="Pareto front")
@@ -123,7 +128,7 @@ def parameter_panels(results, objective="elec", ax=None):
         for i, (values, label) in enumerate(((1e3 * ok["eps_rms_m"].to_numpy(float), "eps_RMS [mm]"),
                                               (ok[column].to_numpy(float), f"E_dist, {objective} [J/m]"))):
             a = axes[i, j]
-            a.scatter(x, values, s=4, alpha=0.5, lw=0)
+            a.scatter(x, values, s=float(np.clip(2000.0 / max(1, len(ok)), 4.0, 25.0)), alpha=0.5, lw=0)
             a.set_xlabel(PARAMETER_LABELS[name])
             if j == 0:
                 a.set_ylabel(label)

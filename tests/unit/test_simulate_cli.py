@@ -243,6 +243,15 @@ def test_raw_contact_runs(capsys, rover_file):
     assert s["contact_filter_s"] == 0
 
 
+def test_no_rest_hold_lets_a_parked_rover_creep(capsys, rover_file):
+    parked = ["--rpm", "0", "0", "0", "0", "--duration", "1", "--no-stop-at-sector"]
+    held = simulate_json(capsys, rover_file, *parked)
+    free = simulate_json(capsys, rover_file, *parked, "--no-rest-hold")
+    assert held["rest_hold_m_s"] == 1e-3 and free["rest_hold_m_s"] == 0
+    assert held["status"] == "ok" and held["distance_m"] == 0.0
+    assert free["distance_m"] > 1e-4
+
+
 def test_rft3d_differs_from_drfm(capsys, rover_file):
     drfm = simulate_json(capsys, rover_file, *SHORT)
     rft3d = simulate_json(capsys, rover_file, *SHORT, "--model", "rft3d")

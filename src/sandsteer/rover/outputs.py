@@ -5,26 +5,13 @@ reader never sees a half-written file.
 """
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 from ..errors import InputError
+from ..files import atomic_write
 from ..task import error_along_path_m
 
 FILES = ("trajectory.parquet", "summary.json", "forces.png", "trajectory.png")
-
-
-def _atomic(path, write):
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def prepare_out_dir(out_dir):
@@ -47,14 +34,14 @@ def write_run(result, task, out_dir):
 
     out = prepare_out_dir(out_dir)
     frame = pd.DataFrame(result.trajectory)
-    _atomic(out / "trajectory.parquet", lambda p: frame.to_parquet(p, index=False))
+    atomic_write(out / "trajectory.parquet", lambda p: frame.to_parquet(p, index=False))
     text = json.dumps(result.summary, indent=2, default=float) + "\n"
-    _atomic(out / "summary.json", lambda p: Path(p).write_text(text, encoding="utf-8"))
+    atomic_write(out / "summary.json", lambda p: Path(p).write_text(text, encoding="utf-8"))
     fig = force_figure(result.trajectory, task)
-    _atomic(out / "forces.png", lambda p: fig.savefig(p, format="png", dpi=110))
+    atomic_write(out / "forces.png", lambda p: fig.savefig(p, format="png", dpi=110))
     xy = frame[["x_m", "y_m"]].to_numpy()
     fig2 = trajectory_figure(result.trajectory, task, error_along_path_m(task, xy))
-    _atomic(out / "trajectory.png", lambda p: fig2.savefig(p, format="png", dpi=110))
+    atomic_write(out / "trajectory.png", lambda p: fig2.savefig(p, format="png", dpi=110))
     import matplotlib.pyplot as plt
 
     plt.close(fig)

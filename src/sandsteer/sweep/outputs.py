@@ -17,7 +17,7 @@ import shutil
 from .. import select as sel
 from .run import RunContext, SweepConfig
 from .space import PARAMETERS
-from .store import atomic_write
+from ..files import atomic_write
 
 
 def selection_of(store, eps_acc_m, objective="elec", allow_incomplete=False):

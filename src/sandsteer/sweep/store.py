@@ -13,14 +13,13 @@ the folder. Resuming reads the run ids already present and runs only the rest.
 
 import hashlib
 import json
-import os
-import tempfile
 import time
 import uuid
 from pathlib import Path
 
 from .. import __version__
 from ..errors import InputError
+from ..files import atomic_write
 
 MANIFEST = "manifest.json"
 DESIGN = "design.parquet"
@@ -35,20 +34,6 @@ def config_hash(identity):
     """SHA-256 of the canonical JSON of a sweep's identity (its configuration)."""
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def atomic_write(path, write):
-    """Call ``write(tmp_path)`` on a temporary file beside ``path`` and rename it into place."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def write_json(path, data):
