@@ -38,13 +38,25 @@ _HORIZONTAL_FACE = 1.0 - 1e-3
 _F1_GAIN = 0.440850 / 0.832325
 _F1_SLOPE = 3.622640
 _F1_SHIFT = 1.609108
-_F1_OFFSET = math.tanh(_F1_SHIFT)
 _F23_GAIN = 1.993927 / 5.810836
 _F23_SLOPE = 1.611468
 _F23_SHIFT = 0.973746
-# atanh(x) + atanh(b) = 0.5 log[(1 + x)(1 + b) / ((1 - x)(1 - b))]: one log instead of a
-# libm atanh (four times the cost); the ratio of the constant factors is folded in here
-_F23_RATIO = (1.0 + _F23_SHIFT) / (1.0 - _F23_SHIFT)
+# Exact rewrites of the two sums (derivation in drfm_weights), with B = exp(2 _F1_SHIFT):
+#   f1(u)  = _F1_NUM m / (m + 1 + B),  m = expm1(2 _F1_SLOPE u)
+#   f23(u) = _F23_GAIN / 2 log1p(t),   t = _F23_NUM u / (1 + _F23_SHIFT - _F23_SLOPE u)
+_F1_B = math.exp(2.0 * _F1_SHIFT)
+_F1_NUM = _F1_GAIN * 2.0 * _F1_B / (_F1_B + 1.0)
+_F1_DEN = 1.0 + _F1_B
+_F23_NUM = 2.0 * _F23_SLOPE / (1.0 - _F23_SHIFT)
+_F23_HALF_GAIN = 0.5 * _F23_GAIN
+_F23_POLE = 1.0 + _F23_SHIFT
+
+# Taylor coefficients 1/n!, n = 13 .. 1, of expm1(z) / z evaluated by Horner (|z| <= 1/4)
+_EXPM1_TAYLOR = tuple(1.0 / math.factorial(n) for n in range(13, 0, -1))
+# Taylor coefficients 2/(2k + 1), k = 11 .. 0, of log((1 + s)/(1 - s)) / s in s^2 (|s| <= 0.172)
+_LOG_TAYLOR = tuple(2.0 / (2 * k + 1) for k in range(11, -1, -1))
+_LN2 = math.log(2.0)
+_SQRT_HALF = math.sqrt(0.5)
 
 
 @jit_inline
@@ -82,18 +94,73 @@ def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
 
 
 @jit_inline
+def _expm1_bounded(y):
+    """exp(y) - 1 for 0 <= y <= 8, in arithmetic only (no libm call: loops calling it vectorise).
+
+    z = y / 32 (exact) gets the 13-term Taylor polynomial, whose truncation error is below
+    1e-17 relative for z <= 1/4; five doublings e^(2z) - 1 = m (m + 2) rebuild the argument.
+    Relative error at most 1e-15 over the range, also near y = 0 where exp(y) - 1 would cancel.
+    """
+    z = y * (1.0 / 32.0)
+    p = 0.0
+    for c in _EXPM1_TAYLOR:
+        p = c + z * p
+    m = z * p
+    for _ in range(5):
+        m = m * (m + 2.0)
+    return m
+
+
+@jit_inline
+def _log1p_bounded(t):
+    """log(1 + t) for 0 <= t < 2^15, in arithmetic only (no libm call: loops calling it vectorise).
+
+    y = 1 + t is scaled by 2^-k (exact) into [1/sqrt 2, sqrt 2) with four selects, then
+    log y = k ln 2 + log((1 + s)/(1 - s)), s = (y - 1)/(y + 1), |s| <= 0.172, whose 12-term
+    series in s^2 truncates below 1e-18. For k = 0, y - 1 is taken as t itself, so small t
+    keep full relative accuracy. Relative error at most 1e-15.
+    """
+    y = 1.0 + t
+    k = 0.0
+    big = y >= 256.0 * _SQRT_HALF
+    y = y * (1.0 / 256.0) if big else y
+    k = k + 8.0 if big else k
+    big = y >= 16.0 * _SQRT_HALF
+    y = y * (1.0 / 16.0) if big else y
+    k = k + 4.0 if big else k
+    big = y >= 4.0 * _SQRT_HALF
+    y = y * 0.25 if big else y
+    k = k + 2.0 if big else k
+    big = y >= 2.0 * _SQRT_HALF
+    y = y * 0.5 if big else y
+    k = k + 1.0 if big else k
+    f = t if k == 0.0 else y - 1.0
+    s = f / (2.0 + f)
+    s2 = s * s
+    q = 0.0
+    for c in _LOG_TAYLOR:
+        q = c + s2 * q
+    return k * _LN2 + s * q
+
+
+@jit_inline
 def drfm_weights(u1, u23):
     """Treers' weights f1(|v1|) and f23(|v23|), SPEC §4.2a step 5 (inputs clamped to [0, 1]).
 
-    tanh(x) is evaluated as 1 - 2 / (exp(2x) + 1) and the sum of two atanh as one log: the
-    same functions to round-off, at a quarter of the cost of libm's tanh and atanh.
+    Both sums are rewritten exactly so that f(0) = 0 comes out without cancellation:
+    tanh a + tanh b = 2 B (W - 1) / ((W + B)(B + 1)) with W = e^(2(a + b)), B = e^(2b), and
+    atanh x + atanh b = 1/2 log1p(2 (x + b) / ((1 - x)(1 - b))). With a = 3.62264 u - b the
+    first needs expm1(7.24528 u), the second log1p of t <= 339: both bounded arguments,
+    evaluated by ``_expm1_bounded`` and ``_log1p_bounded``. Against 50-digit arithmetic the
+    weights are within 1e-15 relative on [0, 1] (the former exp/log forms were within
+    6e-13 for u >= 1e-3 and lost all digits near 0, where they cancel).
     """
     u1 = min(max(u1, 0.0), 1.0)
     u23 = min(max(u23, 0.0), 1.0)
-    tanh_1 = 1.0 - 2.0 / (math.exp(2.0 * (_F1_SLOPE * u1 - _F1_SHIFT)) + 1.0)
-    f1 = _F1_GAIN * (tanh_1 + _F1_OFFSET)
-    x = _F23_SLOPE * u23 - _F23_SHIFT
-    f23 = _F23_GAIN * 0.5 * math.log(_F23_RATIO * (1.0 + x) / (1.0 - x))
+    m = _expm1_bounded((2.0 * _F1_SLOPE) * u1)
+    f1 = _F1_NUM * m / (m + _F1_DEN)
+    t = _F23_NUM * u23 / (_F23_POLE - _F23_SLOPE * u23)
+    f23 = _F23_HALF_GAIN * _log1p_bounded(t)
     return f1, f23
 
 
@@ -109,19 +176,17 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     Stuart, RA-L 2021):  sigma = f23 (alpha_z z - alpha_x e2) - f1 alpha_y sign(v1) e1.
     """
     zeta = params[DRFM_PARAM_ZETA]
-    if abs(nz) > _HORIZONTAL_FACE:
-        # a (nearly) horizontal face has no plane of its own: take it from the motion
-        h = math.sqrt(vx * vx + vy * vy)
-        if h > 0.0:
-            e2x = vx * (1.0 / h)
-            e2y = vy * (1.0 / h)
-        else:
-            e2x = 1.0
-            e2y = 0.0
-    else:
-        inv_h = 1.0 / math.sqrt(nx * nx + ny * ny)
-        e2x = nx * inv_h
-        e2y = ny * inv_h
+    # Every case below is computed and the answer selected (no branch), so that loops over
+    # elements vectorise; the unselected quotients may be inf or nan and are discarded.
+    # A (nearly) horizontal face has no plane of its own: it takes the plane of the motion,
+    # or x when the motion has no horizontal part either.
+    inv_h_n = 1.0 / math.sqrt(nx * nx + ny * ny)
+    h_v = math.sqrt(vx * vx + vy * vy)
+    inv_h_v = 1.0 / h_v
+    horizontal = abs(nz) > _HORIZONTAL_FACE
+    moving = h_v > 0.0
+    e2x = (vx * inv_h_v if moving else 1.0) if horizontal else nx * inv_h_n
+    e2y = (vy * inv_h_v if moving else 0.0) if horizontal else ny * inv_h_n
     # e1 = e2 x z
     e1x = e2y
     e1y = -e2x
@@ -134,19 +199,17 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     cos_beta = -nz * inv_r
     sin_beta = n_e2 * inv_r
     # gamma = -atan2(v23.z, v23.e2); atan2(0, 0) = 0 gives gamma = 0 (its weight f23(0) is 0)
-    if v23 > 0.0:
-        inv_v23 = 1.0 / v23
-        cos_gamma = v_e2 * inv_v23
-        sin_gamma = -vz * inv_v23
-    else:
-        cos_gamma = 1.0
-        sin_gamma = 0.0
+    inv_v23 = 1.0 / v23
+    in_plane = v23 > 0.0
+    cos_gamma = v_e2 * inv_v23 if in_plane else 1.0
+    sin_gamma = -vz * inv_v23 if in_plane else 0.0
     alpha_x, alpha_z = li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, DRFM_PARAM_LI)
     alpha_x *= zeta
     alpha_z *= zeta
     alpha_y = zeta * params[DRFM_PARAM_LATERAL]
     f1, f23 = drfm_weights(abs(v1), v23)
-    lateral = f1 * alpha_y * ((v1 > 0.0) - (v1 < 0.0))
+    sign_v1 = 1.0 if v1 > 0.0 else (-1.0 if v1 < 0.0 else 0.0)
+    lateral = f1 * alpha_y * sign_v1
     sx = -f23 * alpha_x * e2x - lateral * e1x
     sy = -f23 * alpha_x * e2y - lateral * e1y
     sz = f23 * alpha_z
@@ -192,10 +255,11 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     """
     xi_n = params[RFT3D_PARAM_XI]
     mu_surf = params[RFT3D_PARAM_MU_SURF]
-    if nz < 0.0:
-        dx, dy, dz = nx, ny, nz
-    else:
-        dx, dy, dz = -nx, -ny, -nz
+    # selects, not branches, so that loops over elements vectorise; the flips are exact
+    flip = 1.0 if nz < 0.0 else -1.0
+    dx = flip * nx
+    dy = flip * ny
+    dz = flip * nz
     x1 = -vz
     x2 = -dz
     x3 = dx * vx + dy * vy + dz * vz
@@ -211,12 +275,13 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     ty = gy - s_n * ny
     tz = gz - s_n * nz
     s_n = -abs(s_n)
-    if tx * vx + ty * vy + tz * vz > 0.0:
-        tx, ty, tz = -tx, -ty, -tz
+    t_flip = -1.0 if tx * vx + ty * vy + tz * vz > 0.0 else 1.0
+    tx = t_flip * tx
+    ty = t_flip * ty
+    tz = t_flip * tz
     t_norm = math.sqrt(tx * tx + ty * ty + tz * tz)
-    cap = 1.0
-    if t_norm > 0.0:
-        cap = min(1.0, mu_surf * abs(s_n) / t_norm)
+    capped = min(1.0, mu_surf * abs(s_n) / t_norm)
+    cap = capped if t_norm > 0.0 else 1.0
     return (
         xi_n * (s_n * nx + cap * tx),
         xi_n * (s_n * ny + cap * ty),
