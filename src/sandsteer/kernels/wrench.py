@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from .jit import jit, jit_inline
-from .stress import element_stress
+from .stress import MODEL_DRFM, MODEL_RFT3D, element_stress
 
 #: Below this speed an element counts as at rest and presses straight down (SPEC §4 step 2).
 REST_SPEED_M_S = 1e-6
@@ -57,6 +57,128 @@ def _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limi
     return radial + axial - _CULL_SLACK_M < limit
 
 
+# Buried triangles are gathered into chunks of this many and each chunk is evaluated in
+# branch-free passes over contiguous rows, which LLVM vectorises; 256 rows of the work array
+# stay in the L1 cache.
+CHUNK = 256
+# Rows of the per-chunk work array (each CHUNK long, stored one after the other): the
+# gathered body-frame centroid, normal and area and the depth (pass 1), the world-frame
+# lever arm, normal, direction of motion and speed (pass 2), force and moment (pass 3).
+_BX, _BY, _BZ, _AX, _AY, _AZ, _AREA, _DEPTH = 0, 1, 2, 3, 4, 5, 6, 7
+_RX, _RY, _RZ, _NX, _NY, _NZ, _UX, _UY, _UZ, _SPEED = 8, 9, 10, 11, 12, 13, 14, 15, 16, 17
+_FX, _FY, _FZ, _MX, _MY, _MZ = 18, 19, 20, 21, 22, 23
+_ROWS = 24
+
+
+@jit
+def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w, omega_w,
+                  model, params, dyn_coef, out):
+    """Add to out[0:6] the force and moment of the ``count`` buried triangles ``index[:count]``
+    (their depths in the depth row of ``work``), summed in the order given.
+
+    Pass 1 gathers each triangle's data into contiguous rows; passes 2 and 3 are SPEC §4
+    steps 1-4 and §4.3 (see :func:`wheel_wrench`), written as selects so that LLVM vectorises
+    them; pass 4 sums in order, so the result does not depend on how the triangles were
+    split into chunks. A triangle that does not lead gets force and moment exactly 0 (the
+    sums start at +0.0 and adding zeros leaves them as they are, bit for bit).
+    """
+    for i in range(count):
+        j = index[i]
+        work[_BX * CHUNK + i] = centroids_b[j, 0]
+        work[_BY * CHUNK + i] = centroids_b[j, 1]
+        work[_BZ * CHUNK + i] = centroids_b[j, 2]
+        work[_AX * CHUNK + i] = normals_b[j, 0]
+        work[_AY * CHUNK + i] = normals_b[j, 1]
+        work[_AZ * CHUNK + i] = normals_b[j, 2]
+        work[_AREA * CHUNK + i] = areas[j]
+    _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w)
+    # one loop per model, each free of the model test
+    if model == MODEL_DRFM:
+        _chunk_forces(count, work, MODEL_DRFM, params, dyn_coef)
+    else:
+        _chunk_forces(count, work, MODEL_RFT3D, params, dyn_coef)
+    # six running sums side by side: each alone would wait on its own last addition
+    fx, fy, fz, mx, my, mz = out[0], out[1], out[2], out[3], out[4], out[5]
+    for i in range(count):
+        fx += work[_FX * CHUNK + i]
+        fy += work[_FY * CHUNK + i]
+        fz += work[_FZ * CHUNK + i]
+        mx += work[_MX * CHUNK + i]
+        my += work[_MY * CHUNK + i]
+        mz += work[_MZ * CHUNK + i]
+    out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, mx, my, mz
+
+
+@jit_inline
+def _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w):
+    """SPEC §4 steps 1-2 for rows 0..count-1: p - c = R r_b, n = R n_b, v = v_c + Omega x (p - c),
+    its direction (-z below the rest speed, where the speed is taken as 0) and speed."""
+    r00, r01, r02 = rot_wb[0, 0], rot_wb[0, 1], rot_wb[0, 2]
+    r10, r11, r12 = rot_wb[1, 0], rot_wb[1, 1], rot_wb[1, 2]
+    r20, r21, r22 = rot_wb[2, 0], rot_wb[2, 1], rot_wb[2, 2]
+    vcx, vcy, vcz = v_centre_w[0], v_centre_w[1], v_centre_w[2]
+    wx, wy, wz = omega_w[0], omega_w[1], omega_w[2]
+    for i in range(count):
+        bx = work[_BX * CHUNK + i]
+        by = work[_BY * CHUNK + i]
+        bz = work[_BZ * CHUNK + i]
+        rx = r00 * bx + r01 * by + r02 * bz
+        ry = r10 * bx + r11 * by + r12 * bz
+        rz = r20 * bx + r21 * by + r22 * bz
+        vx = vcx + wy * rz - wz * ry
+        vy = vcy + wz * rx - wx * rz
+        vz = vcz + wx * ry - wy * rx
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        inv_speed = 1.0 / speed
+        at_rest = speed < REST_SPEED_M_S
+        ax = work[_AX * CHUNK + i]
+        ay = work[_AY * CHUNK + i]
+        az = work[_AZ * CHUNK + i]
+        work[_RX * CHUNK + i] = rx
+        work[_RY * CHUNK + i] = ry
+        work[_RZ * CHUNK + i] = rz
+        work[_NX * CHUNK + i] = r00 * ax + r01 * ay + r02 * az
+        work[_NY * CHUNK + i] = r10 * ax + r11 * ay + r12 * az
+        work[_NZ * CHUNK + i] = r20 * ax + r21 * ay + r22 * az
+        work[_UX * CHUNK + i] = 0.0 if at_rest else vx * inv_speed
+        work[_UY * CHUNK + i] = 0.0 if at_rest else vy * inv_speed
+        work[_UZ * CHUNK + i] = -1.0 if at_rest else vz * inv_speed
+        work[_SPEED * CHUNK + i] = 0.0 if at_rest else speed
+
+
+@jit_inline
+def _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed, depth, area, params, dyn_coef):
+    """SPEC §4 steps 3-4 and §4.3 for one buried element: F = sigma d A - lambda rho |v|^2
+    (n.v_hat) A v_hat and its moment r x F about the wheel centre if the element leads
+    (n.v_hat > 1e-9), else exactly 0. r = p - c [m], n, v_hat [-], speed [m/s], d [m], A [m^2]."""
+    n_dot_u = nx * ux + ny * uy + nz * uz
+    leading = n_dot_u > LEADING_THRESHOLD
+    sx, sy, sz = element_stress(model, nx, ny, nz, ux, uy, uz, params)
+    scale = depth * area
+    dyn = -dyn_coef * speed * speed * n_dot_u * area
+    fx = sx * scale + dyn * ux if leading else 0.0
+    fy = sy * scale + dyn * uy if leading else 0.0
+    fz = sz * scale + dyn * uz if leading else 0.0
+    return fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+
+
+@jit_inline
+def _chunk_forces(count, work, model, params, dyn_coef):
+    """:func:`_element_wrench` of rows 0..count-1 of ``work``, into its force and moment rows."""
+    for i in range(count):
+        fx, fy, fz, mx, my, mz = _element_wrench(
+            model, work[_RX * CHUNK + i], work[_RY * CHUNK + i], work[_RZ * CHUNK + i], work[_NX * CHUNK + i],
+            work[_NY * CHUNK + i], work[_NZ * CHUNK + i], work[_UX * CHUNK + i], work[_UY * CHUNK + i],
+            work[_UZ * CHUNK + i], work[_SPEED * CHUNK + i], work[_DEPTH * CHUNK + i], work[_AREA * CHUNK + i],
+            params, dyn_coef)
+        work[_FX * CHUNK + i] = fx
+        work[_FY * CHUNK + i] = fy
+        work[_FZ * CHUNK + i] = fz
+        work[_MX * CHUNK + i] = mx
+        work[_MY * CHUNK + i] = my
+        work[_MZ * CHUNK + i] = mz
+
+
 @jit
 def wheel_wrench(
     centroids_b, normals_b, areas, bin_start, bin_bounds, bin_y, n_psi, n_rho,
@@ -76,8 +198,9 @@ def wheel_wrench(
     Per triangle, SPEC §4 steps 1-5: p = c + R r_b, n = R n_b, v = v_c + Omega x (p - c);
     buried when d = z_s - p_z > 0 (centroid rule), leading when n.v_hat > 1e-9; below 1e-6 m/s
     the element presses straight down; F = sigma d A plus the dynamic term of §4.3,
-    F_v = -lambda rho |v|^2 (n.v_hat) A v_hat. The triangle loop is written out here rather
-    than in a helper: a helper taking the arrays costs reference counting on every triangle.
+    F_v = -lambda rho |v|^2 (n.v_hat) A v_hat. Here the burial test runs over the visited
+    bins and collects the buried triangles, in storage order, into chunks that
+    :func:`_chunk_wrench` evaluates and adds up.
     """
     gx = rot_wb[2, 0]
     gy = rot_wb[2, 1]
@@ -100,13 +223,12 @@ def wheel_wrench(
             hi = int(math.floor((psi_low + half + math.pi) / width)) + 1
             count = min(n_psi, hi - lo + 1)
             first = lo % n_psi
-    r00, r01, r02 = rot_wb[0, 0], rot_wb[0, 1], rot_wb[0, 2]
-    r10, r11, r12 = rot_wb[1, 0], rot_wb[1, 1], rot_wb[1, 2]
-    vcx, vcy, vcz = v_centre_w[0], v_centre_w[1], v_centre_w[2]
-    wx, wy, wz = omega_w[0], omega_w[1], omega_w[2]
-    fx_sum = fy_sum = fz_sum = 0.0
-    mx_sum = my_sum = mz_sum = 0.0
+    for r in range(WRENCH_SIZE):
+        out[r] = 0.0
+    index = np.empty(CHUNK, dtype=np.int64)
+    work = np.empty(_ROWS * CHUNK)
     buried = 0
+    gathered = np.int64(0)  # not a literal 0, which would compile a second _chunk_wrench
     # visit the window in ascending bin order, so that the sum runs in storage order and
     # equals the full scan bit for bit
     wrapped = first + count - n_psi
@@ -120,55 +242,19 @@ def wheel_wrench(
             if cull and not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limit):
                 continue
             for j in range(bin_start[k], bin_start[k + 1]):
-                bx = centroids_b[j, 0]
-                by = centroids_b[j, 1]
-                bz = centroids_b[j, 2]
-                rz = gx * bx + gy * by + gz * bz
-                depth = limit - rz
-                if not depth > 0.0:
-                    continue
-                buried += 1
-                rx = r00 * bx + r01 * by + r02 * bz
-                ry = r10 * bx + r11 * by + r12 * bz
-                vx = vcx + wy * rz - wz * ry
-                vy = vcy + wz * rx - wx * rz
-                vz = vcz + wx * ry - wy * rx
-                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-                if speed < REST_SPEED_M_S:
-                    ux, uy, uz = 0.0, 0.0, -1.0
-                    speed = 0.0
-                else:
-                    inv_speed = 1.0 / speed
-                    ux, uy, uz = vx * inv_speed, vy * inv_speed, vz * inv_speed
-                ax = normals_b[j, 0]
-                ay = normals_b[j, 1]
-                az = normals_b[j, 2]
-                nx = r00 * ax + r01 * ay + r02 * az
-                ny = r10 * ax + r11 * ay + r12 * az
-                nz = gx * ax + gy * ay + gz * az
-                n_dot_u = nx * ux + ny * uy + nz * uz
-                if not n_dot_u > LEADING_THRESHOLD:
-                    continue
-                sx, sy, sz = element_stress(model, nx, ny, nz, ux, uy, uz, params)
-                area = areas[j]
-                scale = depth * area
-                dyn = -dyn_coef * speed * speed * n_dot_u * area
-                fx = sx * scale + dyn * ux
-                fy = sy * scale + dyn * uy
-                fz = sz * scale + dyn * uz
-                fx_sum += fx
-                fy_sum += fy
-                fz_sum += fz
-                mx_sum += ry * fz - rz * fy
-                my_sum += rz * fx - rx * fz
-                mz_sum += rx * fy - ry * fx
-    out[0] = fx_sum
-    out[1] = fy_sum
-    out[2] = fz_sum
-    out[3] = mx_sum
-    out[4] = my_sum
-    out[5] = mz_sum
-    return buried
+                depth = limit - (gx * centroids_b[j, 0] + gy * centroids_b[j, 1] + gz * centroids_b[j, 2])
+                # written unconditionally and kept only if buried: no branch to mispredict
+                index[gathered] = j
+                work[_DEPTH * CHUNK + gathered] = depth
+                gathered += depth > 0.0
+                if gathered == CHUNK:
+                    _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w,
+                                  omega_w, model, params, dyn_coef, out)
+                    buried += gathered
+                    gathered = np.int64(0)
+    _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w, omega_w, model,
+                  params, dyn_coef, out)
+    return buried + gathered
 
 
 def new_wrench_buffer():
