@@ -51,10 +51,10 @@ _F23_NUM = 2.0 * _F23_SLOPE / (1.0 - _F23_SHIFT)
 _F23_HALF_GAIN = 0.5 * _F23_GAIN
 _F23_POLE = 1.0 + _F23_SHIFT
 
-# Taylor coefficients 1/n!, n = 13 .. 1, of expm1(z) / z evaluated by Horner (|z| <= 1/4)
-_EXPM1_TAYLOR = tuple(1.0 / math.factorial(n) for n in range(13, 0, -1))
-# Taylor coefficients 2/(2k + 1), k = 11 .. 0, of log((1 + s)/(1 - s)) / s in s^2 (|s| <= 0.172)
-_LOG_TAYLOR = tuple(2.0 / (2 * k + 1) for k in range(11, -1, -1))
+# Taylor coefficients 1/n!, n = 12 .. 1, of expm1(z) / z evaluated by Horner (|z| <= 1/4)
+_EXPM1_TAYLOR = tuple(1.0 / math.factorial(n) for n in range(12, 0, -1))
+# Taylor coefficients 2/(2k + 1), k = 9 .. 0, of log((1 + s)/(1 - s)) / s in s^2 (|s| <= 0.172)
+_LOG_TAYLOR = tuple(2.0 / (2 * k + 1) for k in range(9, -1, -1))
 _LN2 = math.log(2.0)
 _SQRT_HALF = math.sqrt(0.5)
 
@@ -73,22 +73,20 @@ def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
     """
     cos_2b = cos_beta * cos_beta - sin_beta * sin_beta
     sin_2b = 2.0 * sin_beta * cos_beta
-    sin_2b_plus_g = sin_2b * cos_gamma + cos_2b * sin_gamma
-    sin_m2b_plus_g = cos_2b * sin_gamma - sin_2b * cos_gamma
-    cos_2b_plus_g = cos_2b * cos_gamma - sin_2b * sin_gamma
-    cos_m2b_plus_g = cos_2b * cos_gamma + sin_2b * sin_gamma
+    # the +-2b pairs expanded and merged, e.g. B11 sin(2b+g) + B-11 sin(-2b+g) =
+    # (B11 + B-11) cos2b sin g + (B11 - B-11) sin2b cos g: two products fewer per pair
     alpha_z = (
         params[first]
         + params[first + 1] * cos_2b
-        + params[first + 2] * sin_2b_plus_g
         + params[first + 3] * sin_gamma
-        + params[first + 4] * sin_m2b_plus_g
+        + (params[first + 2] + params[first + 4]) * (cos_2b * sin_gamma)
+        + (params[first + 2] - params[first + 4]) * (sin_2b * cos_gamma)
     )
     alpha_x = (
-        params[first + 5] * cos_2b_plus_g
-        + params[first + 6] * cos_gamma
-        + params[first + 7] * cos_m2b_plus_g
+        params[first + 6] * cos_gamma
         + params[first + 8] * sin_2b
+        + (params[first + 5] + params[first + 7]) * (cos_2b * cos_gamma)
+        + (params[first + 7] - params[first + 5]) * (sin_2b * sin_gamma)
     )
     return alpha_x, alpha_z
 
@@ -97,7 +95,7 @@ def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
 def _expm1_bounded(y):
     """exp(y) - 1 for 0 <= y <= 8, in arithmetic only (no libm call: loops calling it vectorise).
 
-    z = y / 32 (exact) gets the 13-term Taylor polynomial, whose truncation error is below
+    z = y / 32 (exact) gets the 12-term Taylor polynomial, whose truncation error is below
     1e-17 relative for z <= 1/4; five doublings e^(2z) - 1 = m (m + 2) rebuild the argument.
     Relative error at most 1e-15 over the range, also near y = 0 where exp(y) - 1 would cancel.
     """
@@ -116,8 +114,8 @@ def _log1p_bounded(t):
     """log(1 + t) for 0 <= t < 2^15, in arithmetic only (no libm call: loops calling it vectorise).
 
     y = 1 + t is scaled by 2^-k (exact) into [1/sqrt 2, sqrt 2) with four selects, then
-    log y = k ln 2 + log((1 + s)/(1 - s)), s = (y - 1)/(y + 1), |s| <= 0.172, whose 12-term
-    series in s^2 truncates below 1e-18. For k = 0, y - 1 is taken as t itself, so small t
+    log y = k ln 2 + log((1 + s)/(1 - s)), s = (y - 1)/(y + 1), |s| <= 0.172, whose 10-term
+    series in s^2 truncates below 3e-17. For k = 0, y - 1 is taken as t itself, so small t
     keep full relative accuracy. Relative error at most 1e-15.
     """
     y = 1.0 + t
@@ -180,13 +178,14 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     # elements vectorise; the unselected quotients may be inf or nan and are discarded.
     # A (nearly) horizontal face has no plane of its own: it takes the plane of the motion,
     # or x when the motion has no horizontal part either.
-    inv_h_n = 1.0 / math.sqrt(nx * nx + ny * ny)
-    h_v = math.sqrt(vx * vx + vy * vy)
-    inv_h_v = 1.0 / h_v
     horizontal = abs(nz) > _HORIZONTAL_FACE
-    moving = h_v > 0.0
-    e2x = (vx * inv_h_v if moving else 1.0) if horizontal else nx * inv_h_n
-    e2y = (vy * inv_h_v if moving else 0.0) if horizontal else ny * inv_h_n
+    hx = vx if horizontal else nx
+    hy = vy if horizontal else ny
+    h = math.sqrt(hx * hx + hy * hy)
+    inv_h = 1.0 / h
+    planeless = horizontal and not h > 0.0
+    e2x = 1.0 if planeless else hx * inv_h
+    e2y = 0.0 if planeless else hy * inv_h
     # e1 = e2 x z
     e1x = e2y
     e1y = -e2x
