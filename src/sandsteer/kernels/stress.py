@@ -51,10 +51,11 @@ _F23_NUM = 2.0 * _F23_SLOPE / (1.0 - _F23_SHIFT)
 _F23_HALF_GAIN = 0.5 * _F23_GAIN
 _F23_POLE = 1.0 + _F23_SHIFT
 
-# Taylor coefficients 1/n!, n = 12 .. 1, of expm1(z) / z evaluated by Horner (|z| <= 1/4)
-_EXPM1_TAYLOR = tuple(1.0 / math.factorial(n) for n in range(12, 0, -1))
-# Taylor coefficients 2/(2k + 1), k = 9 .. 0, of log((1 + s)/(1 - s)) / s in s^2 (|s| <= 0.172)
-_LOG_TAYLOR = tuple(2.0 / (2 * k + 1) for k in range(9, -1, -1))
+# Taylor coefficients a_k = 1/(k + 1)!, k = 0 .. 11, of expm1(z) / z = sum a_k z^k (|z| <= 1/4)
+_EXPM1_TAYLOR = tuple(1.0 / math.factorial(k + 1) for k in range(12))
+# Taylor coefficients b_k = 2/(2k + 1), k = 0 .. 9, of log((1 + s)/(1 - s)) / s = sum b_k s^(2k)
+# (|s| <= 0.172)
+_LOG_TAYLOR = tuple(2.0 / (2 * k + 1) for k in range(10))
 _LN2 = math.log(2.0)
 _SQRT_HALF = math.sqrt(0.5)
 
@@ -99,11 +100,17 @@ def _expm1_bounded(y):
     1e-17 relative for z <= 1/4; five doublings e^(2z) - 1 = m (m + 2) rebuild the argument.
     Relative error at most 1e-15 over the range, also near y = 0 where exp(y) - 1 would cancel.
     """
+    a = _EXPM1_TAYLOR
     z = y * (1.0 / 32.0)
-    p = 0.0
-    for c in _EXPM1_TAYLOR:
-        p = c + z * p
-    m = z * p
+    # Estrin's scheme: the same terms as Horner's with a third of its chain of dependent
+    # operations, which bounds the throughput of the vectorised loops
+    z2 = z * z
+    z4 = z2 * z2
+    z8 = z4 * z4
+    q0 = (a[0] + a[1] * z) + (a[2] + a[3] * z) * z2
+    q1 = (a[4] + a[5] * z) + (a[6] + a[7] * z) * z2
+    q2 = (a[8] + a[9] * z) + (a[10] + a[11] * z) * z2
+    m = z * ((q0 + q1 * z4) + q2 * z8)
     for _ in range(5):
         m = m * (m + 2.0)
     return m
@@ -134,10 +141,14 @@ def _log1p_bounded(t):
     k = k + 1.0 if big else k
     f = t if k == 0.0 else y - 1.0
     s = f / (2.0 + f)
-    s2 = s * s
-    q = 0.0
-    for c in _LOG_TAYLOR:
-        q = c + s2 * q
+    b = _LOG_TAYLOR
+    w = s * s
+    w2 = w * w
+    w4 = w2 * w2
+    w8 = w4 * w4
+    q0 = (b[0] + b[1] * w) + (b[2] + b[3] * w) * w2
+    q1 = (b[4] + b[5] * w) + (b[6] + b[7] * w) * w2
+    q = (q0 + q1 * w4) + (b[8] + b[9] * w) * w8
     return k * _LN2 + s * q
 
 
