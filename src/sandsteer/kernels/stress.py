@@ -72,8 +72,13 @@ def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
     A00, A10, B11, B01, B-11, C11, C01, C-11, D10. Returns (alpha_x, alpha_z) in the units of
     the coefficients; alpha_z > 0 is upward, alpha_x > 0 opposes horizontal motion into the face.
     """
-    cos_2b = cos_beta * cos_beta - sin_beta * sin_beta
-    sin_2b = 2.0 * sin_beta * cos_beta
+    return li_alpha_2b(cos_beta * cos_beta - sin_beta * sin_beta, 2.0 * sin_beta * cos_beta, cos_gamma,
+                       sin_gamma, params, first)
+
+
+@jit_inline
+def li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params, first):
+    """:func:`li_alpha` from cos 2beta and sin 2beta (all it needs of beta)."""
     # the +-2b pairs expanded and merged, e.g. B11 sin(2b+g) + B-11 sin(-2b+g) =
     # (B11 + B-11) cos2b sin g + (B11 - B-11) sin2b cos g: two products fewer per pair
     alpha_z = (
@@ -117,30 +122,30 @@ def _expm1_bounded(y):
 
 
 @jit_inline
-def _log1p_bounded(t):
-    """log(1 + t) for 0 <= t < 2^15, in arithmetic only (no libm call: loops calling it vectorise).
-
-    y = 1 + t is scaled by 2^-k (exact) into [1/sqrt 2, sqrt 2) with four selects, then
-    log y = k ln 2 + log((1 + s)/(1 - s)), s = (y - 1)/(y + 1), |s| <= 0.172, whose 10-term
-    series in s^2 truncates below 3e-17. For k = 0, y - 1 is taken as t itself, so small t
-    keep full relative accuracy. Relative error at most 1e-15.
-    """
-    y = 1.0 + t
+def _log_ratio_reduced(y, d):
+    """For y >= d > 0 with y / d < 2^15: (k, y') with y / d = 2^k y' / d and y' / d in
+    [1/sqrt 2, sqrt 2), by four selects on comparisons (no division; 2^-k scalings are exact)."""
     k = 0.0
-    big = y >= 256.0 * _SQRT_HALF
+    big = y >= (256.0 * _SQRT_HALF) * d
     y = y * (1.0 / 256.0) if big else y
     k = k + 8.0 if big else k
-    big = y >= 16.0 * _SQRT_HALF
+    big = y >= (16.0 * _SQRT_HALF) * d
     y = y * (1.0 / 16.0) if big else y
     k = k + 4.0 if big else k
-    big = y >= 4.0 * _SQRT_HALF
+    big = y >= (4.0 * _SQRT_HALF) * d
     y = y * 0.25 if big else y
     k = k + 2.0 if big else k
-    big = y >= 2.0 * _SQRT_HALF
+    big = y >= (2.0 * _SQRT_HALF) * d
     y = y * 0.5 if big else y
     k = k + 1.0 if big else k
-    f = t if k == 0.0 else y - 1.0
-    s = f / (2.0 + f)
+    return k, y
+
+
+@jit_inline
+def _log_ratio_series(s):
+    """log((1 + s)/(1 - s)) for |s| <= 0.172: the 10-term Taylor series in s^2 (truncation
+    below 3e-17 relative), by Estrin's scheme (a third of Horner's chain of dependent
+    operations, which bounds the throughput of the vectorised loops)."""
     b = _LOG_TAYLOR
     w = s * s
     w2 = w * w
@@ -148,8 +153,7 @@ def _log1p_bounded(t):
     w8 = w4 * w4
     q0 = (b[0] + b[1] * w) + (b[2] + b[3] * w) * w2
     q1 = (b[4] + b[5] * w) + (b[6] + b[7] * w) * w2
-    q = (q0 + q1 * w4) + (b[8] + b[9] * w) * w8
-    return k * _LN2 + s * q
+    return s * ((q0 + q1 * w4) + (b[8] + b[9] * w) * w8)
 
 
 @jit_inline
@@ -158,18 +162,27 @@ def drfm_weights(u1, u23):
 
     Both sums are rewritten exactly so that f(0) = 0 comes out without cancellation:
     tanh a + tanh b = 2 B (W - 1) / ((W + B)(B + 1)) with W = e^(2(a + b)), B = e^(2b), and
-    atanh x + atanh b = 1/2 log1p(2 (x + b) / ((1 - x)(1 - b))). With a = 3.62264 u - b the
-    first needs expm1(7.24528 u), the second log1p of t <= 339: both bounded arguments,
-    evaluated by ``_expm1_bounded`` and ``_log1p_bounded``. Against 50-digit arithmetic the
-    weights are within 1e-15 relative on [0, 1] (the former exp/log forms were within
+    atanh x + atanh b = 1/2 log(y / d), y = d + n, n = 2 (x + b) / (1 - b), d = 1 - x. With
+    a = 3.62264 u - b the first needs expm1(7.24528 u) (``_expm1_bounded``); for the second,
+    y / d <= 340 is scaled by 2^-k into [1/sqrt 2, sqrt 2) and log(y / d) = k ln 2 +
+    log((1 + s)/(1 - s)), s = (y - d)/(y + d), where y - d is taken as n itself when k = 0
+    (``_log_ratio_reduced``, ``_log_ratio_series``). The two quotients share one division
+    (the divider bounds the throughput of the vectorised loops). Against 50-digit arithmetic
+    the weights are within 2e-15 relative on [0, 1] (the former exp/log forms were within
     6e-13 for u >= 1e-3 and lost all digits near 0, where they cancel).
     """
     u1 = min(max(u1, 0.0), 1.0)
     u23 = min(max(u23, 0.0), 1.0)
     m = _expm1_bounded((2.0 * _F1_SLOPE) * u1)
-    f1 = _F1_NUM * m / (m + _F1_DEN)
-    t = _F23_NUM * u23 / (_F23_POLE - _F23_SLOPE * u23)
-    f23 = _F23_HALF_GAIN * _log1p_bounded(t)
+    n = _F23_NUM * u23
+    d = _F23_POLE - _F23_SLOPE * u23
+    k, y = _log_ratio_reduced(d + n, d)
+    s_num = n if k == 0.0 else y - d
+    s_den = y + d
+    f1_den = m + _F1_DEN
+    inv = 1.0 / (f1_den * s_den)
+    f1 = _F1_NUM * m * (s_den * inv)
+    f23 = _F23_HALF_GAIN * (k * _LN2 + _log_ratio_series(s_num * (f1_den * inv)))
     return f1, f23
 
 
@@ -203,17 +216,22 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     v1 = vx * e1x + vy * e1y
     v_e2 = vx * e2x + vy * e2y  # = v23.e2, since e1 is orthogonal to e2
     v23 = math.sqrt(v_e2 * v_e2 + vz * vz)
-    # beta = atan2(b, a) + pi/2 with a = n.e2, b = n.z: cos(beta) = -b/r, sin(beta) = a/r
+    # beta = atan2(b, a) + pi/2 with a = n.e2, b = n.z: cos(beta) = -b/r, sin(beta) = a/r, so
+    # cos 2beta = (b^2 - a^2)/r^2 and sin 2beta = -2ab/r^2 (no square root)
     n_e2 = nx * e2x + ny * e2y
-    inv_r = 1.0 / math.sqrt(n_e2 * n_e2 + nz * nz)
-    cos_beta = -nz * inv_r
-    sin_beta = n_e2 * inv_r
+    r2 = n_e2 * n_e2 + nz * nz
     # gamma = -atan2(v23.z, v23.e2); atan2(0, 0) = 0 gives gamma = 0 (its weight f23(0) is 0)
-    inv_v23 = 1.0 / v23
     in_plane = v23 > 0.0
+    v23_or_1 = v23 if in_plane else 1.0
+    # 1/r^2 and 1/v23 from one division (the divider bounds the vectorised loops)
+    inv = 1.0 / (r2 * v23_or_1)
+    inv_r2 = v23_or_1 * inv
+    inv_v23 = r2 * inv
+    cos_2b = (nz * nz - n_e2 * n_e2) * inv_r2
+    sin_2b = -2.0 * n_e2 * nz * inv_r2
     cos_gamma = v_e2 * inv_v23 if in_plane else 1.0
     sin_gamma = -vz * inv_v23 if in_plane else 0.0
-    alpha_x, alpha_z = li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, DRFM_PARAM_LI)
+    alpha_x, alpha_z = li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params, DRFM_PARAM_LI)
     alpha_x *= zeta
     alpha_z *= zeta
     alpha_y = zeta * params[DRFM_PARAM_LATERAL]
