@@ -67,7 +67,9 @@ CHUNK = 256
 _BX, _BY, _BZ, _AX, _AY, _AZ, _AREA, _DEPTH = 0, 1, 2, 3, 4, 5, 6, 7
 _RX, _RY, _RZ, _NX, _NY, _NZ, _UX, _UY, _UZ, _SPEED = 8, 9, 10, 11, 12, 13, 14, 15, 16, 17
 _FX, _FY, _FZ, _MX, _MY, _MZ = 18, 19, 20, 21, 22, 23
-_ROWS = 24
+# the depths of a run of up to CHUNK consecutive triangles of one bin, buried or not
+_SCAN = 24
+_ROWS = 25
 
 
 @jit
@@ -179,6 +181,18 @@ def _chunk_forces(count, work, model, params, dyn_coef):
         work[_MZ * CHUNK + i] = mz
 
 
+@jit_inline
+def _run_depths(centroids_flat, first, length, gx, gy, gz, limit, work):
+    """Depths d = z_s - p_z [m] of triangles first..first+length-1 (length <= CHUNK) into the
+    scan row of ``work``. Its own loop, so that it vectorises; unsigned indices spare the
+    negative-index test that would keep LLVM from bounding the accesses."""
+    base = np.uint64(3 * first)
+    for i in range(length):
+        j = base + np.uint64(3 * i)
+        work[_SCAN * CHUNK + i] = limit - (gx * centroids_flat[j] + gy * centroids_flat[j + np.uint64(1)]
+                                           + gz * centroids_flat[j + np.uint64(2)])
+
+
 @jit
 def wheel_wrench(
     centroids_b, normals_b, areas, bin_start, bin_bounds, bin_y, n_psi, n_rho,
@@ -226,6 +240,7 @@ def wheel_wrench(
     for r in range(WRENCH_SIZE):
         out[r] = 0.0
     index = np.empty(CHUNK, dtype=np.int64)
+    centroids_flat = centroids_b.reshape(centroids_b.size)  # a view: x, y, z of triangle j at 3j
     work = np.empty(_ROWS * CHUNK)
     buried = 0
     gathered = np.int64(0)  # not a literal 0, which would compile a second _chunk_wrench
@@ -241,17 +256,20 @@ def wheel_wrench(
                 continue
             if cull and not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limit):
                 continue
-            for j in range(bin_start[k], bin_start[k + 1]):
-                depth = limit - (gx * centroids_b[j, 0] + gy * centroids_b[j, 1] + gz * centroids_b[j, 2])
-                # written unconditionally and kept only if buried: no branch to mispredict
-                index[gathered] = j
-                work[_DEPTH * CHUNK + gathered] = depth
-                gathered += depth > 0.0
-                if gathered == CHUNK:
-                    _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w,
-                                  omega_w, model, params, dyn_coef, out)
-                    buried += gathered
-                    gathered = np.int64(0)
+            for run in range(bin_start[k], bin_start[k + 1], CHUNK):
+                run_length = min(CHUNK, bin_start[k + 1] - run)
+                _run_depths(centroids_flat, run, run_length, gx, gy, gz, limit, work)
+                for i in range(run_length):
+                    depth = work[_SCAN * CHUNK + i]
+                    # written unconditionally and kept only if buried: no branch to mispredict
+                    index[gathered] = run + i
+                    work[_DEPTH * CHUNK + gathered] = depth
+                    gathered += depth > 0.0
+                    if gathered == CHUNK:
+                        _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w,
+                                      omega_w, model, params, dyn_coef, out)
+                        buried += gathered
+                        gathered = np.int64(0)
     _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w, omega_w, model,
                   params, dyn_coef, out)
     return buried + gathered
