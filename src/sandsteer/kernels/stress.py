@@ -245,29 +245,42 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
 
 
 @jit_inline
-def _rft3d_fit(c, x1, x2, x3):
-    """Polynomial fit f = sum_k c[k] T_k(x1, x2, x3) of Agarwal et al. (PNAS 2023), SPEC §4.2b.3."""
+def _rft3d_basis(x1, x2, x3):
+    """The basis T_k(x1, x2, x3), k = 1..19, of Agarwal et al. (PNAS 2023), SPEC §4.2b.3
+    (T_0 = 1 is left out), formed once for the three fits."""
+    x11 = x1 * x1
+    x22 = x2 * x2
+    x33 = x3 * x3
+    x12 = x1 * x2
+    return (x1, x2, x3, x11, x22, x33, x12, x2 * x3, x3 * x1, x11 * x1, x22 * x2, x33 * x3,
+            x1 * x22, x2 * x11, x2 * x33, x3 * x22, x3 * x11, x1 * x33, x12 * x3)
+
+
+@jit_inline
+def _rft3d_fit(params, first, t):
+    """Polynomial fit f = sum_k c[k] T_k of Agarwal et al. (PNAS 2023), SPEC §4.2b.3, with
+    c = params[first:first+20] and t = T_1..T_19 from :func:`_rft3d_basis`."""
     return (
-        c[0]
-        + c[1] * x1
-        + c[2] * x2
-        + c[3] * x3
-        + c[4] * x1 * x1
-        + c[5] * x2 * x2
-        + c[6] * x3 * x3
-        + c[7] * x1 * x2
-        + c[8] * x2 * x3
-        + c[9] * x3 * x1
-        + c[10] * x1 * x1 * x1
-        + c[11] * x2 * x2 * x2
-        + c[12] * x3 * x3 * x3
-        + c[13] * x1 * x2 * x2
-        + c[14] * x2 * x1 * x1
-        + c[15] * x2 * x3 * x3
-        + c[16] * x3 * x2 * x2
-        + c[17] * x3 * x1 * x1
-        + c[18] * x1 * x3 * x3
-        + c[19] * x1 * x2 * x3
+        params[first]
+        + params[first + 1] * t[0]
+        + params[first + 2] * t[1]
+        + params[first + 3] * t[2]
+        + params[first + 4] * t[3]
+        + params[first + 5] * t[4]
+        + params[first + 6] * t[5]
+        + params[first + 7] * t[6]
+        + params[first + 8] * t[7]
+        + params[first + 9] * t[8]
+        + params[first + 10] * t[9]
+        + params[first + 11] * t[10]
+        + params[first + 12] * t[11]
+        + params[first + 13] * t[12]
+        + params[first + 14] * t[13]
+        + params[first + 15] * t[14]
+        + params[first + 16] * t[15]
+        + params[first + 17] * t[16]
+        + params[first + 18] * t[17]
+        + params[first + 19] * t[18]
     )
 
 
@@ -291,10 +304,10 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     x1 = -vz
     x2 = -dz
     x3 = dx * vx + dy * vy + dz * vz
-    c0 = RFT3D_PARAM_C
-    f1 = _rft3d_fit(params[c0 : c0 + 20], x1, x2, x3)
-    f2 = _rft3d_fit(params[c0 + 20 : c0 + 40], x1, x2, x3)
-    f3 = _rft3d_fit(params[c0 + 40 : c0 + 60], x1, x2, x3)
+    t = _rft3d_basis(x1, x2, x3)
+    f1 = _rft3d_fit(params, RFT3D_PARAM_C, t)
+    f2 = _rft3d_fit(params, RFT3D_PARAM_C + 20, t)
+    f3 = _rft3d_fit(params, RFT3D_PARAM_C + 40, t)
     gx = f1 * dx + f2 * vx
     gy = f1 * dy + f2 * vy
     gz = f1 * dz + f2 * vz - f3

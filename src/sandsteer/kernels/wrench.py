@@ -19,9 +19,10 @@ Array conventions (all float64, SI):
 import math
 
 import numpy as np
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from .jit import jit, jit_inline
-from .stress import MODEL_DRFM, MODEL_RFT3D, element_stress
+from .stress import DRFM_PARAM_SIZE, MODEL_DRFM, MODEL_RFT3D, RFT3D_PARAM_SIZE, element_stress
 
 #: Below this speed an element counts as at rest and presses straight down (SPEC §4 step 2).
 REST_SPEED_M_S = 1e-6
@@ -94,11 +95,13 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, rot_wb, v_c
         work[_AZ * CHUNK + i] = normals_b[j, 2]
         work[_AREA * CHUNK + i] = areas[j]
     _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w)
-    # one loop per model, each free of the model test
+    # one loop per model, each free of the model test. The parameters travel as a tuple: LLVM
+    # then keeps them in registers, where from the array it gathered them lane by lane
+    # (loads it may not hoist from code that runs only for leading elements)
     if model == MODEL_DRFM:
-        _chunk_forces(count, work, MODEL_DRFM, params, dyn_coef)
+        _chunk_forces(count, work, MODEL_DRFM, to_fixed_tuple(params, DRFM_PARAM_SIZE), dyn_coef)
     else:
-        _chunk_forces(count, work, MODEL_RFT3D, params, dyn_coef)
+        _chunk_forces(count, work, MODEL_RFT3D, to_fixed_tuple(params, RFT3D_PARAM_SIZE), dyn_coef)
     # six running sums side by side: each alone would wait on its own last addition
     fx, fy, fz, mx, my, mz = out[0], out[1], out[2], out[3], out[4], out[5]
     for i in range(count):
