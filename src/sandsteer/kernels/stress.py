@@ -28,6 +28,9 @@ RFT3D_PARAM_XI = 0
 RFT3D_PARAM_MU_SURF = 1
 RFT3D_PARAM_C = 2
 RFT3D_PARAM_SIZE = 62
+# where the coefficients of f2 and f3 start
+_RFT3D_C2 = RFT3D_PARAM_C + 20
+_RFT3D_C3 = RFT3D_PARAM_C + 40
 
 #: Below this |n_z| deficit the element's vertical plane is taken from the motion (SPEC §4.2a.1).
 _HORIZONTAL_FACE = 1.0 - 1e-3
@@ -73,26 +76,27 @@ def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
     the coefficients; alpha_z > 0 is upward, alpha_x > 0 opposes horizontal motion into the face.
     """
     return li_alpha_2b(cos_beta * cos_beta - sin_beta * sin_beta, 2.0 * sin_beta * cos_beta, cos_gamma,
-                       sin_gamma, params, first)
+                       sin_gamma, params[first:first + 9])
 
 
 @jit_inline
-def li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params, first):
-    """:func:`li_alpha` from cos 2beta and sin 2beta (all it needs of beta)."""
+def li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, c):
+    """:func:`li_alpha` from cos 2beta and sin 2beta (all it needs of beta), with c the nine
+    coefficients."""
     # the +-2b pairs expanded and merged, e.g. B11 sin(2b+g) + B-11 sin(-2b+g) =
     # (B11 + B-11) cos2b sin g + (B11 - B-11) sin2b cos g: two products fewer per pair
     alpha_z = (
-        params[first]
-        + params[first + 1] * cos_2b
-        + params[first + 3] * sin_gamma
-        + (params[first + 2] + params[first + 4]) * (cos_2b * sin_gamma)
-        + (params[first + 2] - params[first + 4]) * (sin_2b * cos_gamma)
+        c[0]
+        + c[1] * cos_2b
+        + c[3] * sin_gamma
+        + (c[2] + c[4]) * (cos_2b * sin_gamma)
+        + (c[2] - c[4]) * (sin_2b * cos_gamma)
     )
     alpha_x = (
-        params[first + 6] * cos_gamma
-        + params[first + 8] * sin_2b
-        + (params[first + 5] + params[first + 7]) * (cos_2b * cos_gamma)
-        + (params[first + 7] - params[first + 5]) * (sin_2b * sin_gamma)
+        c[6] * cos_gamma
+        + c[8] * sin_2b
+        + (c[5] + c[7]) * (cos_2b * cos_gamma)
+        + (c[7] - c[5]) * (sin_2b * sin_gamma)
     )
     return alpha_x, alpha_z
 
@@ -231,7 +235,7 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     sin_2b = -2.0 * n_e2 * nz * inv_r2
     cos_gamma = v_e2 * inv_v23 if in_plane else 1.0
     sin_gamma = -vz * inv_v23 if in_plane else 0.0
-    alpha_x, alpha_z = li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params, DRFM_PARAM_LI)
+    alpha_x, alpha_z = li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params[DRFM_PARAM_LI:DRFM_PARAM_SIZE])
     alpha_x *= zeta
     alpha_z *= zeta
     alpha_y = zeta * params[DRFM_PARAM_LATERAL]
@@ -257,30 +261,30 @@ def _rft3d_basis(x1, x2, x3):
 
 
 @jit_inline
-def _rft3d_fit(params, first, t):
-    """Polynomial fit f = sum_k c[k] T_k of Agarwal et al. (PNAS 2023), SPEC §4.2b.3, with
-    c = params[first:first+20] and t = T_1..T_19 from :func:`_rft3d_basis`."""
+def _rft3d_fit(c, t):
+    """Polynomial fit f = sum_k c[k] T_k of Agarwal et al. (PNAS 2023), SPEC §4.2b.3, with the
+    20 coefficients c and t = T_1..T_19 from :func:`_rft3d_basis`."""
     return (
-        params[first]
-        + params[first + 1] * t[0]
-        + params[first + 2] * t[1]
-        + params[first + 3] * t[2]
-        + params[first + 4] * t[3]
-        + params[first + 5] * t[4]
-        + params[first + 6] * t[5]
-        + params[first + 7] * t[6]
-        + params[first + 8] * t[7]
-        + params[first + 9] * t[8]
-        + params[first + 10] * t[9]
-        + params[first + 11] * t[10]
-        + params[first + 12] * t[11]
-        + params[first + 13] * t[12]
-        + params[first + 14] * t[13]
-        + params[first + 15] * t[14]
-        + params[first + 16] * t[15]
-        + params[first + 17] * t[16]
-        + params[first + 18] * t[17]
-        + params[first + 19] * t[18]
+        c[0]
+        + c[1] * t[0]
+        + c[2] * t[1]
+        + c[3] * t[2]
+        + c[4] * t[3]
+        + c[5] * t[4]
+        + c[6] * t[5]
+        + c[7] * t[6]
+        + c[8] * t[7]
+        + c[9] * t[8]
+        + c[10] * t[9]
+        + c[11] * t[10]
+        + c[12] * t[11]
+        + c[13] * t[12]
+        + c[14] * t[13]
+        + c[15] * t[14]
+        + c[16] * t[15]
+        + c[17] * t[16]
+        + c[18] * t[17]
+        + c[19] * t[18]
     )
 
 
@@ -305,9 +309,9 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     x2 = -dz
     x3 = dx * vx + dy * vy + dz * vz
     t = _rft3d_basis(x1, x2, x3)
-    f1 = _rft3d_fit(params, RFT3D_PARAM_C, t)
-    f2 = _rft3d_fit(params, RFT3D_PARAM_C + 20, t)
-    f3 = _rft3d_fit(params, RFT3D_PARAM_C + 40, t)
+    f1 = _rft3d_fit(params[RFT3D_PARAM_C:_RFT3D_C2], t)
+    f2 = _rft3d_fit(params[_RFT3D_C2:_RFT3D_C3], t)
+    f3 = _rft3d_fit(params[_RFT3D_C3:RFT3D_PARAM_SIZE], t)
     gx = f1 * dx + f2 * vx
     gy = f1 * dy + f2 * vy
     gz = f1 * dz + f2 * vz - f3

@@ -19,10 +19,9 @@ Array conventions (all float64, SI):
 import math
 
 import numpy as np
-from numba.np.unsafe.ndarray import to_fixed_tuple
 
 from .jit import jit, jit_inline
-from .stress import DRFM_PARAM_SIZE, MODEL_DRFM, MODEL_RFT3D, RFT3D_PARAM_SIZE, element_stress
+from .stress import MODEL_DRFM, MODEL_RFT3D, element_stress
 
 #: Below this speed an element counts as at rest and presses straight down (SPEC §4 step 2).
 REST_SPEED_M_S = 1e-6
@@ -70,7 +69,9 @@ _RX, _RY, _RZ, _NX, _NY, _NZ, _UX, _UY, _UZ, _SPEED = 8, 9, 10, 11, 12, 13, 14, 
 _FX, _FY, _FZ, _MX, _MY, _MZ = 18, 19, 20, 21, 22, 23
 # the depths of a run of up to CHUNK consecutive triangles of one bin, buried or not
 _SCAN = 24
-_ROWS = 25
+# n.v_hat of each gathered triangle (pass 3): it leads when this exceeds LEADING_THRESHOLD
+_N_DOT_U = 25
+_ROWS = 26
 
 
 @jit
@@ -80,10 +81,11 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, rot_wb, v_c
     (their depths in the depth row of ``work``), summed in the order given.
 
     Pass 1 gathers each triangle's data into contiguous rows; passes 2 and 3 are SPEC §4
-    steps 1-4 and §4.3 (see :func:`wheel_wrench`), written as selects so that LLVM vectorises
-    them; pass 4 sums in order, so the result does not depend on how the triangles were
-    split into chunks. A triangle that does not lead gets force and moment exactly 0 (the
-    sums start at +0.0 and adding zeros leaves them as they are, bit for bit).
+    steps 1-2 and 4 and §4.3 (see :func:`wheel_wrench`) for every triangle, written as
+    selects so that LLVM vectorises them; pass 4 sums in order the triangles that lead
+    (step 3), so the result does not depend on how the triangles were split into chunks. A
+    triangle that does not lead adds exactly 0 (the sums start at +0.0 and never become -0.0,
+    so adding zeros leaves them as they are, bit for bit).
     """
     for i in range(count):
         j = index[i]
@@ -95,22 +97,23 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, rot_wb, v_c
         work[_AZ * CHUNK + i] = normals_b[j, 2]
         work[_AREA * CHUNK + i] = areas[j]
     _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w)
-    # one loop per model, each free of the model test. The parameters travel as a tuple: LLVM
-    # then keeps them in registers, where from the array it gathered them lane by lane
-    # (loads it may not hoist from code that runs only for leading elements)
+    # one loop per model, each free of the model test
     if model == MODEL_DRFM:
-        _chunk_forces(count, work, MODEL_DRFM, to_fixed_tuple(params, DRFM_PARAM_SIZE), dyn_coef)
+        _chunk_forces(count, work, MODEL_DRFM, params, dyn_coef)
     else:
-        _chunk_forces(count, work, MODEL_RFT3D, to_fixed_tuple(params, RFT3D_PARAM_SIZE), dyn_coef)
-    # six running sums side by side: each alone would wait on its own last addition
+        _chunk_forces(count, work, MODEL_RFT3D, params, dyn_coef)
+    # six running sums side by side (each alone would wait on its own last addition); the
+    # leading test is applied here, not in the vectorised loop, where code that runs only
+    # for leading elements made LLVM gather the model parameters lane by lane
     fx, fy, fz, mx, my, mz = out[0], out[1], out[2], out[3], out[4], out[5]
     for i in range(count):
-        fx += work[_FX * CHUNK + i]
-        fy += work[_FY * CHUNK + i]
-        fz += work[_FZ * CHUNK + i]
-        mx += work[_MX * CHUNK + i]
-        my += work[_MY * CHUNK + i]
-        mz += work[_MZ * CHUNK + i]
+        leading = work[_N_DOT_U * CHUNK + i] > LEADING_THRESHOLD
+        fx += work[_FX * CHUNK + i] if leading else 0.0
+        fy += work[_FY * CHUNK + i] if leading else 0.0
+        fz += work[_FZ * CHUNK + i] if leading else 0.0
+        mx += work[_MX * CHUNK + i] if leading else 0.0
+        my += work[_MY * CHUNK + i] if leading else 0.0
+        mz += work[_MZ * CHUNK + i] if leading else 0.0
     out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, mx, my, mz
 
 
@@ -153,25 +156,26 @@ def _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w):
 
 @jit_inline
 def _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed, depth, area, params, dyn_coef):
-    """SPEC §4 steps 3-4 and §4.3 for one buried element: F = sigma d A - lambda rho |v|^2
-    (n.v_hat) A v_hat and its moment r x F about the wheel centre if the element leads
-    (n.v_hat > 1e-9), else exactly 0. r = p - c [m], n, v_hat [-], speed [m/s], d [m], A [m^2]."""
+    """SPEC §4 step 4 and §4.3 for one buried element as if it led: F = sigma d A - lambda rho
+    |v|^2 (n.v_hat) A v_hat, its moment r x F about the wheel centre, and n.v_hat (the caller
+    keeps F only if that exceeds LEADING_THRESHOLD, step 3). r = p - c [m], n, v_hat [-],
+    speed [m/s], d [m], A [m^2]."""
     n_dot_u = nx * ux + ny * uy + nz * uz
-    leading = n_dot_u > LEADING_THRESHOLD
     sx, sy, sz = element_stress(model, nx, ny, nz, ux, uy, uz, params)
     scale = depth * area
     dyn = -dyn_coef * speed * speed * n_dot_u * area
-    fx = sx * scale + dyn * ux if leading else 0.0
-    fy = sy * scale + dyn * uy if leading else 0.0
-    fz = sz * scale + dyn * uz if leading else 0.0
-    return fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx
+    fx = sx * scale + dyn * ux
+    fy = sy * scale + dyn * uy
+    fz = sz * scale + dyn * uz
+    return fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx, n_dot_u
 
 
 @jit_inline
 def _chunk_forces(count, work, model, params, dyn_coef):
-    """:func:`_element_wrench` of rows 0..count-1 of ``work``, into its force and moment rows."""
+    """:func:`_element_wrench` of rows 0..count-1 of ``work``, into its force, moment and n.v_hat
+    rows."""
     for i in range(count):
-        fx, fy, fz, mx, my, mz = _element_wrench(
+        fx, fy, fz, mx, my, mz, n_dot_u = _element_wrench(
             model, work[_RX * CHUNK + i], work[_RY * CHUNK + i], work[_RZ * CHUNK + i], work[_NX * CHUNK + i],
             work[_NY * CHUNK + i], work[_NZ * CHUNK + i], work[_UX * CHUNK + i], work[_UY * CHUNK + i],
             work[_UZ * CHUNK + i], work[_SPEED * CHUNK + i], work[_DEPTH * CHUNK + i], work[_AREA * CHUNK + i],
@@ -182,6 +186,7 @@ def _chunk_forces(count, work, model, params, dyn_coef):
         work[_MX * CHUNK + i] = mx
         work[_MY * CHUNK + i] = my
         work[_MZ * CHUNK + i] = mz
+        work[_N_DOT_U * CHUNK + i] = n_dot_u
 
 
 @jit_inline
