@@ -203,14 +203,15 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     """
     zeta = params[DRFM_PARAM_ZETA]
     # Every case below is computed and the answer selected (no branch), so that loops over
-    # elements vectorise; the unselected quotients may be inf or nan and are discarded.
+    # elements vectorise; divisors that may vanish are swapped for 1 first, so that the
+    # discarded quotients stay finite (and NUMBA_DISABLE_JIT runs raise no ZeroDivisionError).
     # A (nearly) horizontal face has no plane of its own: it takes the plane of the motion,
     # or x when the motion has no horizontal part either.
     horizontal = abs(nz) > _HORIZONTAL_FACE
     hx = vx if horizontal else nx
     hy = vy if horizontal else ny
     h = math.sqrt(hx * hx + hy * hy)
-    inv_h = 1.0 / h
+    inv_h = 1.0 / (h if h > 0.0 else 1.0)
     planeless = horizontal and not h > 0.0
     e2x = 1.0 if planeless else hx * inv_h
     e2y = 0.0 if planeless else hy * inv_h
@@ -325,7 +326,7 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     ty = t_flip * ty
     tz = t_flip * tz
     t_norm = math.sqrt(tx * tx + ty * ty + tz * tz)
-    capped = min(1.0, mu_surf * abs(s_n) / t_norm)
+    capped = min(1.0, mu_surf * abs(s_n) / (t_norm if t_norm > 0.0 else 1.0))
     cap = capped if t_norm > 0.0 else 1.0
     return (
         xi_n * (s_n * nx + cap * tx),

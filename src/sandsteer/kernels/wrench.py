@@ -59,7 +59,7 @@ def _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limi
 
 # Buried triangles are gathered into chunks of this many and each chunk is evaluated in
 # branch-free passes over contiguous rows, which LLVM vectorises. With 128 the whole work
-# array (26 KB) stays in the L1 cache; 256 measured 3 % slower, 64 no faster.
+# array (26 KB) stays in the L1 cache; 256 measured 3 % slower.
 CHUNK = 128
 # Rows of the per-chunk work array (each CHUNK long, stored one after the other): the
 # gathered body-frame centroid, normal and area and the depth (pass 1), the world-frame
@@ -137,8 +137,8 @@ def _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w):
         vy = vcy + wz * rx - wx * rz
         vz = vcz + wx * ry - wy * rx
         speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        inv_speed = 1.0 / speed
         at_rest = speed < REST_SPEED_M_S
+        inv_speed = 1.0 / (1.0 if at_rest else speed)
         ax = work[_AX * CHUNK + i]
         ay = work[_AY * CHUNK + i]
         az = work[_AZ * CHUNK + i]
