@@ -7,6 +7,11 @@ d [m] and the area A [m^2].
 
 Model parameters travel in one float64 array whose layout is fixed by the ``*_PARAM_*``
 indices below, so that a kernel takes only arrays and floats.
+
+The functions have no branches (cases are selects) and call no libm function (the weights'
+exp and log are evaluated in arithmetic), so that the element loop of ``wrench`` that inlines
+them vectorises. They use only correctly rounded IEEE operations: the same bits on every
+run, and LLVM's vectorised lanes give the bits of the scalar code.
 """
 
 import math
@@ -107,12 +112,13 @@ def _expm1_bounded(y):
 
     z = y / 32 (exact) gets the 12-term Taylor polynomial, whose truncation error is below
     1e-17 relative for z <= 1/4; five doublings e^(2z) - 1 = m (m + 2) rebuild the argument.
-    Relative error at most 1e-15 over the range, also near y = 0 where exp(y) - 1 would cancel.
+    Against 50-digit arithmetic within 3e-15 relative over the range, also near y = 0 where
+    exp(y) - 1 would cancel.
     """
     a = _EXPM1_TAYLOR
     z = y * (1.0 / 32.0)
     # Estrin's scheme: the same terms as Horner's with a third of its chain of dependent
-    # operations, which bounds the throughput of the vectorised loops
+    # operations (the element loop ran 4 % faster)
     z2 = z * z
     z4 = z2 * z2
     z8 = z4 * z4
@@ -148,8 +154,8 @@ def _log_ratio_reduced(y, d):
 @jit_inline
 def _log_ratio_series(s):
     """log((1 + s)/(1 - s)) for |s| <= 0.172: the 10-term Taylor series in s^2 (truncation
-    below 3e-17 relative), by Estrin's scheme (a third of Horner's chain of dependent
-    operations, which bounds the throughput of the vectorised loops)."""
+    below 3e-17, within 5e-16 relative against 50-digit arithmetic), by Estrin's scheme as in
+    :func:`_expm1_bounded`."""
     b = _LOG_TAYLOR
     w = s * s
     w2 = w * w
@@ -170,10 +176,11 @@ def drfm_weights(u1, u23):
     a = 3.62264 u - b the first needs expm1(7.24528 u) (``_expm1_bounded``); for the second,
     y / d <= 340 is scaled by 2^-k into [1/sqrt 2, sqrt 2) and log(y / d) = k ln 2 +
     log((1 + s)/(1 - s)), s = (y - d)/(y + d), where y - d is taken as n itself when k = 0
-    (``_log_ratio_reduced``, ``_log_ratio_series``). The two quotients share one division
-    (the divider bounds the throughput of the vectorised loops). Against 50-digit arithmetic
-    the weights are within 2e-15 relative on [0, 1] (the former exp/log forms were within
-    6e-13 for u >= 1e-3 and lost all digits near 0, where they cancel).
+    (``_log_ratio_reduced``, ``_log_ratio_series``). The two quotients share one division:
+    divisions and square roots queue for one unit, which the vectorised element loop keeps
+    busy. Against 50-digit arithmetic the weights are within 2e-15 relative on [0, 1] (the
+    former exp/log forms were within 6e-13 for u >= 1e-3 and lost all digits near 0, where
+    they cancel).
     """
     u1 = min(max(u1, 0.0), 1.0)
     u23 = min(max(u23, 0.0), 1.0)
@@ -228,7 +235,7 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     # gamma = -atan2(v23.z, v23.e2); atan2(0, 0) = 0 gives gamma = 0 (its weight f23(0) is 0)
     in_plane = v23 > 0.0
     v23_or_1 = v23 if in_plane else 1.0
-    # 1/r^2 and 1/v23 from one division (the divider bounds the vectorised loops)
+    # 1/r^2 and 1/v23 from one division (divisions and square roots queue for one unit)
     inv = 1.0 / (r2 * v23_or_1)
     inv_r2 = v23_or_1 * inv
     inv_v23 = r2 * inv
