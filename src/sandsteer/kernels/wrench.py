@@ -6,7 +6,7 @@ centroids' angle, radius and axial position, which bounds from below the height 
 its centroids for a given wheel orientation. Only bins whose bound reaches below the surface
 are visited, so the cost follows the number of buried triangles, not the size of the mesh.
 
-Array conventions (all float64, SI):
+Array conventions (all float64, SI; the mesh arrays C-contiguous):
     centroids_b (N, 3)  triangle centroids in the wheel body frame, about the wheel centre [m]
     normals_b   (N, 3)  outward unit normals in the wheel body frame [-]
     areas       (N,)    triangle areas [m^2]
@@ -96,6 +96,7 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, rot_wb, v_c
         work[_AY * CHUNK + i] = normals_b[j, 1]
         work[_AZ * CHUNK + i] = normals_b[j, 2]
         work[_AREA * CHUNK + i] = areas[j]
+    # kinematics and forces in two loops: fused into one they measured 15 % slower
     _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w)
     # one loop per model, each free of the model test
     if model == MODEL_DRFM:
