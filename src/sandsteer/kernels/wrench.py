@@ -270,10 +270,13 @@ def wheel_wrench(
                 _run_depths(centroids_flat, run, run_length, gx, gy, gz, limit, work)
                 for i in range(run_length):
                     depth = work[_SCAN * CHUNK + i]
-                    # written unconditionally and kept only if buried: no branch to mispredict
+                    # a branch, not a branch-free append: buried triangles come in runs, so it
+                    # is well predicted, and it skips the stores for the rest (measured faster)
+                    if not depth > 0.0:
+                        continue
                     index[gathered] = run + i
                     work[_DEPTH * CHUNK + gathered] = depth
-                    gathered += depth > 0.0
+                    gathered += 1
                     if gathered == CHUNK:
                         _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w,
                                       omega_w, model, params, dyn_coef, out)
