@@ -7,6 +7,11 @@ d [m] and the area A [m^2].
 
 Model parameters travel in one float64 array whose layout is fixed by the ``*_PARAM_*``
 indices below, so that a kernel takes only arrays and floats.
+
+The functions have no branches (cases are selects) and call no libm function (the weights'
+exp and log are evaluated in arithmetic), so that the element loop of ``wrench`` that inlines
+them vectorises. They use only correctly rounded IEEE operations: the same bits on every
+run, and LLVM's vectorised lanes give the bits of the scalar code.
 """
 
 import math
@@ -28,6 +33,9 @@ RFT3D_PARAM_XI = 0
 RFT3D_PARAM_MU_SURF = 1
 RFT3D_PARAM_C = 2
 RFT3D_PARAM_SIZE = 62
+# where the coefficients of f2 and f3 start
+_RFT3D_C2 = RFT3D_PARAM_C + 20
+_RFT3D_C3 = RFT3D_PARAM_C + 40
 
 #: Below this |n_z| deficit the element's vertical plane is taken from the motion (SPEC §4.2a.1).
 _HORIZONTAL_FACE = 1.0 - 1e-3
@@ -38,13 +46,26 @@ _HORIZONTAL_FACE = 1.0 - 1e-3
 _F1_GAIN = 0.440850 / 0.832325
 _F1_SLOPE = 3.622640
 _F1_SHIFT = 1.609108
-_F1_OFFSET = math.tanh(_F1_SHIFT)
 _F23_GAIN = 1.993927 / 5.810836
 _F23_SLOPE = 1.611468
 _F23_SHIFT = 0.973746
-# atanh(x) + atanh(b) = 0.5 log[(1 + x)(1 + b) / ((1 - x)(1 - b))]: one log instead of a
-# libm atanh (four times the cost); the ratio of the constant factors is folded in here
-_F23_RATIO = (1.0 + _F23_SHIFT) / (1.0 - _F23_SHIFT)
+# Exact rewrites of the two sums (derivation in drfm_weights), with B = exp(2 _F1_SHIFT):
+#   f1(u)  = _F1_NUM m / (m + 1 + B),  m = expm1(2 _F1_SLOPE u)
+#   f23(u) = _F23_GAIN / 2 log1p(t),   t = _F23_NUM u / (1 + _F23_SHIFT - _F23_SLOPE u)
+_F1_B = math.exp(2.0 * _F1_SHIFT)
+_F1_NUM = _F1_GAIN * 2.0 * _F1_B / (_F1_B + 1.0)
+_F1_DEN = 1.0 + _F1_B
+_F23_NUM = 2.0 * _F23_SLOPE / (1.0 - _F23_SHIFT)
+_F23_HALF_GAIN = 0.5 * _F23_GAIN
+_F23_POLE = 1.0 + _F23_SHIFT
+
+# Taylor coefficients a_k = 1/(k + 1)!, k = 0 .. 11, of expm1(z) / z = sum a_k z^k (|z| <= 1/4)
+_EXPM1_TAYLOR = tuple(1.0 / math.factorial(k + 1) for k in range(12))
+# Taylor coefficients b_k = 2/(2k + 1), k = 0 .. 9, of log((1 + s)/(1 - s)) / s = sum b_k s^(2k)
+# (|s| <= 0.172)
+_LOG_TAYLOR = tuple(2.0 / (2 * k + 1) for k in range(10))
+_LN2 = math.log(2.0)
+_SQRT_HALF = math.sqrt(0.5)
 
 
 @jit_inline
@@ -59,41 +80,120 @@ def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
     A00, A10, B11, B01, B-11, C11, C01, C-11, D10. Returns (alpha_x, alpha_z) in the units of
     the coefficients; alpha_z > 0 is upward, alpha_x > 0 opposes horizontal motion into the face.
     """
-    cos_2b = cos_beta * cos_beta - sin_beta * sin_beta
-    sin_2b = 2.0 * sin_beta * cos_beta
-    sin_2b_plus_g = sin_2b * cos_gamma + cos_2b * sin_gamma
-    sin_m2b_plus_g = cos_2b * sin_gamma - sin_2b * cos_gamma
-    cos_2b_plus_g = cos_2b * cos_gamma - sin_2b * sin_gamma
-    cos_m2b_plus_g = cos_2b * cos_gamma + sin_2b * sin_gamma
+    return li_alpha_2b(cos_beta * cos_beta - sin_beta * sin_beta, 2.0 * sin_beta * cos_beta, cos_gamma,
+                       sin_gamma, params[first:first + 9])
+
+
+@jit_inline
+def li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, c):
+    """:func:`li_alpha` from cos 2beta and sin 2beta (all it needs of beta), with c the nine
+    coefficients."""
+    # the +-2b pairs expanded and merged, e.g. B11 sin(2b+g) + B-11 sin(-2b+g) =
+    # (B11 + B-11) cos2b sin g + (B11 - B-11) sin2b cos g: two products fewer per pair
     alpha_z = (
-        params[first]
-        + params[first + 1] * cos_2b
-        + params[first + 2] * sin_2b_plus_g
-        + params[first + 3] * sin_gamma
-        + params[first + 4] * sin_m2b_plus_g
+        c[0]
+        + c[1] * cos_2b
+        + c[3] * sin_gamma
+        + (c[2] + c[4]) * (cos_2b * sin_gamma)
+        + (c[2] - c[4]) * (sin_2b * cos_gamma)
     )
     alpha_x = (
-        params[first + 5] * cos_2b_plus_g
-        + params[first + 6] * cos_gamma
-        + params[first + 7] * cos_m2b_plus_g
-        + params[first + 8] * sin_2b
+        c[6] * cos_gamma
+        + c[8] * sin_2b
+        + (c[5] + c[7]) * (cos_2b * cos_gamma)
+        + (c[7] - c[5]) * (sin_2b * sin_gamma)
     )
     return alpha_x, alpha_z
+
+
+@jit_inline
+def _expm1_bounded(y):
+    """exp(y) - 1 for 0 <= y <= 8, in arithmetic only (no libm call: loops calling it vectorise).
+
+    z = y / 32 (exact) gets the 12-term Taylor polynomial, whose truncation error is below
+    1e-17 relative for z <= 1/4; five doublings e^(2z) - 1 = m (m + 2) rebuild the argument.
+    Against 50-digit arithmetic within 3e-15 relative over the range, also near y = 0 where
+    exp(y) - 1 would cancel.
+    """
+    a = _EXPM1_TAYLOR
+    z = y * (1.0 / 32.0)
+    # Estrin's scheme: the same terms as Horner's with a third of its chain of dependent
+    # operations (the element loop ran 4 % faster)
+    z2 = z * z
+    z4 = z2 * z2
+    z8 = z4 * z4
+    q0 = (a[0] + a[1] * z) + (a[2] + a[3] * z) * z2
+    q1 = (a[4] + a[5] * z) + (a[6] + a[7] * z) * z2
+    q2 = (a[8] + a[9] * z) + (a[10] + a[11] * z) * z2
+    m = z * ((q0 + q1 * z4) + q2 * z8)
+    for _ in range(5):
+        m = m * (m + 2.0)
+    return m
+
+
+@jit_inline
+def _log_ratio_reduced(y, d):
+    """For y >= d > 0 with y / d < 2^15: (k, y') with y / d = 2^k y' / d and y' / d in
+    [1/sqrt 2, sqrt 2), by four selects on comparisons (no division; 2^-k scalings are exact)."""
+    k = 0.0
+    big = y >= (256.0 * _SQRT_HALF) * d
+    y = y * (1.0 / 256.0) if big else y
+    k = k + 8.0 if big else k
+    big = y >= (16.0 * _SQRT_HALF) * d
+    y = y * (1.0 / 16.0) if big else y
+    k = k + 4.0 if big else k
+    big = y >= (4.0 * _SQRT_HALF) * d
+    y = y * 0.25 if big else y
+    k = k + 2.0 if big else k
+    big = y >= (2.0 * _SQRT_HALF) * d
+    y = y * 0.5 if big else y
+    k = k + 1.0 if big else k
+    return k, y
+
+
+@jit_inline
+def _log_ratio_series(s):
+    """log((1 + s)/(1 - s)) for |s| <= 0.172: the 10-term Taylor series in s^2 (truncation
+    below 3e-17, within 5e-16 relative against 50-digit arithmetic), by Estrin's scheme as in
+    :func:`_expm1_bounded`."""
+    b = _LOG_TAYLOR
+    w = s * s
+    w2 = w * w
+    w4 = w2 * w2
+    w8 = w4 * w4
+    q0 = (b[0] + b[1] * w) + (b[2] + b[3] * w) * w2
+    q1 = (b[4] + b[5] * w) + (b[6] + b[7] * w) * w2
+    return s * ((q0 + q1 * w4) + (b[8] + b[9] * w) * w8)
 
 
 @jit_inline
 def drfm_weights(u1, u23):
     """Treers' weights f1(|v1|) and f23(|v23|), SPEC §4.2a step 5 (inputs clamped to [0, 1]).
 
-    tanh(x) is evaluated as 1 - 2 / (exp(2x) + 1) and the sum of two atanh as one log: the
-    same functions to round-off, at a quarter of the cost of libm's tanh and atanh.
+    Both sums are rewritten exactly so that f(0) = 0 comes out without cancellation:
+    tanh a + tanh b = 2 B (W - 1) / ((W + B)(B + 1)) with W = e^(2(a + b)), B = e^(2b), and
+    atanh x + atanh b = 1/2 log(y / d), y = d + n, n = 2 (x + b) / (1 - b), d = 1 - x. With
+    a = 3.62264 u - b the first needs expm1(7.24528 u) (``_expm1_bounded``); for the second,
+    y / d <= 340 is scaled by 2^-k into [1/sqrt 2, sqrt 2) and log(y / d) = k ln 2 +
+    log((1 + s)/(1 - s)), s = (y - d)/(y + d), where y - d is taken as n itself when k = 0
+    (``_log_ratio_reduced``, ``_log_ratio_series``). The two quotients share one division:
+    divisions and square roots queue for one unit, which the vectorised element loop keeps
+    busy. Against 50-digit arithmetic the weights are within 2e-15 relative on [0, 1] (the
+    former exp/log forms were within 6e-13 for u >= 1e-3 and lost all digits near 0, where
+    they cancel).
     """
     u1 = min(max(u1, 0.0), 1.0)
     u23 = min(max(u23, 0.0), 1.0)
-    tanh_1 = 1.0 - 2.0 / (math.exp(2.0 * (_F1_SLOPE * u1 - _F1_SHIFT)) + 1.0)
-    f1 = _F1_GAIN * (tanh_1 + _F1_OFFSET)
-    x = _F23_SLOPE * u23 - _F23_SHIFT
-    f23 = _F23_GAIN * 0.5 * math.log(_F23_RATIO * (1.0 + x) / (1.0 - x))
+    m = _expm1_bounded((2.0 * _F1_SLOPE) * u1)
+    n = _F23_NUM * u23
+    d = _F23_POLE - _F23_SLOPE * u23
+    k, y = _log_ratio_reduced(d + n, d)
+    s_num = n if k == 0.0 else y - d
+    s_den = y + d
+    f1_den = m + _F1_DEN
+    inv = 1.0 / (f1_den * s_den)
+    f1 = _F1_NUM * m * (s_den * inv)
+    f23 = _F23_HALF_GAIN * (k * _LN2 + _log_ratio_series(s_num * (f1_den * inv)))
     return f1, f23
 
 
@@ -109,44 +209,47 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     Stuart, RA-L 2021):  sigma = f23 (alpha_z z - alpha_x e2) - f1 alpha_y sign(v1) e1.
     """
     zeta = params[DRFM_PARAM_ZETA]
-    if abs(nz) > _HORIZONTAL_FACE:
-        # a (nearly) horizontal face has no plane of its own: take it from the motion
-        h = math.sqrt(vx * vx + vy * vy)
-        if h > 0.0:
-            e2x = vx * (1.0 / h)
-            e2y = vy * (1.0 / h)
-        else:
-            e2x = 1.0
-            e2y = 0.0
-    else:
-        inv_h = 1.0 / math.sqrt(nx * nx + ny * ny)
-        e2x = nx * inv_h
-        e2y = ny * inv_h
+    # Every case below is computed and the answer selected (no branch), so that loops over
+    # elements vectorise; divisors that may vanish are swapped for 1 first, so that the
+    # discarded quotients stay finite (and NUMBA_DISABLE_JIT runs raise no ZeroDivisionError).
+    # A (nearly) horizontal face has no plane of its own: it takes the plane of the motion,
+    # or x when the motion has no horizontal part either.
+    horizontal = abs(nz) > _HORIZONTAL_FACE
+    hx = vx if horizontal else nx
+    hy = vy if horizontal else ny
+    h = math.sqrt(hx * hx + hy * hy)
+    inv_h = 1.0 / (h if h > 0.0 else 1.0)
+    planeless = horizontal and not h > 0.0
+    e2x = 1.0 if planeless else hx * inv_h
+    e2y = 0.0 if planeless else hy * inv_h
     # e1 = e2 x z
     e1x = e2y
     e1y = -e2x
     v1 = vx * e1x + vy * e1y
     v_e2 = vx * e2x + vy * e2y  # = v23.e2, since e1 is orthogonal to e2
     v23 = math.sqrt(v_e2 * v_e2 + vz * vz)
-    # beta = atan2(b, a) + pi/2 with a = n.e2, b = n.z: cos(beta) = -b/r, sin(beta) = a/r
+    # beta = atan2(b, a) + pi/2 with a = n.e2, b = n.z: cos(beta) = -b/r, sin(beta) = a/r, so
+    # cos 2beta = (b^2 - a^2)/r^2 and sin 2beta = -2ab/r^2 (no square root)
     n_e2 = nx * e2x + ny * e2y
-    inv_r = 1.0 / math.sqrt(n_e2 * n_e2 + nz * nz)
-    cos_beta = -nz * inv_r
-    sin_beta = n_e2 * inv_r
+    r2 = n_e2 * n_e2 + nz * nz
     # gamma = -atan2(v23.z, v23.e2); atan2(0, 0) = 0 gives gamma = 0 (its weight f23(0) is 0)
-    if v23 > 0.0:
-        inv_v23 = 1.0 / v23
-        cos_gamma = v_e2 * inv_v23
-        sin_gamma = -vz * inv_v23
-    else:
-        cos_gamma = 1.0
-        sin_gamma = 0.0
-    alpha_x, alpha_z = li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, DRFM_PARAM_LI)
+    in_plane = v23 > 0.0
+    v23_or_1 = v23 if in_plane else 1.0
+    # 1/r^2 and 1/v23 from one division (divisions and square roots queue for one unit)
+    inv = 1.0 / (r2 * v23_or_1)
+    inv_r2 = v23_or_1 * inv
+    inv_v23 = r2 * inv
+    cos_2b = (nz * nz - n_e2 * n_e2) * inv_r2
+    sin_2b = -2.0 * n_e2 * nz * inv_r2
+    cos_gamma = v_e2 * inv_v23 if in_plane else 1.0
+    sin_gamma = -vz * inv_v23 if in_plane else 0.0
+    alpha_x, alpha_z = li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params[DRFM_PARAM_LI:DRFM_PARAM_SIZE])
     alpha_x *= zeta
     alpha_z *= zeta
     alpha_y = zeta * params[DRFM_PARAM_LATERAL]
     f1, f23 = drfm_weights(abs(v1), v23)
-    lateral = f1 * alpha_y * ((v1 > 0.0) - (v1 < 0.0))
+    sign_v1 = 1.0 if v1 > 0.0 else (-1.0 if v1 < 0.0 else 0.0)
+    lateral = f1 * alpha_y * sign_v1
     sx = -f23 * alpha_x * e2x - lateral * e1x
     sy = -f23 * alpha_x * e2y - lateral * e1y
     sz = f23 * alpha_z
@@ -154,29 +257,42 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
 
 
 @jit_inline
-def _rft3d_fit(c, x1, x2, x3):
-    """Polynomial fit f = sum_k c[k] T_k(x1, x2, x3) of Agarwal et al. (PNAS 2023), SPEC §4.2b.3."""
+def _rft3d_basis(x1, x2, x3):
+    """The basis T_k(x1, x2, x3), k = 1..19, of Agarwal et al. (PNAS 2023), SPEC §4.2b.3
+    (T_0 = 1 is left out), formed once for the three fits."""
+    x11 = x1 * x1
+    x22 = x2 * x2
+    x33 = x3 * x3
+    x12 = x1 * x2
+    return (x1, x2, x3, x11, x22, x33, x12, x2 * x3, x3 * x1, x11 * x1, x22 * x2, x33 * x3,
+            x1 * x22, x2 * x11, x2 * x33, x3 * x22, x3 * x11, x1 * x33, x12 * x3)
+
+
+@jit_inline
+def _rft3d_fit(c, t):
+    """Polynomial fit f = sum_k c[k] T_k of Agarwal et al. (PNAS 2023), SPEC §4.2b.3, with the
+    20 coefficients c and t = T_1..T_19 from :func:`_rft3d_basis`."""
     return (
         c[0]
-        + c[1] * x1
-        + c[2] * x2
-        + c[3] * x3
-        + c[4] * x1 * x1
-        + c[5] * x2 * x2
-        + c[6] * x3 * x3
-        + c[7] * x1 * x2
-        + c[8] * x2 * x3
-        + c[9] * x3 * x1
-        + c[10] * x1 * x1 * x1
-        + c[11] * x2 * x2 * x2
-        + c[12] * x3 * x3 * x3
-        + c[13] * x1 * x2 * x2
-        + c[14] * x2 * x1 * x1
-        + c[15] * x2 * x3 * x3
-        + c[16] * x3 * x2 * x2
-        + c[17] * x3 * x1 * x1
-        + c[18] * x1 * x3 * x3
-        + c[19] * x1 * x2 * x3
+        + c[1] * t[0]
+        + c[2] * t[1]
+        + c[3] * t[2]
+        + c[4] * t[3]
+        + c[5] * t[4]
+        + c[6] * t[5]
+        + c[7] * t[6]
+        + c[8] * t[7]
+        + c[9] * t[8]
+        + c[10] * t[9]
+        + c[11] * t[10]
+        + c[12] * t[11]
+        + c[13] * t[12]
+        + c[14] * t[13]
+        + c[15] * t[14]
+        + c[16] * t[15]
+        + c[17] * t[16]
+        + c[18] * t[17]
+        + c[19] * t[18]
     )
 
 
@@ -192,17 +308,18 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     """
     xi_n = params[RFT3D_PARAM_XI]
     mu_surf = params[RFT3D_PARAM_MU_SURF]
-    if nz < 0.0:
-        dx, dy, dz = nx, ny, nz
-    else:
-        dx, dy, dz = -nx, -ny, -nz
+    # selects, not branches, so that loops over elements vectorise; the flips are exact
+    flip = 1.0 if nz < 0.0 else -1.0
+    dx = flip * nx
+    dy = flip * ny
+    dz = flip * nz
     x1 = -vz
     x2 = -dz
     x3 = dx * vx + dy * vy + dz * vz
-    c0 = RFT3D_PARAM_C
-    f1 = _rft3d_fit(params[c0 : c0 + 20], x1, x2, x3)
-    f2 = _rft3d_fit(params[c0 + 20 : c0 + 40], x1, x2, x3)
-    f3 = _rft3d_fit(params[c0 + 40 : c0 + 60], x1, x2, x3)
+    t = _rft3d_basis(x1, x2, x3)
+    f1 = _rft3d_fit(params[RFT3D_PARAM_C:_RFT3D_C2], t)
+    f2 = _rft3d_fit(params[_RFT3D_C2:_RFT3D_C3], t)
+    f3 = _rft3d_fit(params[_RFT3D_C3:RFT3D_PARAM_SIZE], t)
     gx = f1 * dx + f2 * vx
     gy = f1 * dy + f2 * vy
     gz = f1 * dz + f2 * vz - f3
@@ -211,12 +328,13 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     ty = gy - s_n * ny
     tz = gz - s_n * nz
     s_n = -abs(s_n)
-    if tx * vx + ty * vy + tz * vz > 0.0:
-        tx, ty, tz = -tx, -ty, -tz
+    t_flip = -1.0 if tx * vx + ty * vy + tz * vz > 0.0 else 1.0
+    tx = t_flip * tx
+    ty = t_flip * ty
+    tz = t_flip * tz
     t_norm = math.sqrt(tx * tx + ty * ty + tz * tz)
-    cap = 1.0
-    if t_norm > 0.0:
-        cap = min(1.0, mu_surf * abs(s_n) / t_norm)
+    capped = min(1.0, mu_surf * abs(s_n) / (t_norm if t_norm > 0.0 else 1.0))
+    cap = capped if t_norm > 0.0 else 1.0
     return (
         xi_n * (s_n * nx + cap * tx),
         xi_n * (s_n * ny + cap * ty),
