@@ -6,8 +6,9 @@ from 1 to 2 workers, and peak memory, measured in the same run.
 
 The sweep uses the default spiral wheel and the default T_max (twice the no-slip arc time), with
 pruning at eps_acc = 0.05 R unless --no-prune. Scaling runs the first --scaling-samples runs of
-the same design once with 1 worker and once with 2. Peak memory: the largest resident set of the
-parent plus that of the largest worker times the number of workers (an upper bound).
+the same design once with 1 worker (in this process, kernels loaded first) and once with 2.
+Peak memory of the main sweep: the largest resident set of the parent plus that of the largest
+worker times the number of workers (an upper bound).
 """
 
 import argparse
@@ -19,7 +20,7 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from sandsteer.sweep.run import SweepConfig, run_sweep  # noqa: E402
+from sandsteer.sweep.run import RunContext, SweepConfig, run_sweep
 
 
 def _sweep(config, workers):
@@ -37,9 +38,25 @@ def main():
     parser.add_argument("--scaling-samples", type=int, default=32)
     parser.add_argument("--radius", type=float, default=0.6)
     parser.add_argument("--no-prune", action="store_true")
+    parser.add_argument("--skip-sweep", action="store_true", help="only the scaling measurement")
     args = parser.parse_args()
     prune = 0.0 if args.no_prune else 0.05 * args.radius
     config = SweepConfig(args.radius, samples=args.samples, prune_eps_m=prune)
+    if not args.skip_sweep:
+        _main_sweep(args, config, prune)
+    from dataclasses import replace
+
+    k = min(args.scaling_samples, args.samples)
+    small = replace(config, samples=k)
+    # load the compiled kernels in this process first, as any CLI run does in well under a
+    # second from the cache: the 1-worker sweep runs in this process
+    RunContext(replace(small, duration_s=0.01)).run(0, [0.0, 0.0, 1.0, 1.0, 1.0])
+    one, _ = _sweep(small, 1)
+    two, _ = _sweep(small, 2)
+    print(f"scaling     first {k} runs: 1 worker {one:.1f} s, 2 workers {two:.1f} s -> {one / two:.2f}x")
+
+
+def _main_sweep(args, config, prune):
     wall, results = _sweep(config, 2)
     rate = len(results) / wall * 60.0
     statuses = results["status"].value_counts().to_dict()
@@ -49,14 +66,8 @@ def main():
     print(f"            statuses {statuses}; mean simulated {results['sim_time_s'].mean():.1f} s per run")
     print(f"wall        {wall:.1f} s = {rate:.1f} runs/min; {1e6 * results['wall_time_s'].sum() / steps:.0f} us per step "
           f"inside runs; projected 8,000 runs: {8000 / rate:.0f} min ({8000 / rate / 60:.1f} h)")
-    small = SweepConfig(args.radius, samples=args.samples, prune_eps_m=prune)
-    k = min(args.scaling_samples, args.samples)
-    from dataclasses import replace
-
-    small = replace(small, samples=k)
-    one, _ = _sweep(small, 1)
-    two, _ = _sweep(small, 2)
-    print(f"scaling     first {k} runs: 1 worker {one:.1f} s, 2 workers {two:.1f} s -> {one / two:.2f}x")
+    # measured before anything runs in this process: the parent of a 2-worker sweep only
+    # schedules and stores
     parent = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     child = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     print(f"memory      peak resident: parent {parent:.0f} MB, largest worker {child:.0f} MB; "

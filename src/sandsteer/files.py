@@ -5,11 +5,12 @@ import tempfile
 from pathlib import Path
 
 
-def atomic_write(path, write):
-    """Call ``write(tmp_path)`` on a temporary file beside ``path`` (a dot-name ending in .tmp)
-    and rename it into place; on any failure the temporary file is removed."""
+def atomic_write(path, write, tmp_dir=None):
+    """Call ``write(tmp_path)`` on a temporary file (a dot-name ending in .tmp, beside ``path``
+    or in ``tmp_dir`` on the same file system) and rename it into place; on any failure the
+    temporary file is removed."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = tempfile.mkstemp(dir=tmp_dir or path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
     try:
         write(tmp)

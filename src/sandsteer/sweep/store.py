@@ -4,7 +4,8 @@
                            version); replaced atomically
     DIR/design.parquet     every run of the design with its run_id, written before any run
     DIR/results/*.parquet  one file per finished batch of runs; only complete files ever
-                           appear there (written under a dot-temporary name, then renamed)
+                           appear there (written under a dot-temporary name in DIR, then
+                           renamed into results/)
 
 ``pandas.read_parquet(DIR / "results")`` reads every finished run. A killed process leaves at
 most a temporary file behind, which is ignored and cleared on the next open; nothing locks
@@ -185,7 +186,8 @@ class SweepStore:
         frame = pd.DataFrame(rows)
         first = int(frame["run_id"].min())
         path = self.dir / RESULTS / f"part-{first:08d}-{uuid.uuid4().hex[:8]}.parquet"
-        atomic_write(path, lambda p: frame.to_parquet(p, index=False))
+        # written beside results/, not in it: only complete files ever appear there
+        atomic_write(path, lambda p: frame.to_parquet(p, index=False), tmp_dir=self.dir)
         return path
 
     def write_json(self, name, data):
