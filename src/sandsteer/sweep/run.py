@@ -173,6 +173,7 @@ class Progress:
         self.done = done
         self.start = time.perf_counter()
         self.last = self.start
+        self.shown = None
         self.every_s = every_s
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
 
@@ -181,7 +182,10 @@ class Progress:
         now = time.perf_counter()
         if not (final or self.tty or now - self.last >= self.every_s):
             return
+        if final and self.shown == self.done and not self.tty:
+            return  # the last periodic line already said it
         self.last = now
+        self.shown = self.done
         new = self.done - self.start_done
         elapsed = now - self.start
         rate = new / elapsed * 60.0 if elapsed > 0 else 0.0
@@ -224,6 +228,9 @@ def run_sweep(config, out_dir, workers=None, fresh=False, progress=True):
     values = design[list(PARAMETERS)].to_numpy()
     pending = [(int(i), tuple(values[k])) for k, i in enumerate(design["run_id"]) if int(i) not in done]
     bar = Progress(len(design), len(design) - len(pending)) if progress else None
+    if bar and done:
+        print(f"sweep: resuming {store.dir}: {len(design) - len(pending)} of {len(design)} runs already stored",
+              file=sys.stderr)
     if not pending:
         return store
     batches = _batches(pending, workers)
