@@ -15,12 +15,15 @@ _HERE = Path(__file__).resolve().parent
 _STAMP = "sources.sha256"
 
 
-def _tie_cache_to_sources():
+def tie_cache_to_sources(folder=_HERE):
+    """Clear Numba's cache files in ``folder``/__pycache__ unless they were written for the
+    very same ``*.py`` sources of ``folder`` (a SHA-256 over names and contents)."""
+    folder = Path(folder)
     digest = hashlib.sha256()
-    for source in sorted(_HERE.glob("*.py")):
+    for source in sorted(folder.glob("*.py")):
         digest.update(source.name.encode())
         digest.update(source.read_bytes())
-    cache = _HERE / "__pycache__"
+    cache = folder / "__pycache__"
     stamp = cache / _STAMP
     try:
         if stamp.exists() and stamp.read_text() == digest.hexdigest():
@@ -33,4 +36,4 @@ def _tie_cache_to_sources():
         pass  # a read-only installation: Numba then caches elsewhere or not at all
 
 
-_tie_cache_to_sources()
+tie_cache_to_sources()
