@@ -276,8 +276,8 @@ class SpiralWheel:
     twist_deg: float = 30.0
     mirrored: bool = True
     flank_fraction: float = 0.9
-    segment_mm: float = 1.0
-    slices: int = 24
+    segment_mm: float = 1.25
+    slices: int = 20
     side_factor: float = 3.0
 
     kind = "spiral"
