@@ -153,3 +153,26 @@ def test_refine_improves_or_keeps_the_best_sample_within_its_budget(one_worker):
     assert refined["improvement_rel"] >= 0.0
     assert json.loads((one_worker.dir / "refined.json").read_text()) == refined
     assert {p.name: p.read_bytes() for p in one_worker.parts()} == results_before  # never into results/
+
+
+def test_a_worker_that_dies_fails_only_its_own_run(tmp_path):
+    """The pool breaks when a worker dies; the runs in flight are rerun alone, so only the run
+    that killed its worker is recorded as failed and every other run is done exactly once."""
+    from sandsteer.sweep import run as sweep_run
+    from sandsteer.sweep.space import PARAMETERS
+    from sandsteer.sweep.store import SweepStore
+    from tests.sweep import dying_worker
+
+    config = SweepConfig(0.6, samples=12, rover=ROVER, duration_s=2.0)
+    design = config.design()
+    store = SweepStore.create_or_resume(tmp_path / "dying", config.identity(), design)
+    values = design[list(PARAMETERS)].to_numpy()
+    pending = [(int(i), tuple(values[i])) for i in design["run_id"]]
+    batches = [pending[i:i + 3] for i in range(0, 12, 3)]  # the deadly run shares a batch
+    sweep_run._run_pool(config, store, batches, 2, None, batch_fn=dying_worker.batch, init_fn=dying_worker.init)
+    frame = store.results()
+    assert frame["run_id"].tolist() == list(range(12))
+    dead = frame.set_index("run_id").loc[dying_worker.DEADLY_RUN]
+    assert dead["status"] == "failed: the worker process running it died"
+    others = frame[frame["run_id"] != dying_worker.DEADLY_RUN]
+    assert (others["status"] == "ok").all() and (others["eps_rms_m"] == others["run_id"]).all()

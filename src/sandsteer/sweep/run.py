@@ -247,34 +247,40 @@ def run_sweep(config, out_dir, workers=None, fresh=False, progress=True):
     return store
 
 
-def _run_pool(config, store, batches, workers, bar):
+def _run_pool(config, store, batches, workers, bar, batch_fn=None, init_fn=None):
     """Batches over a pool of ``workers`` spawned processes, each with its own RunContext
     (meshes prepared and kernels loaded once per process, not per run). A worker that dies
     (killed, out of memory) breaks the pool: the batches in flight are then rerun one run at a
     time, alone, in a fresh pool, so that the run that kills a worker is found and recorded as
-    failed while every other run still gets done."""
+    failed while every other run still gets done. ``batch_fn`` and ``init_fn`` replace the
+    worker's functions (tests: a worker that dies on purpose)."""
+    batch_fn = batch_fn or _worker_batch
+    init_fn = init_fn or _worker_init
     identity = config.identity()
     context = multiprocessing.get_context("spawn")  # no fork of a process that may hold threads
     queue = collections.deque(batches)
     suspects = collections.deque()
     started = False
     while queue or suspects:
-        pool = cf.ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(identity,))
+        pool = cf.ProcessPoolExecutor(workers, mp_context=context, initializer=init_fn, initargs=(identity,))
         in_flight = {}
         try:
             while queue or suspects or in_flight:
+                # a batch leaves its queue only once submitted, and in_flight only once stored:
+                # whatever the pool's breaking interrupts is still in one of the two
                 if suspects:
                     if not in_flight:
-                        batch = suspects.popleft()
-                        in_flight[pool.submit(_worker_batch, batch)] = (batch, True)
+                        future = pool.submit(batch_fn, suspects[0])
+                        in_flight[future] = (suspects.popleft(), True)
                 else:
                     while queue and len(in_flight) < 2 * workers:
-                        batch = queue.popleft()
-                        in_flight[pool.submit(_worker_batch, batch)] = (batch, False)
+                        future = pool.submit(batch_fn, queue[0])
+                        in_flight[future] = (queue.popleft(), False)
                 finished, _ = cf.wait(in_flight, return_when=cf.FIRST_COMPLETED)
                 for future in finished:
+                    rows = future.result()
                     batch, _ = in_flight.pop(future)
-                    store.write_batch(future.result())
+                    store.write_batch(rows)
                     started = True
                     if bar:
                         bar.update(len(batch))
