@@ -533,6 +533,9 @@ def _cmd_select(args):
 
     opts = so.options_from(args)
     store = SweepStore.open(args.dir)
+    if not store.parts():
+        raise InputError(f"{args.dir}: no run has finished yet (0 of {store.manifest['runs']}); "
+                         f"sandsteer optimize --out {args.dir} resumes the sweep")
     config = SweepConfig.from_identity(store.identity)
     eps = so.eps_acc_m(opts, config.radius_m)
     if config.prune_eps_m and eps > config.prune_eps_m * (1 + 1e-12):

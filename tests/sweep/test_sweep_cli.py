@@ -81,6 +81,20 @@ def test_select_refuses_bad_thresholds_and_missing_sweeps(sweep, tmp_path, capsy
     assert _snapshot(sweep) == before
 
 
+def test_select_on_a_sweep_with_no_finished_run_says_so(tmp_path, capsys):
+    from sandsteer.geometry.wheels import SmoothWheel
+    from sandsteer.rover.spec import RoverSpec
+    from sandsteer.sweep.run import SweepConfig
+    from sandsteer.sweep.store import SweepStore
+
+    config = SweepConfig(0.6, samples=4, rover=RoverSpec(wheel=SmoothWheel()))
+    SweepStore.create_or_resume(tmp_path / "s", config.identity(), config.design())
+    code = main(["select", str(tmp_path / "s")])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "no run has finished yet (0 of 4)" in err
+
+
 def test_a_config_file_describes_the_sweep_and_flags_override_it(tmp_path, capsys):
     config = tmp_path / "sweep.toml"
     config.write_text('radius = 0.45\nsamples = 2\nwheel = "smooth"\nduration = 1.0\nworkers = 1\n'
