@@ -161,7 +161,10 @@ class SweepStore:
         parts = self.parts()
         if not parts:
             return pd.DataFrame()
-        frame = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
+        try:
+            frame = pd.read_parquet(self.dir / RESULTS)  # one dataset read (dot-files are skipped)
+        except (ValueError, TypeError, OSError):  # parts whose schemas pyarrow will not unify
+            frame = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
         # a run id is stored once by construction; two sweeps run into one folder at the same
         # time (unsupported) would store some twice: keep the first
         frame = frame.drop_duplicates("run_id", keep="first")
