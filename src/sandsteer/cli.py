@@ -174,6 +174,7 @@ def _add_sweep_flags(p, radius=True, strategy=True):
     p.add_argument("--prune", action="store_true", default=None,
                    help="stop runs whose eps_RMS provably exceeds eps_acc (recorded as pruned)")
     p.add_argument("--workers", type=int, help="processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler (tcp://host:8786)")
     p.add_argument("--rover", metavar="FILE.toml", help="rover description (default: the study's robot)")
     p.add_argument("--wheel", metavar="smooth|spiral|grouser|PATH", help="replace the rover's wheels")
     p.add_argument("--mesh-units", choices=("m", "mm"), help="length unit of a mesh file (default m)")
@@ -520,9 +521,9 @@ def _cmd_optimize(args):
     eps = so.eps_acc_m(opts, config.radius_m)
     choice = _selection_options(opts)
     workers = _check_workers(opts)
-    if config.samples < 8000 and base is None:
+    store = run_sweep(config, args.out, workers, fresh=args.fresh, scheduler=opts.get("scheduler"))
+    if config.samples < 8000:
         print(f"sandsteer: {config.samples} Sobol samples (the study used 8,000)", file=sys.stderr)
-    store = run_sweep(config, args.out, workers, fresh=args.fresh)
     return _report_selection(store, eps, choice, args.json)
 
 
@@ -568,7 +569,7 @@ def _cmd_compare(args):
     records = {}
     for radius, strategy, folder, config, eps in plans:
         print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
-        store = run_sweep(config, folder, workers)
+        store = run_sweep(config, folder, workers, scheduler=opts.get("scheduler"))
         record, _, message = write_selection(store, eps, **choice)
         if message:
             print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {message}", file=sys.stderr)

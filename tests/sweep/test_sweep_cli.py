@@ -127,3 +127,11 @@ def test_compare_gives_fs_and_ds_per_radius_with_the_saving(tmp_path, capsys):
     assert fs["saving_rel"] == pytest.approx((ds["e_dist_J_per_m"] - fs["e_dist_J_per_m"]) / ds["e_dist_J_per_m"])
     for name in ("comparison.md", "comparison.csv", "r0.6_fs/best.json", "r0.6_ds/best.json"):
         assert (tmp_path / "study" / name).exists(), name
+
+
+def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path, capsys):
+    code = main(["optimize", *SMALL, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "s")])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "--scheduler tcp://127.0.0.1:9: cannot connect" in err
+    assert not (tmp_path / "s").exists()

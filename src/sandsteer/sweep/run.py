@@ -215,13 +215,25 @@ def _batches(pending, workers):
     return [pending[i:i + size] for i in range(0, len(pending), size)]
 
 
-def run_sweep(config, out_dir, workers=None, fresh=False, progress=True):
+def run_sweep(config, out_dir, workers=None, fresh=False, progress=True, scheduler=None):
     """Simulate every run of ``config``'s design not yet in ``out_dir`` (SPEC §7, Algorithm 1)
     and return the :class:`SweepStore`. Finished batches are stored as they come, so a crash or
-    Ctrl-C loses at most the runs in flight; rerunning resumes."""
+    Ctrl-C loses at most the runs in flight; rerunning resumes. ``scheduler``: the address of a
+    Dask cluster's scheduler to run on instead of this machine's cores (``workers`` is then
+    ignored: every thread of the cluster works)."""
     workers = default_workers() if workers is None else int(workers)
     if workers < 1:
         raise InputError(f"--workers must be at least 1, got {workers}")
+    client = _dask_client(scheduler) if scheduler else None
+    try:
+        store = _sweep(config, out_dir, workers, fresh, progress, client)
+    finally:
+        if client is not None:
+            client.close()
+    return store
+
+
+def _sweep(config, out_dir, workers, fresh, progress, client):
     design = config.design()
     store = SweepStore.create_or_resume(out_dir, config.identity(), design, fresh=fresh)
     done = store.done_ids()
@@ -233,15 +245,16 @@ def run_sweep(config, out_dir, workers=None, fresh=False, progress=True):
               file=sys.stderr)
     if not pending:
         return store
-    batches = _batches(pending, workers)
-    if workers == 1:
+    if client is not None:
+        _run_dask(config, store, pending, client, bar)
+    elif workers == 1:
         context = RunContext(config)
-        for batch in batches:
+        for batch in _batches(pending, workers):
             store.write_batch(context.run_batch(batch))
             if bar:
                 bar.update(len(batch))
     else:
-        _run_pool(config, store, batches, workers, bar)
+        _run_pool(config, store, _batches(pending, workers), workers, bar)
     if bar:
         bar.update(0, final=True)
     return store
@@ -303,6 +316,65 @@ def _run_pool(config, store, batches, workers, bar, batch_fn=None, init_fn=None)
             pool.shutdown(wait=False, cancel_futures=True)
             raise
         pool.shutdown(wait=True)
+
+
+def _dask_client(address):
+    """A client of the Dask scheduler at ``address`` (checked before anything is written)."""
+    try:
+        from distributed import Client
+    except ImportError:
+        raise InputError("--scheduler needs dask.distributed (pip install 'sandsteer[cluster]')") from None
+    try:
+        return Client(address, timeout=10)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise InputError(f"--scheduler {address}: cannot connect ({' '.join(str(exc).split())})") from None
+
+
+_DASK_CONTEXTS = {}
+
+
+def _dask_batch(identity, digest, batch):
+    """One batch on a Dask worker: the RunContext is built once per worker process and sweep."""
+    context = _DASK_CONTEXTS.get(digest)
+    if context is None:
+        _DASK_CONTEXTS.clear()
+        context = _DASK_CONTEXTS[digest] = RunContext(SweepConfig.from_identity(identity))
+    return context.run_batch(batch)
+
+
+def _run_dask(config, store, pending, client, bar):
+    """Batches on a Dask cluster, sized for all of its threads. Dask reruns the tasks of a
+    worker that dies; a task that keeps killing workers is split into single runs, and a single
+    run that kills a worker is recorded as failed, as on this machine."""
+    from distributed import as_completed
+    from distributed.scheduler import KilledWorker
+
+    from .store import config_hash
+
+    identity = config.identity()
+    digest = config_hash(identity)
+    threads = max(1, sum(client.nthreads().values()))
+    futures = {client.submit(_dask_batch, identity, digest, b, pure=False): b for b in _batches(pending, threads)}
+    try:
+        queue = as_completed(futures)
+        for future in queue:
+            batch = futures.pop(future)
+            try:
+                rows = future.result()
+            except KilledWorker:
+                if len(batch) > 1:
+                    for run in batch:
+                        single = client.submit(_dask_batch, identity, digest, [run], pure=False)
+                        futures[single] = [run]
+                        queue.add(single)
+                    continue
+                rows = [_died(run_id, params) for run_id, params in batch]
+            store.write_batch(rows)
+            if bar:
+                bar.update(len(batch))
+    except BaseException:
+        client.cancel(list(futures))
+        raise
 
 
 def _died(run_id, params):
