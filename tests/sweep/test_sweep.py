@@ -100,7 +100,7 @@ def test_pruning_never_discards_a_feasible_run(tmp_path):
     assert (pruned.loc[was_pruned, "sim_time_s"] < full.loc[was_pruned, "sim_time_s"]).all()
     kept = ~was_pruned
     pd.testing.assert_frame_equal(pruned[kept].drop(columns="wall_time_s"), full[kept].drop(columns="wall_time_s"))
-    feasible = lambda f: set(f.loc[(f["status"] == "ok") & (f["eps_rms_m"] <= eps), "run_id"])  # noqa: E731
+    feasible = lambda f: set(f.loc[(f["status"] == "ok") & (f["eps_rms_m"] <= eps), "run_id"])
     assert feasible(pruned) == feasible(full) and feasible(full)
 
 

@@ -15,9 +15,9 @@ Every file is written atomically; nothing under results/ is touched.
 import shutil
 
 from .. import select as sel
+from ..files import atomic_write
 from .run import RunContext, SweepConfig
 from .space import PARAMETERS
-from ..files import atomic_write
 
 
 def selection_of(store, eps_acc_m, objective="elec", allow_incomplete=False):

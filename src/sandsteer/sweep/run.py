@@ -136,7 +136,7 @@ class RunContext:
             for key in RESULT_COLUMNS:
                 value = s[key]
                 row[key] = float("nan") if value is None else value
-        except Exception as exc:  # a run never takes the sweep down: it is recorded with its reason
+        except Exception as exc:  # noqa: BLE001 - a run never takes the sweep down: it is recorded with its reason
             reason = " ".join(f"{type(exc).__name__}: {exc}".split())
             row.update({key: float("nan") for key in RESULT_COLUMNS})
             row.update(status=f"failed: {reason}", completed=False, steps=0)

@@ -40,7 +40,7 @@ class ParameterSpace:
             raise InputError(f"unknown strategy {self.strategy!r} (choose from {', '.join(STRATEGIES)})")
         unknown = set(self.ranges) - set(PARAMETERS)
         if unknown:
-            raise InputError(f"unknown parameter {sorted(unknown)[0]!r} (choose from {', '.join(PARAMETERS)})")
+            raise InputError(f"unknown parameter {min(unknown)!r} (choose from {', '.join(PARAMETERS)})")
         ranges = dict(TABLE_I)
         ranges.update(self.ranges)
         clean = {}
