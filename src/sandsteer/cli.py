@@ -9,11 +9,13 @@ import dataclasses
 import json
 import math
 import os
+import signal
 import sys
+import threading
 import warnings
 from pathlib import Path
 
-from .errors import InputError
+from .errors import InputError, SweepError
 
 EXIT_USAGE = 2
 WHEEL_NAMES = ("smooth", "spiral", "grouser")
@@ -148,7 +150,7 @@ def _parser():
     optimize.add_argument("--fresh", action="store_true", help="clear DIR's results and start over")
     _add_selection_flags(optimize)
 
-    select = sub.add_parser("select", allow_abbrev=False, help="select again on a sweep folder, without simulating")
+    select = sub.add_parser("select", allow_abbrev=False, help="select again on a sweep folder (no sweep runs; the optimum is simulated again for its trajectory)")
     select.add_argument("dir", metavar="DIR", help="sweep folder written by optimize")
     _add_selection_flags(select)
 
@@ -477,6 +479,10 @@ EXIT_NO_FEASIBLE = 3
 
 
 def _selection_options(opts):
+    from .select import OBJECTIVES
+
+    if opts.get("objective", "elec") not in OBJECTIVES:  # checked before any run, not after
+        raise InputError(f"unknown objective {opts['objective']!r} (choose from {', '.join(OBJECTIVES)})")
     budget = opts.get("refine_budget", 200)
     if budget <= 0:
         raise InputError(f"--refine-budget must be positive, got {budget}")
@@ -518,12 +524,13 @@ def _cmd_optimize(args):
     manifest = None if args.fresh else read_manifest(args.out) if os.path.isdir(args.out) else None
     base = SweepConfig.from_identity(manifest["identity"]) if manifest else None
     config = so.sweep_config(opts, base)
-    eps = so.eps_acc_m(opts, config.radius_m)
+    eps = so.selection_eps_m(opts, config)
     choice = _selection_options(opts)
     workers = _check_workers(opts)
     store = run_sweep(config, args.out, workers, fresh=args.fresh, scheduler=opts.get("scheduler"))
-    if config.samples < 8000:
+    if config.samples < 8000 and base is None:
         print(f"sandsteer: {config.samples} Sobol samples (the study used 8,000)", file=sys.stderr)
+    _warn_if_pruned_tighter(config, eps)
     return _report_selection(store, eps, choice, args.json)
 
 
@@ -538,11 +545,15 @@ def _cmd_select(args):
         raise InputError(f"{args.dir}: no run has finished yet (0 of {store.manifest['runs']}); "
                          f"sandsteer optimize --out {args.dir} resumes the sweep")
     config = SweepConfig.from_identity(store.identity)
-    eps = so.eps_acc_m(opts, config.radius_m)
+    eps = so.selection_eps_m(opts, config)
+    _warn_if_pruned_tighter(config, eps)
+    return _report_selection(store, eps, _selection_options(opts), args.json)
+
+
+def _warn_if_pruned_tighter(config, eps):
     if config.prune_eps_m and eps > config.prune_eps_m * (1 + 1e-12):
         print(f"sandsteer: warning: runs were pruned at eps_acc {1e3 * config.prune_eps_m:.1f} mm; at "
               f"{1e3 * eps:.1f} mm some pruned runs might have been feasible", file=sys.stderr)
-    return _report_selection(store, eps, _selection_options(opts), args.json)
 
 
 def _cmd_compare(args):
@@ -551,7 +562,7 @@ def _cmd_compare(args):
     from .sweep.outputs import write_selection
     from .sweep.run import SweepConfig, run_sweep
     from .files import atomic_write
-    from .sweep.store import read_manifest
+    from .sweep.store import config_hash, first_difference, read_manifest
 
     opts = so.options_from(args)
     radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]
@@ -565,7 +576,11 @@ def _cmd_compare(args):
             manifest = read_manifest(folder) if folder.is_dir() else None
             base = SweepConfig.from_identity(manifest["identity"]) if manifest else None
             config = so.sweep_config(opts, base, radius_m=float(radius), strategy=strategy)
-            plans.append((radius, strategy, folder, config, so.eps_acc_m(opts, float(radius))))
+            if manifest is not None and manifest["config_hash"] != config_hash(config.identity()):
+                key = first_difference(manifest["identity"], config.identity()) or "configuration"
+                raise InputError(f"--out {out}: {folder.name} holds a different sweep ({key} differs); "
+                                 "use another --out")
+            plans.append((radius, strategy, folder, config, so.selection_eps_m(opts, config)))
     records = {}
     for radius, strategy, folder, config, eps in plans:
         print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
@@ -602,6 +617,18 @@ COMMANDS = {"force": _cmd_force, "wheel": _cmd_wheel, "sinkage": _cmd_sinkage, "
 def main(argv=None):
     """Entry point of the ``sandsteer`` console script; returns the exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)
+    # SIGTERM ends a command as Ctrl-C does: stored results stay, workers are stopped
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        return _main(argv)
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv):
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # one line or nothing: library warnings stay off the terminal
@@ -616,6 +643,9 @@ def main(argv=None):
     except KeyboardInterrupt:
         print("sandsteer: interrupted", file=sys.stderr)
         return 130
+    except SweepError as exc:
+        print(f"sandsteer: error: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

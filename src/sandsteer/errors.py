@@ -8,3 +8,8 @@ class InputError(ValueError):
 class MeshError(InputError):
     """A mesh that cannot be used: open, inconsistently oriented, degenerate, not finite, or of
     implausible size."""
+
+
+class SweepError(RuntimeError):
+    """A sweep that cannot go on for a reason outside its inputs (workers that cannot start):
+    one line and exit status 1."""

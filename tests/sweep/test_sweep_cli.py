@@ -135,3 +135,104 @@ def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path
     assert_one_line_error(code, out, err)
     assert "--scheduler tcp://127.0.0.1:9: cannot connect" in err
     assert not (tmp_path / "s").exists()
+
+
+def test_prune_on_resume_keeps_the_manifest_threshold_and_selects_at_it(tmp_path, capsys):
+    out = str(tmp_path / "p")
+    args = ["optimize", "--radius", "0.45", "--samples", "2", "--wheel", "smooth", "--duration", "1",
+            "--workers", "1", "--no-figures", "--allow-incomplete", "--json", "--out", out]
+    assert main([*args, "--prune", "--eps-acc", "0.0225"]) == 0
+    capsys.readouterr()
+    # 0.05 x 0.45 m, and --prune with the threshold left out, are the same sweep
+    for extra in (["--prune", "--eps-acc-rel", "0.05"], ["--prune"], []):
+        code = main([*args, *extra])
+        out_text, err = capsys.readouterr()
+        assert code == 0, err
+        assert json.loads(out_text)["eps_acc_m"] == 0.0225
+
+
+def test_a_config_file_names_files_relative_to_itself(tmp_path, capsys):
+    from sandsteer.geometry.io import export_stl
+    from sandsteer.geometry.wheels import SmoothWheel
+
+    folder = tmp_path / "cfg"
+    folder.mkdir()
+    export_stl(SmoothWheel().mesh(), folder / "w.stl")
+    (folder / "sand.toml").write_text('base = "quartz_sand"\nname = "my sand"\n', encoding="utf-8")
+    (folder / "s.toml").write_text('radius = 0.6\nsamples = 2\nwheel = "w.stl"\nmedium = "sand.toml"\n'
+                                   'duration = 1.0\nworkers = 1\nfigures = false\nallow_incomplete = true\n',
+                                   encoding="utf-8")
+    code = main(["optimize", "--config", str(folder / "s.toml"), "--out", str(tmp_path / "o"), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 0, err
+    identity = json.loads((tmp_path / "o" / "manifest.json").read_text())["identity"]
+    assert 'name = "my sand"' in identity["medium_toml"] and identity["wheel_file_sha256"]
+
+
+def test_a_changed_mesh_file_is_a_different_sweep(tmp_path, capsys):
+    from sandsteer.geometry.io import export_stl
+    from sandsteer.geometry.wheels import GrouserWheel, SmoothWheel
+
+    mesh = tmp_path / "w.stl"
+    export_stl(SmoothWheel().mesh(), mesh)
+    args = ["optimize", "--radius", "0.6", "--samples", "2", "--wheel", str(mesh), "--duration", "1",
+            "--workers", "1", "--no-figures", "--allow-incomplete", "--out", str(tmp_path / "o")]
+    assert main(args) == 0
+    capsys.readouterr()
+    export_stl(GrouserWheel().mesh(), mesh)
+    before = _snapshot(tmp_path / "o")
+    code = main(args)
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "wheel_file_sha256 differs" in err and _snapshot(tmp_path / "o") == before
+
+
+def test_an_unknown_objective_is_refused_before_any_run(tmp_path, capsys):
+    code = main(["optimize", *SMALL, "--config", _write(tmp_path / "c.toml", 'objective = "foo"\n'),
+                 "--out", str(tmp_path / "o")])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "unknown objective 'foo'" in err and not (tmp_path / "o").exists()
+
+
+def test_damaged_folders_give_one_line(sweep, tmp_path, capsys):
+    import shutil
+
+    broken = tmp_path / "broken"
+    shutil.copytree(sweep, broken)
+    part = sorted((broken / "results").glob("*.parquet"))[0]
+    part.write_bytes(b"")
+    code = main(["select", str(broken)])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "not a readable results file" in err
+    manifest = json.loads((broken / "manifest.json").read_text())
+    manifest["identity"]["samples"] = 5  # edited by hand, hash left as it was
+    (broken / "manifest.json").write_text(json.dumps(manifest))
+    code = main(["select", str(broken)])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "does not match its hash" in err
+
+
+def test_a_folder_left_by_a_kill_during_creation_does_not_block(tmp_path):
+    out = tmp_path / "k"
+    (out / "results").mkdir(parents=True)
+    (out / ".design.parquet.abc.tmp").write_bytes(b"partial")
+    assert main(["optimize", *SMALL, "--allow-incomplete", "--no-figures", "--out", str(out)]) == 0
+
+
+def test_compare_refuses_a_mismatched_folder_before_running_anything(tmp_path, capsys):
+    base = ["compare", "--samples", "2", "--wheel", "smooth", "--duration", "1", "--workers", "1",
+            "--allow-incomplete", "--no-figures", "--out", str(tmp_path / "c")]
+    assert main([*base, "--radii", "0.6"]) == 0
+    capsys.readouterr()
+    code = main([*base[:2], "3", *base[3:], "--radii", "0.9", "0.6"])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "r0.6_fs holds a different sweep" in err and not (tmp_path / "c" / "r0.9_fs").exists()
+
+
+def _write(path, text):
+    path.write_text(text, encoding="utf-8")
+    return str(path)

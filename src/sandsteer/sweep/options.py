@@ -40,8 +40,20 @@ def read_sweep_file(path):
             raise InputError(f"sweep file {path}: {key} has the wrong type ({type(value).__name__})")
     if "ranges" in data:
         data["ranges"] = _ranges(data["ranges"].items(), f"sweep file {path}: [ranges]")
+    if "centre_mm" in data and (len(data["centre_mm"]) != 3 or not all(
+            isinstance(v, _NUMBER) and not isinstance(v, bool) for v in data["centre_mm"])):
+        raise InputError(f"sweep file {path}: centre_mm needs three numbers [x, y, z]")
+    # files named in the sweep file are relative to it
+    from ..geometry.wheels import WHEEL_TYPES
+    from ..terrain.media import PRESETS
+
+    here = Path(path).parent
     if "rover" in data:
-        data["rover"] = str(Path(path).parent / data["rover"])
+        data["rover"] = str(here / data["rover"])
+    if "wheel" in data and data["wheel"] not in WHEEL_TYPES:
+        data["wheel"] = str(here / data["wheel"])
+    if "medium" in data and data["medium"] not in PRESETS:
+        data["medium"] = str(here / data["medium"])
     return data
 
 
@@ -86,7 +98,8 @@ def eps_acc_m(opts, radius_m):
         value = float(opts.get("eps_acc_rel", DEFAULT_EPS_ACC_REL)) * radius_m
     if not (math.isfinite(value) and value > 0):
         raise InputError(f"eps_acc must be positive, got {value:g}")
-    return value
+    # 12 significant digits: 0.05 x 0.45 m is 0.0225 m, whichever way it was written
+    return float(f"{value:.12g}")
 
 
 def sweep_config(opts, base=None, radius_m=None, strategy=None):
@@ -132,8 +145,20 @@ def sweep_config(opts, base=None, radius_m=None, strategy=None):
     else:
         config = dataclasses.replace(base, **values)
     if opts.get("prune"):
-        config = dataclasses.replace(config, prune_eps_m=eps_acc_m(opts, config.radius_m))
+        given = "eps_acc" in opts or "eps_acc_rel" in opts
+        if given or base is None or not base.prune_eps_m:
+            config = dataclasses.replace(config, prune_eps_m=eps_acc_m(opts, config.radius_m))
+    if strategy == "ds" and any(k in opts.get("ranges", {}) for k in ("steer_fl_deg", "steer_fr_deg")):
+        raise InputError("--strategy ds fixes both steering angles at zero: leave out their ranges")
     return config
+
+
+def selection_eps_m(opts, config):
+    """The selection threshold [m]: as given, else the one a pruned sweep was pruned at (a
+    looser one would miss pruned runs), else 0.05 R."""
+    if "eps_acc" not in opts and "eps_acc_rel" not in opts and config.prune_eps_m:
+        return config.prune_eps_m
+    return eps_acc_m(opts, config.radius_m)
 
 
 def _wheel(opts):
@@ -144,6 +169,7 @@ def _wheel(opts):
     if name in WHEEL_TYPES:
         return WHEEL_TYPES[name]()
     centre = opts.get("centre_mm")
-    wheel = FileWheel(name, opts.get("mesh_units", "m"), opts.get("axle", "y"), tuple(centre) if centre else None)
+    wheel = FileWheel(str(Path(name).resolve()), opts.get("mesh_units", "m"), opts.get("axle", "y"),
+                      tuple(centre) if centre else None)
     wheel.mesh()  # a bad file is refused here, before anything runs
     return wheel

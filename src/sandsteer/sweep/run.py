@@ -14,13 +14,14 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 import tomllib
 from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, SweepError
 from ..rover.simulate import Command, SimulationSettings, prepare_wheels, simulate
 from ..rover.spec import RoverSpec, rover_from_dict
 from ..task import ArcTask
@@ -88,6 +89,8 @@ class SweepConfig:
             "ref_rpm": self.ref_rpm,
             "dynamic": self.dynamic,
             "prune_eps_m": self.prune_eps_m,
+            # a mesh file is named by its path in the rover TOML: its content decides the runs
+            "wheel_file_sha256": _file_digest(self.rover.wheel.path) if self.rover.wheel.kind == "file" else None,
         }
 
     @classmethod
@@ -101,8 +104,8 @@ class SweepConfig:
                        model=identity["model"], dt_s=identity["dt_s"], duration_s=identity["duration_s"],
                        ref_rpm=identity["ref_rpm"], dynamic=identity["dynamic"],
                        prune_eps_m=identity["prune_eps_m"])
-        except (KeyError, TypeError, tomllib.TOMLDecodeError) as exc:
-            raise InputError(f"sweep manifest: incomplete or malformed ({exc})") from None
+        except (KeyError, TypeError, AttributeError, ValueError, tomllib.TOMLDecodeError) as exc:
+            raise InputError(f"sweep manifest: incomplete or malformed ({' '.join(str(exc).split())})") from None
 
     def design(self):
         return sobol_design(self.space, self.samples, self.seed)
@@ -111,6 +114,15 @@ class SweepConfig:
         """The command of one design row: params = the five parameters (PARAMETERS order)."""
         steer = (float(params[0]), float(params[1]))
         return Command.from_ratios(steer, tuple(float(p) for p in params[2:]), self.ref_rpm)
+
+
+def _file_digest(path):
+    import hashlib
+
+    try:
+        return hashlib.sha256(open(path, "rb").read()).hexdigest()
+    except OSError as exc:
+        raise InputError(f"mesh file {path}: cannot be read ({exc.strerror})") from None
 
 
 class RunContext:
@@ -155,6 +167,15 @@ def _worker_init(identity):
     global _CONTEXT
     # Ctrl-C is the parent's to handle (it stops the workers); a worker never prints a traceback
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def leave_with_the_parent():
+        # a parent killed outright (SIGKILL) cannot stop its workers: they stop themselves
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=leave_with_the_parent, daemon=True).start()
     _CONTEXT = RunContext(SweepConfig.from_identity(identity))
 
 
@@ -245,10 +266,12 @@ def _sweep(config, out_dir, workers, fresh, progress, client):
               file=sys.stderr)
     if not pending:
         return store
+    # the meshes are prepared here first (a fraction of a second): a wheel that cannot be
+    # built is refused in one line, not in every worker
+    context = RunContext(config)
     if client is not None:
         _run_dask(config, store, pending, client, bar)
     elif workers == 1:
-        context = RunContext(config)
         for batch in _batches(pending, workers):
             store.write_batch(context.run_batch(batch))
             if bar:
@@ -301,7 +324,7 @@ def _run_pool(config, store, batches, workers, bar, batch_fn=None, init_fn=None)
             if not started:
                 # no batch has ever come back: the workers themselves cannot start
                 pool.shutdown(wait=False, cancel_futures=True)
-                raise RuntimeError(f"sweep workers fail to start ({exc}); try --workers 1") from None
+                raise SweepError(f"sweep workers fail to start ({exc}); try --workers 1") from None
             for batch, alone in in_flight.values():
                 if alone:
                     store.write_batch([_died(run_id, params) for run_id, params in batch])

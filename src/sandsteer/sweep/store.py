@@ -51,8 +51,11 @@ def read_manifest(out_dir):
         data = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise InputError(f"{path}: not a readable sweep manifest ({exc})") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT or "identity" not in data:
+    if (not isinstance(data, dict) or data.get("format") != FORMAT or not isinstance(data.get("identity"), dict)
+            or not isinstance(data.get("runs"), int) or not isinstance(data.get("config_hash"), str)):
         raise InputError(f"{path}: not a sandsteer sweep manifest (format {FORMAT})")
+    if config_hash(data["identity"]) != data["config_hash"]:
+        raise InputError(f"{path}: its configuration does not match its hash (edited by hand?)")
     return data
 
 
@@ -107,9 +110,12 @@ class SweepStore:
                                  f"{_show(existing['identity'], key)} there, {_show(identity, key)} now); "
                                  "--fresh to start over")
             store = cls(out, existing)
+            if (out / RESULTS).exists() and not (out / RESULTS).is_dir():
+                raise InputError(f"--out {out}: {RESULTS} is not a folder")
+            (out / RESULTS).mkdir(exist_ok=True)
             store._clear_temporaries()
             return store
-        if existing is None and out.is_dir() and any(out.iterdir()) and not fresh:
+        if existing is None and out.is_dir() and not fresh and not _only_an_unfinished_start(out):
             raise InputError(f"--out {out}: folder is not empty and holds no sweep (use another folder or --fresh)")
         try:
             out.mkdir(parents=True, exist_ok=True)
@@ -164,7 +170,7 @@ class SweepStore:
         try:
             frame = pd.read_parquet(self.dir / RESULTS)  # one dataset read (dot-files are skipped)
         except (ValueError, TypeError, OSError):  # parts whose schemas pyarrow will not unify
-            frame = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
+            frame = pd.concat([_read_part(p) for p in parts], ignore_index=True)
         # a run id is stored once by construction; two sweeps run into one folder at the same
         # time (unsupported) would store some twice: keep the first
         frame = frame.drop_duplicates("run_id", keep="first")
@@ -175,7 +181,11 @@ class SweepStore:
 
         done = set()
         for part in self.parts():
-            done.update(pq.read_table(part, columns=["run_id"]).column("run_id").to_pylist())
+            try:
+                done.update(pq.read_table(part, columns=["run_id"]).column("run_id").to_pylist())
+            except (ValueError, KeyError, OSError) as exc:
+                raise InputError(f"{part}: not a readable results file ({' '.join(str(exc).split())}); "
+                                 "remove it and the sweep resumes its runs") from None
         return done
 
     # --- writing -----------------------------------------------------------------------------
@@ -195,6 +205,28 @@ class SweepStore:
 
     def write_json(self, name, data):
         write_json(self.dir / name, data)
+
+
+def _read_part(part):
+    import pandas as pd
+
+    try:
+        return pd.read_parquet(part)
+    except (ValueError, KeyError, OSError) as exc:
+        raise InputError(f"{part}: not a readable results file ({' '.join(str(exc).split())}); "
+                         "remove it and the sweep resumes its runs") from None
+
+
+def _only_an_unfinished_start(out):
+    """True for a folder that a sweep killed while it was being created left behind (the
+    results folder, still empty, the design, temporaries, but no manifest), or an empty one."""
+    for entry in out.iterdir():
+        if entry.name == RESULTS and entry.is_dir() and not any(entry.glob("*.parquet")):
+            continue
+        if entry.name == DESIGN or (entry.name.startswith(".") and entry.name.endswith(".tmp")):
+            continue
+        return False
+    return True
 
 
 def _show(identity, key):
