@@ -84,6 +84,9 @@ def options_from(args):
         flags["dynamic"] = False
     if flags.pop("no_figures", None):
         flags["figures"] = False
+    if "eps_acc" in flags or "eps_acc_rel" in flags:  # a threshold flag replaces the file's, in either form
+        opts.pop("eps_acc", None)
+        opts.pop("eps_acc_rel", None)
     opts.update(flags)
     if "eps_acc" in opts and "eps_acc_rel" in opts:
         raise InputError("give eps_acc as --eps-acc (m) or --eps-acc-rel (fraction of R), not both")

@@ -14,6 +14,7 @@ the folder. Resuming reads the run ids already present and runs only the rest.
 
 import hashlib
 import json
+import shutil
 import time
 import uuid
 from pathlib import Path
@@ -101,7 +102,8 @@ class SweepStore:
         out = Path(out_dir)
         if out.exists() and not out.is_dir():
             raise InputError(f"--out {out}: exists and is not a folder")
-        existing = read_manifest(out) if out.is_dir() else None
+        # --fresh starts over whatever the folder holds, even a manifest that cannot be read
+        existing = read_manifest(out) if out.is_dir() and not fresh else None
         digest = config_hash(identity)
         if existing is not None and not fresh:
             if existing.get("config_hash") != digest:
@@ -127,6 +129,7 @@ class SweepStore:
                 part.unlink()
             for name in OUTPUTS:
                 (out / name).unlink(missing_ok=True)
+            shutil.rmtree(out / "optimum", ignore_errors=True)
         manifest = {
             "format": FORMAT,
             "sandsteer_version": __version__,
