@@ -572,7 +572,7 @@ def _cmd_compare(args):
     plans = []
     for radius in radii:  # every configuration is resolved and checked before any run starts
         for strategy in ("fs", "ds"):
-            folder = out / f"r{radius:g}_{strategy}"
+            folder = out / f"r{radius:.12g}_{strategy}"  # 0.6 -> r0.6; near-equal radii stay apart
             manifest = read_manifest(folder) if folder.is_dir() else None
             base = SweepConfig.from_identity(manifest["identity"]) if manifest else None
             config = so.sweep_config(opts, base, radius_m=float(radius), strategy=strategy)

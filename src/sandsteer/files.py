@@ -14,6 +14,8 @@ def atomic_write(path, write, tmp_dir=None):
     os.close(fd)
     try:
         write(tmp)
+        with open(tmp, "rb+") as f:
+            os.fsync(f.fileno())  # the data is on disk before the name says it is complete
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except BaseException:

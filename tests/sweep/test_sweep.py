@@ -184,3 +184,20 @@ def test_a_dask_cluster_gives_the_same_results(one_worker, tmp_path):
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         store = run_sweep(SMALL, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
     pd.testing.assert_frame_equal(_frame(store), _frame(one_worker))
+
+
+def test_ctrl_c_in_one_process_keeps_the_runs_already_done(tmp_path, monkeypatch):
+    from sandsteer.sweep import run as sweep_run
+
+    config = SweepConfig(0.6, samples=64, rover=ROVER, duration_s=0.5)
+    real = sweep_run.RunContext.run
+
+    def interrupted(self, run_id, params):
+        if run_id == 5:
+            raise KeyboardInterrupt
+        return real(self, run_id, params)
+
+    monkeypatch.setattr(sweep_run.RunContext, "run", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        run_sweep(config, tmp_path / "c", workers=1, progress=False)
+    assert SweepStore.open(tmp_path / "c").done_ids() == {0, 1, 2, 3, 4}

@@ -273,7 +273,12 @@ def _sweep(config, out_dir, workers, fresh, progress, client):
         _run_dask(config, store, pending, client, bar)
     elif workers == 1:
         for batch in _batches(pending, workers):
-            store.write_batch(context.run_batch(batch))
+            rows = []
+            try:
+                for run_id, params in batch:
+                    rows.append(context.run(run_id, params))
+            finally:  # Ctrl-C keeps the runs of this batch that had finished
+                store.write_batch(rows)
             if bar:
                 bar.update(len(batch))
     else:
