@@ -1,7 +1,6 @@
 """Worker functions for the test of a sweep whose worker process dies (imported by spawned
 processes, so they live in a module of their own, not in a test file)."""
 
-import math
 import os
 
 from sandsteer.sweep.run import _died
@@ -22,6 +21,5 @@ def batch(batch):
         row = _died(run_id, params)  # a complete row with every result column...
         row.update(status="ok", completed=True, eps_rms_m=float(run_id), steps=1)  # ...made a fake success
         row["eps_rms_rel"] = row["eps_rms_m"] / 0.6
-        assert not math.isnan(row["eps_rms_m"])
         rows.append(row)
     return rows

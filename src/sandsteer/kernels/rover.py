@@ -47,8 +47,7 @@ RESULT_TIME = 2
 RESULT_E_MECH = 3
 RESULT_E_ELEC = 4
 RESULT_SAMPLES = 5
-RESULT_SSE = 6
-RESULT_SIZE = 7
+RESULT_SIZE = 6
 
 # layout of the settings array
 SET_DT = 0
@@ -375,5 +374,4 @@ def run_rover(
     result[RESULT_E_MECH] = e_mech
     result[RESULT_E_ELEC] = e_elec
     result[RESULT_SAMPLES] = n_samples
-    result[RESULT_SSE] = sse
     return status

@@ -13,16 +13,12 @@ Every file is written atomically; nothing under results/ is touched.
 """
 
 import shutil
+from pathlib import Path
 
 from .. import select as sel
 from ..files import atomic_write
 from .run import RunContext, SweepConfig
 from .space import PARAMETERS
-
-
-def selection_of(store, eps_acc_m, objective="elec", allow_incomplete=False):
-    """Algorithm 2 on the runs finished in ``store``."""
-    return sel.select(store.results(), eps_acc_m, objective, allow_incomplete)
 
 
 def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, figures=True, optimum=True,
@@ -41,7 +37,7 @@ def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, 
     store.write_json("best.json", record)
     label = f"{config.space.strategy.upper()} optimum, R = {config.radius_m:g} m"
     table = sel.study_table([{**record, "label": label}], config.ref_rpm, config.radius_m)
-    atomic_write(store.dir / "table.md", lambda p: _write_text(p, table + "\n"))
+    atomic_write(store.dir / "table.md", lambda p: Path(p).write_text(table + "\n", encoding="utf-8"))
     front = sel.pareto_front(results, objective, allow_incomplete) if len(results) else None
     if front is not None:
         atomic_write(store.dir / "pareto.csv", lambda p: front.to_csv(p, index=False))
@@ -79,11 +75,6 @@ def _write_optimum(context, best, out_dir):
     result = simulate(config.rover, config.medium, config.command(params), context.task, context.settings,
                       wheels=context.wheels, allow_out_of_range=config.space.allow_out_of_range)
     write_run(result, context.task, out_dir)
-
-
-def _write_text(path, text):
-    with open(path, "w", encoding="utf-8") as f:
-        f.write(text)
 
 
 def _save(fig, path):

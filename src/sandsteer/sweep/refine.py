@@ -32,7 +32,7 @@ def refine(config, starts, eps_acc_m, objective="elec", budget=200, allow_incomp
     column = OBJECTIVES[objective]
     context = context or RunContext(config)
     space = config.space
-    free = [PARAMETERS.index(name) for name in space.free]
+    n_free = len(space.free)
     runs = []
     stop_at = [budget]
 
@@ -77,8 +77,8 @@ def refine(config, starts, eps_acc_m, objective="elec", budget=200, allow_incomp
         try:
             # COBYLA wants at least n + 2 evaluations; the budget stops it wherever it stands
             minimize(energy, u0, method="COBYLA", constraints=[{"type": "ineq", "fun": margin}],
-                     bounds=[(0.0, 1.0)] * len(free),
-                     options={"rhobeg": 0.05, "maxiter": max(share, len(free) + 2), "tol": 1e-4})
+                     bounds=[(0.0, 1.0)] * n_free,
+                     options={"rhobeg": 0.05, "maxiter": max(share, n_free + 2), "tol": 1e-4})
         except _Budget:
             pass
     candidates = [r for r in runs if feasible(r)]

@@ -17,7 +17,7 @@ import sys
 import threading
 import time
 import tomllib
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -412,7 +412,3 @@ def _died(run_id, params):
     row.update(status="failed: the worker process running it died", completed=False, steps=0)
     return row
 
-
-def with_overrides(config, **values):
-    """``dataclasses.replace`` for a config (validated again)."""
-    return replace(config, **values)

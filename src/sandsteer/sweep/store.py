@@ -28,8 +28,7 @@ DESIGN = "design.parquet"
 RESULTS = "results"
 FORMAT = 1
 #: What a sweep writes beside its results (cleared by --fresh).
-OUTPUTS = ("best.json", "refined.json", "table.md", "pareto.csv", "scatter.png", "parameters.png",
-           "optimum.png")
+OUTPUTS = ("best.json", "refined.json", "table.md", "pareto.csv", "scatter.png", "parameters.png")
 
 
 def config_hash(identity):
