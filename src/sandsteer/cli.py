@@ -160,6 +160,9 @@ def _parser():
     compare.add_argument("--out", required=True, metavar="DIR", help="study folder: one sweep folder per radius and strategy")
     _add_sweep_flags(compare, radius=False, strategy=False)
     _add_selection_flags(compare)
+    from .experiments.cli import add_parsers as _add_experiment_parsers
+
+    _add_experiment_parsers(sub, _finite, _positive)  # evaluate, calibrate (SPEC §8)
     return parser
 
 
@@ -612,6 +615,15 @@ def _cmd_compare(args):
 
 COMMANDS = {"force": _cmd_force, "wheel": _cmd_wheel, "sinkage": _cmd_sinkage, "simulate": _cmd_simulate,
             "optimize": _cmd_optimize, "select": _cmd_select, "compare": _cmd_compare}
+
+
+def _cmd_experiments(args):
+    from .experiments.cli import cmd_calibrate, cmd_evaluate
+
+    return (cmd_evaluate if args.command == "evaluate" else cmd_calibrate)(args)
+
+
+COMMANDS.update(evaluate=_cmd_experiments, calibrate=_cmd_experiments)
 
 
 def main(argv=None):

@@ -1,0 +1,174 @@
+"""``sandsteer evaluate`` and ``sandsteer calibrate`` (SPEC §8): flags, checks, one library call
+each (:mod:`.run`), printing. Registered by :mod:`sandsteer.cli`; bad input of any kind is an
+:class:`InputError` (one stderr line, exit 2), raised before an output folder is created."""
+
+import json
+import math
+import sys
+
+from ..errors import InputError
+from .logs import LENGTH_UNITS, TIME_UNITS
+
+
+def add_parsers(sub, finite, positive):
+    """Add the evaluate and calibrate subcommands to the argparse ``sub`` parsers."""
+    ev = sub.add_parser("evaluate", allow_abbrev=False,
+                        help="score trial logs (pose, current) like simulations: eps_RMS, D, E_dist (SPEC §8)")
+    ev.add_argument("--trajectory", metavar="POSE.csv", help="pose log: t, x, y (optional yaw, z)")
+    ev.add_argument("--current", metavar="CURRENT.csv", help="current log: t, current")
+    ev.add_argument("--radius", type=positive, help="arc radius [m] of a single trial")
+    ev.add_argument("--voltage", type=positive, default=12.0, help="supply voltage [V] of a single trial (default 12)")
+    ev.add_argument("--group", help="a single trial's group: a label, or G1..G6 for the study's configuration")
+    ev.add_argument("--steer-deg", nargs=2, type=finite, metavar=("FL", "FR"), help="a single trial's steering [deg]")
+    ev.add_argument("--rpm", nargs=4, type=finite, metavar=("FL", "FR", "RL", "RR"), help="a single trial's wheel speeds")
+    ev.add_argument("--trials", metavar="FILE.toml", help="trials file: many trials, repeats grouped")
+    _add_common(ev, positive)
+    ev.add_argument("--simulate", action="store_true", help="also simulate each configuration and set it beside")
+    ev.add_argument("--out", metavar="DIR", help="write tables, series, summary.json and figures")
+    ev.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ev.add_argument("--json", action="store_true", help="print one JSON object only")
+
+    ca = sub.add_parser("calibrate", allow_abbrev=False,
+                        help="fit media scale and motor parameters to trials; write medium.toml and rover.toml")
+    ca.add_argument("--trials", required=True, metavar="FILE.toml", help="trials file")
+    ca.add_argument("--fit", required=True, metavar="LIST",
+                    help="comma list: scale, motor (= base_load,no_load_current), base_load, no_load_current, "
+                         "gearbox_efficiency, winding_resistance, torque_constant, driver_efficiency")
+    ca.add_argument("--scale-from", choices=("static", "paths", "both"),
+                    help="what the scale is fitted to (default: static sinkages where given, else paths)")
+    _add_common(ca, positive)
+    ca.add_argument("--out", required=True, metavar="DIR", help="write medium.toml, rover.toml, fit.json")
+    ca.add_argument("--no-figures", action="store_true", help="skip currents.png")
+    ca.add_argument("--json", action="store_true", help="print fit.json only")
+
+
+def _add_common(p, positive):
+    p.add_argument("--time-units", choices=tuple(TIME_UNITS), help="time unit of the logs (default: header, else s)")
+    p.add_argument("--length-units", choices=tuple(LENGTH_UNITS),
+                   help="length unit of the pose log (default: header, else m)")
+    p.add_argument("--align-start", action="store_true",
+                   help="move each trial so its first pose is the arc start, heading along the tangent")
+    p.add_argument("--rover", metavar="FILE.toml", help="rover description (default: the study's robot)")
+    p.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
+    p.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
+    p.add_argument("--dt", type=positive, default=0.002, help="simulation time step [s] (default 0.002)")
+
+
+def _model(args):
+    from ..rover.spec import RoverSpec, load_rover
+    from ..terrain.media import MODELS, load_medium
+
+    if args.model not in MODELS:
+        raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
+    if not 0 < args.dt <= 0.01:
+        raise InputError(f"--dt {args.dt:g} s: must lie in (0, 0.01] s")
+    return (load_rover(args.rover) if args.rover else RoverSpec()), load_medium(args.medium)
+
+
+def _single_command(args):
+    from ..rover.simulate import GROUPS, Command
+
+    if args.group and args.group.upper() in GROUPS and not (args.steer_deg or args.rpm):
+        radius, steer, rpm = GROUPS[args.group.upper()]
+        return Command(steer, rpm), radius
+    if args.steer_deg or args.rpm:
+        return Command(tuple(args.steer_deg or (0.0, 0.0)), tuple(args.rpm or (6.0,) * 4)), None
+    return None, None
+
+
+def _num(value, scale=1.0, fmt=".1f"):
+    return "n/a" if value is None or (isinstance(value, float) and not math.isfinite(value)) else format(value * scale, fmt)
+
+
+def cmd_evaluate(args):
+    from .outputs import json_text, write_evaluation
+    from .run import evaluate_trials, read_trials, single_trial
+    from .trials import load_trials
+
+    if (args.trials is None) == (args.trajectory is None):
+        raise InputError("give --trajectory (one trial) or --trials FILE.toml (many), not both")
+    if args.trials:
+        for flag in ("current", "radius", "steer_deg", "rpm", "group"):
+            if getattr(args, flag) is not None:
+                raise InputError(f"--{flag.replace('_', '-')} belongs to a single trial; the trials file gives it")
+        trials = load_trials(args.trials)
+        evaluated, _ = read_trials(trials, args.align_start, args.time_units, args.length_units)
+    else:
+        command, group_radius = _single_command(args)
+        radius = args.radius or group_radius
+        if radius is None:
+            raise InputError("--radius is needed with --trajectory")
+        if args.simulate and command is None:
+            raise InputError("--simulate with --trajectory needs the configuration: --group G1..G6 or --steer-deg and --rpm")
+        trial = single_trial(args.trajectory, args.current, radius, args.voltage, args.time_units, args.length_units,
+                             command, args.group or "trial")
+        evaluated, _ = read_trials([trial], args.align_start)
+    simulate = None
+    if args.simulate:
+        rover, medium = _model(args)
+        simulate = (rover, medium, args.model, args.dt)
+    if args.out:
+        from ..rover.outputs import prepare_out_dir
+
+        prepare_out_dir(args.out)
+    report = evaluate_trials(evaluated, simulate)
+    if args.out:
+        write_evaluation(args.out, report, figures=not args.no_figures)
+    if args.json:
+        if args.trials:
+            keys = ("trials", "groups", "savings", "simulated", "path_spacing_m", "aligned")
+            print(json_text({k: report[k] for k in keys}).replace("\n", " ").strip())
+        else:
+            print(json.dumps(json.loads(json_text(report["trials"][0]))))
+        return 0
+    for row in report["trials"]:
+        print(f"{row['name']:16s} {row['group']:8s} eps_RMS {_num(row['eps_rms_m'], 1e3)} mm "
+              f"({_num(row['eps_rms_rel'], 100, '.2f')} % of R)  D {row['distance_m']:.3f} m  "
+              f"E {_num(row['energy_J'])} J  E_dist {_num(row['e_dist_J_per_m'])} J/m  {row['duration_s']:.2f} s"
+              + (f"  | simulated eps_RMS {_num(row['sim_eps_rms_m'], 1e3)} mm, "
+                 f"E_dist {_num(row['sim_e_dist_J_per_m'])} J/m" if "sim_eps_rms_m" in row else ""))
+    if args.trials:
+        from .outputs import groups_markdown
+
+        print()
+        print(groups_markdown(report["groups"], report["savings"]), end="")
+    if args.out:
+        print(f"written       {args.out}/ (trials.csv/.parquet, groups.csv/.md, savings.csv, errors.parquet, "
+              f"bands.parquet, paths.parquet, summary.json" + ("" if args.no_figures else ", paths.png, errors.png") + ")")
+    return 0
+
+
+def cmd_calibrate(args):
+    from .calibrate import parse_fit
+    from .outputs import json_text, write_calibration
+    from .run import calibrate_trials, fit_lines, read_trials
+    from .trials import load_trials
+
+    fit_scale, motor_fields = parse_fit(args.fit)
+    if args.scale_from and not fit_scale:
+        raise InputError("--scale-from applies only when --fit includes scale")
+    rover, medium = _model(args)
+    trials = load_trials(args.trials)
+    evaluated, air = read_trials(trials, args.align_start, args.time_units, args.length_units)
+    if fit_scale:
+        from .run import scale_sources
+
+        scale_sources(trials, evaluated, args.scale_from)  # refused here, before anything runs
+    if motor_fields and not any(ev.joined.current_A is not None for ev in evaluated) and not air:
+        raise InputError("--fit motor: no trial has a current log")
+    from ..rover.outputs import prepare_out_dir
+
+    prepare_out_dir(args.out)
+    report = calibrate_trials(trials, evaluated, air, rover, medium, args.model, fit_scale, motor_fields,
+                              args.scale_from, args.dt, source=str(args.trials))
+    write_calibration(args.out, report, figures=not args.no_figures)
+    if args.json:
+        print(json_text(report["record"]).replace("\n", " ").strip())
+        return 0
+    print("\n".join(fit_lines(report["fits"])))
+    print(f"written       {args.out}/ (medium.toml, rover.toml, fit.json"
+          + (", currents.png" if report["currents"] is not None and not args.no_figures else "") + ")")
+    print(f"use           sandsteer simulate --medium {args.out}/medium.toml --rover {args.out}/rover.toml ...")
+    for w in report["record"]["warnings"]:
+        print(f"sandsteer: warning: {w}", file=sys.stderr)
+    return 0
