@@ -180,6 +180,8 @@ def _add_sweep_flags(p, radius=True, strategy=True):
                    help="stop runs whose eps_RMS provably exceeds eps_acc (recorded as pruned)")
     p.add_argument("--workers", type=int, help="processes (default: every core)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler (tcp://host:8786)")
+    p.add_argument("--cluster", choices=("local",),
+                   help="local: start a Dask LocalCluster of --workers processes on this machine")
     p.add_argument("--rover", metavar="FILE.toml", help="rover description (default: the study's robot)")
     p.add_argument("--wheel", metavar="smooth|spiral|grouser|PATH", help="replace the rover's wheels")
     p.add_argument("--mesh-units", choices=("m", "mm"), help="length unit of a mesh file (default m)")
@@ -511,6 +513,23 @@ def _report_selection(store, eps, choice, as_json):
     return 0
 
 
+def _executor(opts):
+    """The executor the options name (this machine's cores, or a Dask cluster)."""
+    from .sweep.run import open_executor
+
+    if opts.get("scheduler") or opts.get("cluster"):
+        import logging
+
+        import distributed  # noqa: F401 - sets up its loggers, which are quietened next
+
+        # the client's own log (reconnect attempts, cancelled keys) would bury the one line
+        # sandsteer prints; the workers and the scheduler keep their logs
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name.startswith("distributed"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)
+    return open_executor(_check_workers(opts), opts.get("scheduler"), opts.get("cluster"))
+
+
 def _check_workers(opts):
     workers = opts.get("workers")
     if workers is not None and workers < 1:
@@ -529,8 +548,8 @@ def _cmd_optimize(args):
     config = so.sweep_config(opts, base)
     eps = so.selection_eps_m(opts, config)
     choice = _selection_options(opts)
-    workers = _check_workers(opts)
-    store = run_sweep(config, args.out, workers, fresh=args.fresh, scheduler=opts.get("scheduler"))
+    with _executor(opts) as executor:
+        store = run_sweep(config, args.out, fresh=args.fresh, executor=executor)
     if config.samples < 8000 and base is None:
         print(f"sandsteer: {config.samples} Sobol samples (the study used 8,000)", file=sys.stderr)
     _warn_if_pruned_tighter(config, eps)
@@ -561,16 +580,16 @@ def _warn_if_pruned_tighter(config, eps):
 
 def _cmd_compare(args):
     from . import select as sel
+    from .files import atomic_write
     from .sweep import options as so
     from .sweep.outputs import write_selection
     from .sweep.run import SweepConfig, run_sweep
-    from .files import atomic_write
     from .sweep.store import config_hash, first_difference, read_manifest
 
     opts = so.options_from(args)
     radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]
     choice = _selection_options(opts)
-    workers = _check_workers(opts)
+    _check_workers(opts)  # a bad count is refused before any folder is read
     out = Path(args.out)
     plans = []
     for radius in radii:  # every configuration is resolved and checked before any run starts
@@ -585,13 +604,14 @@ def _cmd_compare(args):
                                  "use another --out")
             plans.append((radius, strategy, folder, config, so.selection_eps_m(opts, config)))
     records = {}
-    for radius, strategy, folder, config, eps in plans:
-        print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
-        store = run_sweep(config, folder, workers, scheduler=opts.get("scheduler"))
-        record, _, message = write_selection(store, eps, **choice)
-        if message:
-            print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {message}", file=sys.stderr)
-        records[radius, strategy] = record
+    with _executor(opts) as executor:
+        for radius, strategy, folder, config, eps in plans:
+            print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
+            store = run_sweep(config, folder, executor=executor)
+            record, _, message = write_selection(store, eps, **choice)
+            if message:
+                print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {message}", file=sys.stderr)
+            records[radius, strategy] = record
     rows = sel.comparison_rows([(r, records[r, "fs"], records[r, "ds"]) for r in radii])
     markdown, frame = sel.comparison_table(rows)
     atomic_write(out / "comparison.md", lambda p: Path(p).write_text(markdown + "\n", encoding="utf-8"))

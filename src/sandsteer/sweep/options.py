@@ -22,7 +22,7 @@ KEYS = {
     "rover": str, "wheel": str, "mesh_units": str, "axle": str, "centre_mm": list, "medium": str, "model": str,
     "duration": _NUMBER, "dt": _NUMBER, "ref_rpm": _NUMBER, "dynamic": bool, "allow_out_of_range": bool,
     "eps_acc": _NUMBER, "eps_acc_rel": _NUMBER, "objective": str, "allow_incomplete": bool, "refine": bool,
-    "refine_budget": int, "figures": bool, "ranges": dict, "scheduler": str,
+    "refine_budget": int, "figures": bool, "ranges": dict, "scheduler": str, "cluster": str,
 }
 DEFAULT_EPS_ACC_REL = 0.05
 DEFAULT_SAMPLES = 8000

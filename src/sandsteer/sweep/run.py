@@ -128,9 +128,9 @@ def _file_digest(path):
 class RunContext:
     """What every run of a sweep shares, built once per process: meshes, task, settings."""
 
-    def __init__(self, config):
+    def __init__(self, config, wheels=None):
         self.config = config
-        self.wheels = prepare_wheels(config.rover)
+        self.wheels = prepare_wheels(config.rover) if wheels is None else wheels
         self.task = config.task()
         self.settings = config.settings()
 
@@ -149,9 +149,7 @@ class RunContext:
                 value = s[key]
                 row[key] = float("nan") if value is None else value
         except Exception as exc:  # noqa: BLE001 - a run never takes the sweep down: it is recorded with its reason
-            reason = " ".join(f"{type(exc).__name__}: {exc}".split())
-            row.update({key: float("nan") for key in RESULT_COLUMNS})
-            row.update(status=f"failed: {reason}", completed=False, steps=0)
+            row = failed_row(run_id, params, f"{type(exc).__name__}: {exc}")
         row["completed"] = bool(row["completed"])
         row["steps"] = int(row["steps"])
         return row
@@ -236,25 +234,45 @@ def _batches(pending, workers):
     return [pending[i:i + size] for i in range(0, len(pending), size)]
 
 
-def run_sweep(config, out_dir, workers=None, fresh=False, progress=True, scheduler=None):
+def run_sweep(config, out_dir, workers=None, fresh=False, progress=True, scheduler=None, executor=None):
     """Simulate every run of ``config``'s design not yet in ``out_dir`` (SPEC §7, Algorithm 1)
     and return the :class:`SweepStore`. Finished batches are stored as they come, so a crash or
-    Ctrl-C loses at most the runs in flight; rerunning resumes. ``scheduler``: the address of a
-    Dask cluster's scheduler to run on instead of this machine's cores (``workers`` is then
-    ignored: every thread of the cluster works)."""
-    workers = default_workers() if workers is None else int(workers)
-    if workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
-    client = _dask_client(scheduler) if scheduler else None
-    try:
-        store = _sweep(config, out_dir, workers, fresh, progress, client)
-    finally:
-        if client is not None:
-            client.close()
-    return store
+    Ctrl-C loses at most the runs in flight; rerunning resumes.
+
+    Where the runs go: ``executor`` (a :class:`LocalExecutor` or
+    :class:`~sandsteer.sweep.cluster.DaskExecutor`, left open for the caller to reuse), else
+    the Dask cluster whose scheduler is at ``scheduler`` (``workers`` is then ignored: every
+    thread of the cluster works), else ``workers`` processes on this machine (default: every
+    core)."""
+    if executor is not None:
+        return _sweep(config, out_dir, fresh, progress, executor)
+    with open_executor(workers, scheduler) as chosen:
+        return _sweep(config, out_dir, fresh, progress, chosen)
 
 
-def _sweep(config, out_dir, workers, fresh, progress, client):
+def open_executor(workers=None, scheduler=None, cluster=None):
+    """The executor the command-line options name: ``scheduler`` (an address) connects to a
+    running Dask cluster, ``cluster="local"`` starts a Dask LocalCluster of ``workers``
+    processes, otherwise ``workers`` processes on this machine. Use it as a context manager:
+    leaving it closes the client and any cluster it started."""
+    if workers is not None:
+        if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+            raise InputError(f"--workers must be a whole number of at least 1, got {workers}")
+        workers = int(workers)
+    if scheduler and cluster:
+        raise InputError("--scheduler and --cluster exclude each other: connect to a cluster or start one")
+    if scheduler or cluster:
+        from .cluster import DaskExecutor
+
+        if scheduler:
+            return DaskExecutor.connect(scheduler)
+        if cluster != "local":
+            raise InputError(f"--cluster {cluster}: unknown (choose local, or --scheduler ADDRESS)")
+        return DaskExecutor.local(workers or default_workers())
+    return LocalExecutor(workers or default_workers())
+
+
+def _sweep(config, out_dir, fresh, progress, executor):
     design = config.design()
     store = SweepStore.create_or_resume(out_dir, config.identity(), design, fresh=fresh)
     done = store.done_ids()
@@ -269,32 +287,52 @@ def _sweep(config, out_dir, workers, fresh, progress, client):
     # the meshes are prepared here first (a fraction of a second): a wheel that cannot be
     # built is refused in one line, not in every worker
     context = RunContext(config)
-    if client is not None:
-        _run_dask(config, store, pending, client, bar)
-    elif workers == 1:
-        for batch in _batches(pending, workers):
-            rows = []
-            try:
-                for run_id, params in batch:
-                    rows.append(context.run(run_id, params))
-            finally:  # Ctrl-C keeps the runs of this batch that had finished
-                store.write_batch(rows)
-            if bar:
-                bar.update(len(batch))
-    else:
-        _run_pool(config, store, _batches(pending, workers), workers, bar)
+    executor.run(context, store, pending, bar)
     if bar:
         bar.update(0, final=True)
     return store
 
 
+class LocalExecutor:
+    """Runs on this machine: in this process for one worker, else over a pool of ``workers``
+    spawned processes, each with its own RunContext (meshes prepared and kernels loaded once
+    per process, not per run). The executor interface, shared with the Dask executor:
+    ``run(context, store, pending, bar)`` simulates the ``pending`` (run_id, params) rows with
+    ``context`` and stores each finished batch in ``store`` as it comes back."""
+
+    def __init__(self, workers):
+        self.workers = int(workers)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        pass
+
+    def run(self, context, store, pending, bar):
+        if self.workers == 1:
+            for batch in _batches(pending, 1):
+                rows = []
+                try:
+                    for run_id, params in batch:
+                        rows.append(context.run(run_id, params))
+                finally:  # Ctrl-C keeps the runs of this batch that had finished
+                    store.write_batch(rows)
+                if bar:
+                    bar.update(len(batch))
+        else:
+            _run_pool(context.config, store, _batches(pending, self.workers), self.workers, bar)
+
+
 def _run_pool(config, store, batches, workers, bar, batch_fn=None, init_fn=None):
-    """Batches over a pool of ``workers`` spawned processes, each with its own RunContext
-    (meshes prepared and kernels loaded once per process, not per run). A worker that dies
-    (killed, out of memory) breaks the pool: the batches in flight are then rerun one run at a
-    time, alone, in a fresh pool, so that the run that kills a worker is found and recorded as
-    failed while every other run still gets done. ``batch_fn`` and ``init_fn`` replace the
-    worker's functions (tests: a worker that dies on purpose)."""
+    """Batches over a pool of ``workers`` spawned processes. A worker that dies (killed, out of
+    memory) breaks the pool: the batches in flight are then rerun one run at a time, alone, in
+    a fresh pool, so that the run that kills a worker is found and recorded as failed while
+    every other run still gets done. ``batch_fn`` and ``init_fn`` replace the worker's
+    functions (tests: a worker that dies on purpose)."""
     batch_fn = batch_fn or _worker_batch
     init_fn = init_fn or _worker_init
     identity = config.identity()
@@ -332,7 +370,7 @@ def _run_pool(config, store, batches, workers, bar, batch_fn=None, init_fn=None)
                 raise SweepError(f"sweep workers fail to start ({exc}); try --workers 1") from None
             for batch, alone in in_flight.values():
                 if alone:
-                    store.write_batch([_died(run_id, params) for run_id, params in batch])
+                    store.write_batch([failed_row(run_id, params) for run_id, params in batch])
                     if bar:
                         bar.update(len(batch))
                 else:
@@ -346,69 +384,14 @@ def _run_pool(config, store, batches, workers, bar, batch_fn=None, init_fn=None)
         pool.shutdown(wait=True)
 
 
-def _dask_client(address):
-    """A client of the Dask scheduler at ``address`` (checked before anything is written)."""
-    try:
-        from distributed import Client
-    except ImportError:
-        raise InputError("--scheduler needs dask.distributed (pip install 'sandsteer[cluster]')") from None
-    try:
-        return Client(address, timeout=10)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise InputError(f"--scheduler {address}: cannot connect ({' '.join(str(exc).split())})") from None
+WORKER_DIED = "the worker process running it died"
 
 
-_DASK_CONTEXTS = {}
-
-
-def _dask_batch(identity, digest, batch):
-    """One batch on a Dask worker: the RunContext is built once per worker process and sweep."""
-    context = _DASK_CONTEXTS.get(digest)
-    if context is None:
-        _DASK_CONTEXTS.clear()
-        context = _DASK_CONTEXTS[digest] = RunContext(SweepConfig.from_identity(identity))
-    return context.run_batch(batch)
-
-
-def _run_dask(config, store, pending, client, bar):
-    """Batches on a Dask cluster, sized for all of its threads. Dask reruns the tasks of a
-    worker that dies; a task that keeps killing workers is split into single runs, and a single
-    run that kills a worker is recorded as failed, as on this machine."""
-    from distributed import as_completed
-    from distributed.scheduler import KilledWorker
-
-    from .store import config_hash
-
-    identity = config.identity()
-    digest = config_hash(identity)
-    threads = max(1, sum(client.nthreads().values()))
-    futures = {client.submit(_dask_batch, identity, digest, b, pure=False): b for b in _batches(pending, threads)}
-    try:
-        queue = as_completed(futures)
-        for future in queue:
-            batch = futures.pop(future)
-            try:
-                rows = future.result()
-            except KilledWorker:
-                if len(batch) > 1:
-                    for run in batch:
-                        single = client.submit(_dask_batch, identity, digest, [run], pure=False)
-                        futures[single] = [run]
-                        queue.add(single)
-                    continue
-                rows = [_died(run_id, params) for run_id, params in batch]
-            store.write_batch(rows)
-            if bar:
-                bar.update(len(batch))
-    except BaseException:
-        client.cancel(list(futures))
-        raise
-
-
-def _died(run_id, params):
+def failed_row(run_id, params, reason=WORKER_DIED):
+    """The result row of a run that could not be done, with the reason in its status."""
     row = {"run_id": int(run_id)}
     row.update({name: float(v) for name, v in zip(PARAMETERS, params)})
     row.update({key: float("nan") for key in RESULT_COLUMNS})
-    row.update(status="failed: the worker process running it died", completed=False, steps=0)
+    row.update(status=f"failed: {' '.join(str(reason).split())}", completed=False, steps=0)
     return row
 

@@ -1,0 +1,172 @@
+"""Sweeps on a Dask cluster (dask.distributed): the executor behind ``--scheduler ADDRESS``
+and ``--cluster local``.
+
+It has the interface of :class:`~sandsteer.sweep.run.LocalExecutor`: ``run(context, store,
+pending, bar)``. The client (this process) submits the pending runs in batches and writes
+each batch into the results store as it finishes; workers never see the output folder.
+What every run of a sweep shares (the configuration and the prepared wheel meshes, a mesh
+file's content included) goes to each worker once, as a worker plugin, so a task carries only
+its run ids and parameters, and a worker that joins or restarts mid-sweep is set up too.
+
+Faults: Dask reruns the tasks of a worker that dies on another worker; a task that keeps
+killing workers (``KilledWorker``) is split into single runs, and a single run that kills
+workers is recorded as failed with that reason, as on one machine. Losing the scheduler ends
+the sweep with one line (exit 1); what was stored stays and rerunning resumes.
+"""
+
+import logging
+import sys
+import uuid
+
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from ..errors import InputError, SweepError
+from .run import WORKER_DIED, RunContext, _batches, failed_row
+from .store import config_hash
+
+#: Seconds to wait for a scheduler before giving up (an unreachable address is an input error).
+CONNECT_TIMEOUT_S = 10.0
+
+# per worker process: the RunContext of each sweep whose plugin is installed, by config hash
+_CONTEXTS = {}
+
+
+class SweepPlugin(WorkerPlugin):
+    """Builds a sweep's RunContext once on each worker from the configuration and the wheels
+    prepared by the client (pickled by reference: this module is importable on workers)."""
+
+    def __init__(self, digest, config, wheels):
+        self.digest = digest
+        self.config = config
+        self.wheels = wheels
+
+    def setup(self, worker):
+        _CONTEXTS[self.digest] = RunContext(self.config, wheels=self.wheels)
+
+    def teardown(self, worker):
+        _CONTEXTS.pop(self.digest, None)
+
+
+def _run_batch(digest, batch):
+    """One batch on a worker, with the RunContext its sweep's plugin installed."""
+    context = _CONTEXTS.get(digest)
+    if context is None:
+        raise RuntimeError(f"sweep {digest[:12]} is not set up on this worker (its plugin did not run)")
+    return context.run_batch(batch)
+
+
+class DaskExecutor:
+    """Sweeps on the Dask cluster of ``client``. ``cluster``: a cluster this executor started
+    (closed with it). Build with :meth:`connect` or :meth:`local`."""
+
+    def __init__(self, client, cluster=None):
+        self.client = client
+        self.cluster = cluster
+
+    @classmethod
+    def connect(cls, address, timeout_s=CONNECT_TIMEOUT_S):
+        """The cluster whose scheduler listens at ``address`` (tcp://host:port); an address
+        that does not answer within ``timeout_s`` is refused in one line."""
+        from distributed import Client
+
+        try:
+            client = Client(address, timeout=timeout_s, set_as_default=False)
+        except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            raise InputError(f"--scheduler {address}: cannot connect ({' '.join(str(exc).split())})") from None
+        return cls(client)
+
+    @classmethod
+    def local(cls, workers):
+        """A LocalCluster of ``workers`` processes of one thread each on this machine."""
+        from distributed import Client, LocalCluster
+
+        cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=logging.ERROR)
+        try:
+            return cls(Client(cluster, set_as_default=False), cluster)
+        except BaseException:
+            cluster.close()
+            raise
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+    def close(self):
+        try:
+            self.client.close()
+        finally:
+            if self.cluster is not None:
+                self.cluster.close()
+
+    def threads(self):
+        return max(1, sum(self.client.nthreads().values()))
+
+    def run(self, context, store, pending, bar):
+        """Simulate ``pending`` on the cluster, storing each batch as it finishes."""
+        from distributed import as_completed
+        from distributed.client import FutureCancelledError
+        from distributed.scheduler import KilledWorker
+
+        config = context.config
+        digest = config_hash(config.identity())
+        name = f"sandsteer-sweep-{digest[:16]}"
+        tag = uuid.uuid4().hex[:8]
+        try:
+            self.client.register_plugin(SweepPlugin(digest, config, context.wheels), name=name)
+        except Exception as exc:  # noqa: BLE001 - whatever stops the workers' setup, said in one line
+            raise SweepError(f"Dask workers cannot set up the sweep ({_one_line(exc)})") from None
+        futures = {}
+
+        def submit(batch):
+            key = f"sandsteer-runs-{batch[0][0]}-{len(batch)}-{tag}-{uuid.uuid4().hex[:6]}"
+            future = self.client.submit(_run_batch, digest, batch, key=key, pure=False, retries=0)
+            futures[future] = batch
+            return future
+
+        stored = 0
+        lost = False
+        try:
+            queue = as_completed([submit(b) for b in _batches(pending, self.threads())], loop=self.client.loop)
+            for future in queue:
+                batch = futures.pop(future)
+                try:
+                    rows = future.result()
+                except KilledWorker:
+                    if len(batch) > 1:  # one of its runs kills workers: find it, alone
+                        for run in batch:
+                            queue.add(submit([run]))
+                        continue
+                    rows = [failed_row(run_id, params, WORKER_DIED) for run_id, params in batch]
+                except (FutureCancelledError, OSError) as exc:
+                    lost = True
+                    raise SweepError(f"lost the Dask scheduler ({_one_line(exc)}); {stored} runs stored, "
+                                     "rerun to resume") from None
+                except Exception as exc:  # noqa: BLE001 - the task itself raised on the worker
+                    if stored == 0:
+                        raise SweepError(f"Dask workers cannot run the sweep ({_one_line(exc)})") from None
+                    rows = [failed_row(run_id, params, f"on a Dask worker: {_one_line(exc)}")
+                            for run_id, params in batch]
+                store.write_batch(rows)
+                stored += len(rows)
+                if bar:
+                    bar.update(len(batch))
+        finally:
+            # Ctrl-C, a lost scheduler, an error: nothing in flight is kept; what is stored stays
+            if not lost:
+                _quietly(self.client.cancel, list(futures))
+                _quietly(self.client.unregister_worker_plugin, name)
+
+
+def _one_line(exc):
+    text = " ".join(str(exc).split())
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _quietly(fn, *args):
+    try:
+        fn(*args)
+    except Exception as exc:  # noqa: BLE001 - best effort while leaving; the cause is already being raised
+        print(f"sandsteer: note: {fn.__name__} on the Dask cluster: {_one_line(exc)}", file=sys.stderr)

@@ -1,0 +1,295 @@
+"""Sweeps on Dask clusters made of real processes on 127.0.0.1: the same table as on this
+machine, and no run lost or done twice when a worker, the client or the scheduler dies.
+
+Every process a test starts is started in a session of its own and killed with its whole
+process group when the test ends, pass or fail. Sweeps are small (smooth wheel, T_max 2-3 s)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from sandsteer.cli import main
+from sandsteer.geometry.wheels import SmoothWheel
+from sandsteer.rover.spec import RoverSpec
+from sandsteer.sweep.run import SweepConfig, run_sweep
+from sandsteer.sweep.store import SweepStore
+
+BIN = Path(sys.executable).parent
+ROVER = RoverSpec(wheel=SmoothWheel())
+SMALL = SweepConfig(0.6, samples=8, rover=ROVER, duration_s=2.0)
+CLI_SMALL = ["--radius", "0.6", "--samples", "8", "--wheel", "smooth", "--duration", "2"]
+# long enough to be caught partway: 48 runs of 3 s simulated
+LONGER = SweepConfig(0.6, samples=48, rover=ROVER, duration_s=3.0)
+CLI_LONGER = ["--radius", "0.6", "--samples", "48", "--wheel", "smooth", "--duration", "3"]
+DEADLINE_S = 240.0
+
+
+def _frame(store):
+    return store.results().drop(columns=["wall_time_s"])
+
+
+def _raw_ids(folder):
+    """Every run id in every stored part, duplicates kept."""
+    return sorted(pd.read_parquet(Path(folder) / "results")["run_id"].tolist())
+
+
+def _parts(folder):
+    return sorted((Path(folder) / "results").glob("part-*.parquet"))
+
+
+@pytest.fixture(scope="module")
+def local_small(tmp_path_factory):
+    return _frame(run_sweep(SMALL, tmp_path_factory.mktemp("local") / "small", workers=1, progress=False))
+
+
+@pytest.fixture(scope="module")
+def local_longer(tmp_path_factory):
+    return _frame(run_sweep(LONGER, tmp_path_factory.mktemp("local") / "longer", workers=2, progress=False))
+
+
+class Processes:
+    """Processes started for one test, each in its own session; all killed at the end."""
+
+    def __init__(self, folder):
+        self.folder = folder
+        self.started = []
+
+    def start(self, args, **kwargs):
+        proc = subprocess.Popen(args, start_new_session=True, stdin=subprocess.DEVNULL, **kwargs)
+        self.started.append(proc)
+        return proc
+
+    def scheduler(self, name="scheduler"):
+        """A `dask scheduler` on 127.0.0.1 with a free port; returns (process, address)."""
+        file = self.folder / f"{name}.json"
+        proc = self.start([str(BIN / "dask"), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                           "--no-dashboard", "--scheduler-file", str(file)],
+                          stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        _wait(lambda: file.exists() and file.stat().st_size > 0, "the scheduler to start", proc)
+        time.sleep(0.2)  # the file is written whole, but give it a moment to be read whole
+        return proc, json.loads(file.read_text())["address"]
+
+    def workers(self, address, n=2):
+        """`dask worker` with ``n`` single-threaded worker processes (under nannies, which
+        restart a killed one); returns the process once all ``n`` have joined."""
+        from distributed import Client
+
+        proc = self.start([str(BIN / "dask"), "worker", address, "--nworkers", str(n), "--nthreads", "1",
+                           "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        with Client(address, timeout=30, set_as_default=False) as client:
+            client.wait_for_workers(n, timeout=60)
+        return proc
+
+    def sandsteer(self, args):
+        return self.start([sys.executable, "-m", "sandsteer", *args], stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True)
+
+    def kill_all(self):
+        for proc in self.started:
+            if proc.poll() is None:
+                try:
+                    os.killpg(proc.pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
+            try:
+                proc.communicate(timeout=30)
+            except (subprocess.TimeoutExpired, ValueError):
+                pass
+
+
+@pytest.fixture
+def procs(tmp_path):
+    p = Processes(tmp_path)
+    yield p
+    p.kill_all()
+
+
+def _wait(condition, what, proc=None, timeout_s=DEADLINE_S):
+    end = time.monotonic() + timeout_s
+    while not condition():
+        if proc is not None and proc.poll() is not None:
+            out = proc.stderr.read() if proc.stderr and not proc.stderr.closed else ""
+            raise AssertionError(f"process ended (rc {proc.returncode}) while waiting for {what}: {out[-2000:]}")
+        if time.monotonic() > end:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.1)
+
+
+def _finish(proc, timeout_s=DEADLINE_S):
+    out, err = proc.communicate(timeout=timeout_s)
+    return proc.returncode, out, err
+
+
+def test_a_local_cluster_of_two_processes_gives_the_local_table(local_small, tmp_path, capsys):
+    code = main(["optimize", *CLI_SMALL, "--cluster", "local", "--workers", "2", "--out", str(tmp_path / "s")])
+    # 2 s of a 50 s arc: no run completes, so no run is feasible (exit 3), but all are stored
+    assert code == 3, capsys.readouterr().err
+    pd.testing.assert_frame_equal(_frame(SweepStore.open(tmp_path / "s")), local_small)
+    assert _raw_ids(tmp_path / "s") == list(range(8))
+
+
+def test_separate_scheduler_and_worker_processes_give_the_local_table(local_small, procs, tmp_path, capsys):
+    _, address = procs.scheduler()
+    procs.workers(address, 2)
+    code = main(["optimize", *CLI_SMALL, "--scheduler", address, "--out", str(tmp_path / "s")])
+    assert code == 3, capsys.readouterr().err
+    pd.testing.assert_frame_equal(_frame(SweepStore.open(tmp_path / "s")), local_small)
+    assert _raw_ids(tmp_path / "s") == list(range(8))
+
+
+def test_a_worker_killed_partway_has_its_runs_redone_elsewhere(local_longer, procs, tmp_path):
+    from distributed import Client
+
+    _, address = procs.scheduler()
+    procs.workers(address, 2)
+    out = tmp_path / "s"
+    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--scheduler", address, "--out", str(out)])
+    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 1, "the first batch", cli)
+    with Client(address, timeout=30, set_as_default=False) as client:
+        pids = client.run(os.getpid)  # worker address -> pid of the worker process
+        busy = [a for a, tasks in client.processing().items() if tasks]
+    victim = pids[busy[0]] if busy else next(iter(pids.values()))
+    stored_before = len(_raw_ids(out))
+    os.kill(victim, signal.SIGKILL)
+    code, _, err = _finish(cli)
+    assert stored_before < 48, "the sweep ended before the worker was killed: the test proved nothing"
+    assert code == 3, err  # complete, no feasible run (T_max 3 s)
+    assert _raw_ids(out) == list(range(48))  # every run once: none lost, none duplicated
+    frame = _frame(SweepStore.open(out))
+    assert (frame["status"] == "ok").all()
+    pd.testing.assert_frame_equal(frame, local_longer)
+
+
+def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_longer, procs, tmp_path):
+    _, address = procs.scheduler()
+    procs.workers(address, 2)
+    out = tmp_path / "s"
+    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--scheduler", address, "--out", str(out)])
+    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 2, "two batches", cli)
+    os.killpg(cli.pid, signal.SIGKILL)
+    cli.communicate(timeout=30)
+    first = {p.name: p.read_bytes() for p in _parts(out)}
+    done = _raw_ids(out)
+    assert 0 < len(done) < 48, "the sweep ended before the client was killed: the test proved nothing"
+    again = procs.sandsteer(["optimize", "--scheduler", address, "--out", str(out)])  # resumed from the manifest
+    code, _, err = _finish(again)
+    assert code == 3, err
+    assert f"resuming {out}: {len(done)} of 48 runs already stored" in err
+    for name, data in first.items():  # what was stored is untouched
+        assert (out / "results" / name).read_bytes() == data
+    new = [p for p in _parts(out) if p.name not in first]
+    redone = set(pd.concat([pd.read_parquet(p) for p in new])["run_id"]) & set(done)
+    assert not redone, f"finished runs redone: {sorted(redone)}"
+    assert _raw_ids(out) == list(range(48))
+    pd.testing.assert_frame_equal(_frame(SweepStore.open(out)), local_longer)
+
+
+def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(local_longer, procs, tmp_path):
+    scheduler, address = procs.scheduler()
+    procs.workers(address, 2)
+    out = tmp_path / "s"
+    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--scheduler", address, "--out", str(out)])
+    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 1, "the first batch", cli)
+    os.killpg(scheduler.pid, signal.SIGKILL)
+    start = time.monotonic()
+    code, _, err = _finish(cli, timeout_s=120)
+    assert time.monotonic() - start < 60
+    assert code == 1
+    lines = [line for line in err.strip().splitlines() if not line.startswith("sweep: ")]  # progress
+    assert len(lines) == 1 and lines[0].startswith("sandsteer: error: lost the Dask scheduler"), err
+    assert lines[0].endswith("rerun to resume")
+    stored = _raw_ids(out)
+    assert 0 < len(stored) < 48 and len(set(stored)) == len(stored)
+    # a new cluster (here: this machine's cores) finishes the same sweep
+    assert main(["optimize", "--workers", "2", "--out", str(out)]) == 3
+    assert _raw_ids(out) == list(range(48))
+    pd.testing.assert_frame_equal(_frame(SweepStore.open(out)), local_longer)
+
+
+def test_ctrl_c_on_a_local_cluster_stops_cleanly_and_the_store_resumes(local_longer, procs, tmp_path):
+    out = tmp_path / "s"
+    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--cluster", "local", "--workers", "2", "--out", str(out)])
+    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 1, "the first batch", cli)
+    os.kill(cli.pid, signal.SIGINT)
+    code, _, err = _finish(cli, timeout_s=120)
+    assert code == 130, err
+    assert err.strip().splitlines()[-1] == "sandsteer: interrupted"
+    stored = _raw_ids(out)
+    assert len(set(stored)) == len(stored) and len(stored) < 48
+    assert not list(out.glob(".*tmp*")) and not list((out / "results").glob(".*"))  # nothing half-written
+    assert main(["optimize", "--workers", "1", "--out", str(out)]) == 3
+    assert _raw_ids(out) == list(range(48))
+    pd.testing.assert_frame_equal(_frame(SweepStore.open(out)), local_longer)
+
+
+def test_an_unreachable_scheduler_is_refused_in_one_line_within_a_bounded_time(tmp_path, capsys):
+    start = time.monotonic()
+    code = main(["optimize", *CLI_SMALL, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "s")])
+    elapsed = time.monotonic() - start
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("sandsteer: error: --scheduler tcp://127.0.0.1:9: cannot connect")
+    assert elapsed < 30.0
+    assert not (tmp_path / "s").exists()
+
+
+def test_scheduler_and_cluster_together_are_a_usage_error(tmp_path, capsys):
+    code = main(["optimize", *CLI_SMALL, "--scheduler", "tcp://127.0.0.1:9", "--cluster", "local",
+                 "--out", str(tmp_path / "s")])
+    assert code == 2
+    assert "--scheduler and --cluster exclude each other" in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
+
+
+def test_a_run_that_raises_on_a_worker_is_recorded_with_its_reason(local_small, tmp_path, monkeypatch):
+    from distributed import Client, LocalCluster
+
+    from sandsteer.sweep import run as sweep_run
+    from sandsteer.sweep.cluster import DaskExecutor
+
+    real = sweep_run.simulate
+
+    def flaky(rover, medium, command, *args, **kwargs):
+        if command.steer_deg[0] == pytest.approx(local_small.loc[3, "steer_fl_deg"], abs=0):
+            raise FloatingPointError("overflow in run 3")
+        return real(rover, medium, command, *args, **kwargs)
+
+    monkeypatch.setattr(sweep_run, "simulate", flaky)  # workers are threads of this process here
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
+            Client(cluster, set_as_default=False) as client:
+        store = run_sweep(SMALL, tmp_path / "s", executor=DaskExecutor(client), progress=False)
+    frame = _frame(store).set_index("run_id")
+    assert frame.loc[3, "status"] == "failed: FloatingPointError: overflow in run 3"
+    assert frame.loc[3, "steps"] == 0 and pd.isna(frame.loc[3, "eps_rms_m"])
+    others = frame.drop(index=3)
+    pd.testing.assert_frame_equal(others, local_small.set_index("run_id").drop(index=3))
+
+
+def test_a_run_that_kills_every_worker_it_meets_is_found_and_recorded_as_failed(tmp_path):
+    import dask
+    from distributed import Client, LocalCluster
+
+    from sandsteer.sweep.cluster import DaskExecutor
+    from sandsteer.sweep.run import WORKER_DIED
+
+    from . import dying_worker
+
+    config = SweepConfig(0.6, samples=48, rover=ROVER, duration_s=0.5)  # batches of 3 on 2 workers
+    deadly = 10
+    steer = float(config.design().loc[deadly, "steer_fl_deg"])
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster, set_as_default=False) as client:
+        client.register_plugin(dying_worker.DeadlyRunPlugin(steer), name="deadly-run")
+        store = run_sweep(config, tmp_path / "s", executor=DaskExecutor(client), progress=False)
+    assert _raw_ids(tmp_path / "s") == list(range(48))
+    frame = store.results().set_index("run_id")
+    assert frame.loc[deadly, "status"] == f"failed: {WORKER_DIED}"
+    assert (frame.drop(index=deadly)["status"] == "ok").all()
