@@ -102,6 +102,25 @@ def test_synthetic_logs_give_back_the_simulation_metrics(capsys, truth):
         assert got["e_dist_J_per_m"] == pytest.approx(got["energy_J"] / got["distance_m"], rel=1e-12)
 
 
+def test_simulate_beside_a_single_trial_reproduces_its_own_source(capsys, truth, tmp_path):
+    """--simulate with the true sand and motors simulates exactly the run that made the logs."""
+    folder = truth["folder"]
+    (tmp_path / "true_sand.toml").write_text(f"zeta_N_per_m3 = {TRUE_SCALE!r}\n", encoding="utf-8")
+    motor = "".join(f"{k} = {v!r}\n" for k, v in TRUE_MOTOR.items())
+    (tmp_path / "true_rover.toml").write_text(COARSE_ROVER_TOML + "\n[motor]\n" + motor, encoding="utf-8")
+    got = evaluate_json(capsys, folder / "G3_pose.csv", folder / "G3_current.csv", "--group", "G3", "--simulate",
+                        "--medium", tmp_path / "true_sand.toml", "--rover", tmp_path / "true_rover.toml")
+    source = truth["runs"]["G3"][0].summary
+    assert got["strategy"] == "fs" and got["group"] == "G3"
+    assert got["sim_e_dist_J_per_m"] == pytest.approx(source["e_dist_elec_J_per_m"], rel=1e-3)
+    assert got["sim_eps_rms_m"] == pytest.approx(source["eps_rms_m"], rel=1e-2)
+    assert got["sim_e_dist_J_per_m"] == pytest.approx(got["e_dist_J_per_m"], rel=5e-3)
+    # and on the default sand and motors the model disagrees with these logs by more than that
+    default = evaluate_json(capsys, folder / "G3_pose.csv", folder / "G3_current.csv", "--group", "G3",
+                            "--simulate", "--rover", folder / "rover.toml")
+    assert abs(default["sim_e_dist_J_per_m"] / got["e_dist_J_per_m"] - 1) > 0.03
+
+
 def test_mm_and_ms_give_the_same_metrics(capsys, truth, tmp_path):
     _, pose, current = truth["runs"]["G3"]
     write_csv(tmp_path / "p.csv", pose)
@@ -239,6 +258,14 @@ def test_calibration_recovers_scale_and_motor_and_the_files_drive_simulate(capsy
                             out / "rover.toml", "--duration", "1", "--json")
     assert code == 0, err
     assert json.loads(stdout)["medium"] == "quartz_sand_calibrated"
+    # and what optimize resolves its --rover and --medium into
+    from sandsteer.sweep.options import sweep_config
+
+    config = sweep_config({"radius": 0.6, "samples": 4, "rover": str(out / "rover.toml"),
+                           "medium": str(out / "medium.toml")})
+    assert config.medium.scale("drfm") == scale
+    assert config.rover.motor.no_load_current_A == params["no_load_current_A"]["value"]
+    assert "calibrated" in json.dumps(config.identity(), default=str)
 
 
 def test_scale_from_paths_alone_and_a_gearbox_fit(truth):
@@ -332,7 +359,8 @@ GOOD_CURRENT = "t,current\n0.000,0.40\n0.010,0.41\n0.020,0.42\n0.030,0.41\n"
     ("pose", "t,x,y\n", "no data rows"),
     ("pose", "t [min],x,y\n0,0,0\n1,0.001,0\n", "line 1: unknown unit 'min'"),
     ("current", "t,current\n5.0,0.4\n5.1,0.4\n5.2,0.4\n", "do not overlap in time"),
-    ("current", "t,amps\n0.0,0.4\n0.1,0.4\n", "line 1: no column 'current'"),
+    ("current", "t,amps,marker_2\n0.0,0.4,1\n0.1,0.4,1\n", "line 1: no column 'current'"),
+    ("pose", "t,x,y\n0.00,0,0\n0.01,0.001,0,7\n", "line 3: not a well-formed CSV row"),
     ("current", "t,current\n0.0,0.4\n0.1,abc\n", "line 3: current is not a finite number ('abc')"),
 ])
 def test_malformed_logs_are_one_line_naming_file_and_row(capsys, tmp_path, which, text, expected):

@@ -140,8 +140,8 @@ def join(pose, current=None, voltage_V=12.0, align_start=False):
                              f"{pose.time_s[0]:.6g}-{pose.time_s[-1]:.6g} s, current {c0:.6g}-{c1:.6g} s)")
     keep = (pose.time_s >= start) & (pose.time_s <= end)
     if keep.sum() < 2:
-        raise InputError(f"{pose.path}: fewer than two poses in the span shared with {current.path} "
-                         f"({start:.6g}-{end:.6g} s)")
+        shared = "" if current is None else f" shared with {current.path}"
+        raise InputError(f"{pose.path}: fewer than two poses in the span{shared} ({start:.6g}-{end:.6g} s)")
     xy = pose.xy_m[keep]
     yaw = None if pose.yaw_rad is None else pose.yaw_rad[keep]
     if align_start:

@@ -116,7 +116,7 @@ def _parse_header(path, names, spec, caller_units):
     for index, raw in enumerate(names):
         match = _HEADER.match(str(raw).lower())
         if not match:
-            raise InputError(f"{path} line 1: cannot read column name {raw!r} (expected e.g. 't', 'x [mm]', 't_ms')")
+            continue  # not a column sandsteer reads (marker ids, quality flags): ignored
         name, unit = match.group(1), match.group(2) or match.group(3) or match.group(4)
         column = next((c for c, (aliases, _, _) in spec.items() if name in aliases), None)
         if column is None:
