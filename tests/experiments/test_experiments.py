@@ -145,6 +145,26 @@ def test_mm_and_ms_give_the_same_metrics(capsys, truth, tmp_path):
     assert wrong["distance_m"] > 900 * si["distance_m"]
 
 
+def test_eps_rms_weighs_time_not_rows(capsys, truth, tmp_path):
+    """A log captured at 1 kHz for its first second and 100 Hz after scores the eps_RMS of the
+    uniform 100 Hz log (SPEC §7 samples at 100 Hz); an average over rows would not."""
+    _, pose, current = truth["runs"]["G3"]
+    write_csv(tmp_path / "c.csv", current)
+    t = pose["t"] - pose["t"][0]
+    dense_t = np.concatenate((np.arange(0.0, 1.0, 0.001), t[t >= 1.0]))
+    dense = {"t": dense_t + pose["t"][0], **{k: np.interp(dense_t, t, pose[k]) for k in ("x", "y")}}
+    write_csv(tmp_path / "uniform.csv", {k: pose[k] for k in ("t", "x", "y")})
+    write_csv(tmp_path / "dense.csv", dense)
+    uniform = evaluate_json(capsys, tmp_path / "uniform.csv", tmp_path / "c.csv")
+    mixed = evaluate_json(capsys, tmp_path / "dense.csv", tmp_path / "c.csv")
+    assert mixed["eps_rms_m"] == pytest.approx(uniform["eps_rms_m"], rel=1e-6)
+    assert mixed["distance_m"] == pytest.approx(uniform["distance_m"], rel=1e-3)
+    from sandsteer.task import ArcTask, rms_error_m
+
+    by_rows = rms_error_m(ArcTask(0.6), np.column_stack((dense["x"], dense["y"])))
+    assert abs(by_rows / uniform["eps_rms_m"] - 1) > 0.05  # the first second would count ten times
+
+
 def test_own_frame_by_default_and_align_start_undoes_a_capture_frame(capsys, truth, tmp_path):
     result = truth["runs"]["G3"][0]
     rng = np.random.default_rng(7)
@@ -208,6 +228,7 @@ def test_trials_file_groups_repeats_and_writes_the_folder(capsys, truth, tmp_pat
     assert savings.loc[0, "saving_rel_std"] == pytest.approx(fs / ds * math.hypot(se[0] / fs, se[1] / ds), rel=1e-9)
     # error over time: the band is the mean and std of the two trials' errors at each time
     errors = pd.read_parquet(out / "errors.parquet")
+    assert set(errors["source"]) == {"measured", "simulated"}
     bands = pd.read_parquet(out / "bands.parquet")
     g3 = bands[bands["group"] == "G3"].set_index("time_s")
     e = [errors[errors["trial"] == n].set_index("time_s")["error_m"] for n in ("G3_1", "G3_2")]

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..task import ArcTask, arc_metrics, error_along_path_m
+from ..task import ArcTask, arc_metrics, error_along_path_m, rms_error_m
 
 #: Spacing [m] at which a measured path is resampled before its length D is taken (SPEC §8:
 #: "a fixed spacing of a few millimetres, keeping the end point"). At the study's 100 Hz and
@@ -29,6 +29,9 @@ HEADING_FIT_M = 0.03
 
 #: Grid of the error-over-time bands [s] (the study's 100 Hz pose rate).
 BAND_STEP_S = 0.01
+#: Rate at which epsilon_RMS samples a measured path [Hz] (SPEC §7: CoM positions at 100 Hz),
+#: whatever the capture rate, so a log with dropouts or a faster camera weighs time alike.
+SCORE_HZ = 100.0
 
 
 @dataclass(frozen=True)
@@ -163,16 +166,20 @@ def join(pose, current=None, voltage_V=12.0, align_start=False):
 def score(joined, radius_m, name="trial", group="trial", strategy="fs", aligned=False,
           path_spacing_m=PATH_SPACING_M):
     """The :class:`TrialScore` of a joined trial on the arc of radius_m [m] (SPEC §7, §8):
-    epsilon_RMS from every pose of the span against the 90 deg arc, D on the path resampled at
-    path_spacing_m, E_dist = E / D, all through :func:`sandsteer.task.arc_metrics`."""
+    epsilon_RMS against the 90 deg arc from the path interpolated at :data:`SCORE_HZ` over the
+    span (:func:`sandsteer.task.rms_error_m`), D on the recorded path resampled at
+    path_spacing_m, E_dist = E / D, through :func:`sandsteer.task.arc_metrics`."""
     task = ArcTask(radius_m)
     energy = joined.energy_J()
     metrics = arc_metrics(task, joined.xy_m, energy_elec_J=energy, path_spacing_m=path_spacing_m)
+    t = joined.time_s
+    grid = t[0] + np.arange(math.floor((t[-1] - t[0]) * SCORE_HZ + 1e-9) + 1) / SCORE_HZ
+    eps_m = rms_error_m(task, np.column_stack([np.interp(grid, t, joined.xy_m[:, k]) for k in (0, 1)]))
     e_dist = metrics.e_dist_elec_J_per_m
     mean_current = None if energy is None else energy / joined.voltage_V / joined.duration_s
     return TrialScore(
-        name=name, group=group, strategy=strategy, radius_m=float(radius_m), eps_rms_m=metrics.eps_rms_m,
-        eps_rms_rel=metrics.eps_rms_rel, distance_m=metrics.distance_m, energy_J=energy,
+        name=name, group=group, strategy=strategy, radius_m=float(radius_m), eps_rms_m=eps_m,
+        eps_rms_rel=eps_m / task.radius_m, distance_m=metrics.distance_m, energy_J=energy,
         e_dist_J_per_m=None if e_dist is None or not math.isfinite(e_dist) else e_dist,
         duration_s=joined.duration_s, mean_current_A=mean_current, completed=metrics.completed,
         swept_angle_deg=math.degrees(metrics.swept_angle_rad), voltage_V=joined.voltage_V, aligned=aligned,

@@ -42,10 +42,11 @@ def paths_figure(paths, radius_of, simulated=None, ax=None):
     return fig
 
 
-def error_bands_figure(bands, series=None, ax=None):
+def error_bands_figure(bands, series=None, simulated=None, ax=None):
     """Distance to the arc over time: each group's mean with its +-1 sigma band (from
-    :func:`.evaluate.group_error_bands`), and the single trials faint (series: group -> list
-    of (time_s, error_m)). Returns the figure."""
+    :func:`.evaluate.group_error_bands`), the single trials faint (series: group -> list of
+    (time_s, error_m)) and the simulated configurations dotted (simulated: group -> (time_s,
+    error_m)). Returns the figure."""
     if ax is None:
         ax = _pyplot().subplots(figsize=(8, 5), constrained_layout=True)[1]
     for k, (group, b) in enumerate(bands.items()):
@@ -57,6 +58,9 @@ def error_bands_figure(bands, series=None, ax=None):
         if ok.any():
             ax.fill_between(b["time_s"][ok], 1e3 * (b["mean_m"] - b["std_m"])[ok], 1e3 * (b["mean_m"] + b["std_m"])[ok],
                             color=colour, alpha=0.2, lw=0)
+        if group in (simulated or {}):
+            t, e = simulated[group]
+            ax.plot(t, 1e3 * np.asarray(e), color=colour, ls=":", lw=2, label=f"{group} simulated")
     ax.set_xlabel("time since start [s]")
     ax.set_ylabel("distance to the arc [mm]")
     ax.grid(alpha=0.3)

@@ -5,7 +5,8 @@ a reader never sees a half-written file, and a failure leaves the previous versi
 
 evaluate: ``trials.csv`` and ``trials.parquet`` (one row per trial), ``groups.csv`` and
 ``groups.md`` (mean and std per group), ``savings.csv`` (FS vs DS per radius), ``errors.parquet``
-(trial, group, time_s, error_m: each trial's error over time), ``bands.parquet`` (group,
+(source measured|simulated, trial, group, time_s, error_m: each trial's error over time, and
+each simulated configuration's), ``bands.parquet`` (group,
 time_s, mean_m, std_m, n), ``paths.parquet`` (trial, group, time_s, x_m, y_m, and the simulated
 paths with source "simulated"), ``summary.json``, ``paths.png`` and ``errors.png``.
 calibrate: ``medium.toml``, ``rover.toml``, ``fit.json`` and ``currents.png`` (motor fits).
@@ -100,8 +101,10 @@ def write_evaluation(out_dir, report, figures=True):
     savings = pd.DataFrame(report["savings"], columns=["radius_m", "fs_group", "ds_group", "e_dist_fs_J_per_m",
                                                        "e_dist_ds_J_per_m", "saving_rel", "saving_rel_std"])
     atomic_write(out / "savings.csv", lambda p: savings.to_csv(p, index=False))
-    errors = pd.concat([pd.DataFrame({"trial": name, "group": group, "time_s": t, "error_m": e})
-                        for name, group, t, e in report["errors"]], ignore_index=True)
+    errors = pd.concat([pd.DataFrame({"source": "measured", "trial": name, "group": group, "time_s": t, "error_m": e})
+                        for name, group, t, e in report["errors"]]
+                       + [pd.DataFrame({"source": "simulated", "trial": "", "group": group, "time_s": t, "error_m": e})
+                          for group, (t, e) in report["simulated_errors"].items()], ignore_index=True)
     atomic_write(out / "errors.parquet", lambda p: errors.to_parquet(p, index=False))
     bands = pd.concat([pd.DataFrame({"group": g, **{k: b[k] for k in ("time_s", "mean_m", "std_m", "n")}})
                        for g, b in report["bands"].items()], ignore_index=True)
@@ -124,7 +127,7 @@ def write_evaluation(out_dir, report, figures=True):
             series.setdefault(group, []).append((t, e))
         _figure(out, "paths.png", paths_figure([(n, g, xy) for n, g, _, xy in report["paths"]], radius_of,
                                                {g: xy for g, (_, xy) in report["simulated_paths"].items()}))
-        _figure(out, "errors.png", error_bands_figure(report["bands"], series))
+        _figure(out, "errors.png", error_bands_figure(report["bands"], series, report["simulated_errors"]))
         written += [out / "paths.png", out / "errors.png"]
     return written
 

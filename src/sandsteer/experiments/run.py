@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..task import ArcTask, error_along_path_m
 from .evaluate import (
     PATH_SPACING_M,
     error_series,
@@ -56,7 +57,7 @@ def evaluate_trials(evaluated, simulate=None):
     series = {}
     for _, group, t, e in errors:
         series.setdefault(group, []).append((t, e))
-    simulated, simulated_paths = [], {}
+    simulated, simulated_paths, simulated_errors = [], {}, {}
     if simulate is not None:
         from ..rover.simulate import prepare_wheels
 
@@ -81,12 +82,15 @@ def evaluate_trials(evaluated, simulate=None):
                 "energy_elec_J", "steer_deg", "wheel_rpm", "medium", "model")}})
             tr = result.trajectory
             simulated_paths[row["group"]] = (tr["time_s"], np.column_stack((tr["x_m"], tr["y_m"])))
+            simulated_errors[row["group"]] = (tr["time_s"], error_along_path_m(
+                ArcTask(row["radius_m"]), simulated_paths[row["group"]][1]))
             for trow in trial_rows:
                 if trow["group"] == row["group"]:
                     trow["sim_eps_rms_m"] = s["eps_rms_m"]
                     trow["sim_e_dist_J_per_m"] = s["e_dist_elec_J_per_m"]
     return {"trials": trial_rows, "groups": rows, "savings": strategy_savings(rows), "errors": errors,
             "bands": group_error_bands(series), "paths": paths, "simulated_paths": simulated_paths,
+            "simulated_errors": simulated_errors,
             "simulated": simulated, "path_spacing_m": PATH_SPACING_M,
             "aligned": bool(evaluated[0].score.aligned)}
 
