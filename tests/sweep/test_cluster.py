@@ -293,3 +293,32 @@ def test_a_run_that_kills_every_worker_it_meets_is_found_and_recorded_as_failed(
     frame = store.results().set_index("run_id")
     assert frame.loc[deadly, "status"] == f"failed: {WORKER_DIED}"
     assert (frame.drop(index=deadly)["status"] == "ok").all()
+
+
+def test_the_slurm_example_runs_the_sweep_on_the_cluster_it_asks_for(local_small, procs, tmp_path):
+    # dask-jobqueue's SLURMCluster stood in for by a LocalCluster that records how it was asked
+    fake = tmp_path / "fake"
+    fake.mkdir()
+    (fake / "dask_jobqueue.py").write_text(
+        "import json, os\n"
+        "from distributed import LocalCluster\n"
+        "class SLURMCluster(LocalCluster):\n"
+        "    def __init__(self, **kwargs):\n"
+        "        self.asked = kwargs\n"
+        "        super().__init__(n_workers=0, threads_per_worker=1, processes=False, protocol='tcp://', dashboard_address=None)\n"
+        "    def scale(self, n=None, jobs=None, **kwargs):\n"
+        "        if jobs is None:\n"
+        "            return super().scale(n, **kwargs)\n"
+        "        json.dump({**self.asked, 'jobs': jobs}, open(os.environ['FAKE_SLURM_LOG'], 'w'))\n"
+        "        return super().scale(2)\n", encoding="utf-8")
+    example = Path(__file__).parents[2] / "examples" / "slurm_sweep.py"
+    env = {**os.environ, "PYTHONPATH": str(fake), "FAKE_SLURM_LOG": str(tmp_path / "asked.json")}
+    proc = procs.start([sys.executable, str(example), "--jobs", "3", "--cores", "4", "--memory", "8GB",
+                        "--queue", "short", "--", *CLI_SMALL, "--out", str(tmp_path / "s")],
+                       env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    code, out, err = _finish(proc)
+    assert code == 3, out + err[-3000:]  # sandsteer optimize's own status: complete, no feasible run
+    asked = json.loads((tmp_path / "asked.json").read_text())
+    assert asked["jobs"] == 3 and asked["cores"] == 4 and asked["processes"] == 4
+    assert asked["memory"] == "8GB" and asked["queue"] == "short"
+    pd.testing.assert_frame_equal(_frame(SweepStore.open(tmp_path / "s")), local_small)
