@@ -1,4 +1,5 @@
-"""Command line: ``sandsteer force | wheel | sinkage | simulate | optimize | select | compare``.
+"""Command line: ``sandsteer force | wheel | sinkage | simulate | optimize | select | compare | evaluate |
+calibrate | report``.
 
 Each command parses and checks its flags, calls one library function and prints. Bad input
 of any kind ends in exactly one line on stderr and exit status 2.
@@ -163,6 +164,11 @@ def _parser():
     from .experiments.cli import add_parsers as _add_experiment_parsers
 
     _add_experiment_parsers(sub, _finite, _positive)  # evaluate, calibrate (SPEC §8)
+    report = sub.add_parser("report", allow_abbrev=False,
+                            help="tables and figures of compare/optimize/simulate/evaluate folders as an HTML page")
+    report.add_argument("dirs", nargs="+", metavar="DIR", help="folders written by compare, optimize, select, "
+                        "simulate, evaluate or calibrate (any mix)")
+    report.add_argument("--out", required=True, metavar="DIR", help="report folder (index.html, tables/, figures/)")
     return parser
 
 
@@ -644,6 +650,20 @@ def _cmd_experiments(args):
 
 
 COMMANDS.update(evaluate=_cmd_experiments, calibrate=_cmd_experiments)
+
+
+def _cmd_report(args):
+    from .report.page import build_report
+
+    record = build_report(args.dirs, args.out)
+    for note in record["notes"]:
+        print(f"note          {note}")
+    print(f"written       {args.out}/ (index.html, {len(record['tables'])} tables in tables/ as CSV and Markdown, "
+          f"{len(record['figures'])} figures in figures/ as PNG and SVG, report.json)")
+    return 0
+
+
+COMMANDS["report"] = _cmd_report
 
 
 def main(argv=None):
