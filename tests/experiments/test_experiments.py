@@ -414,3 +414,158 @@ def test_header_unit_against_flag_and_bad_trials_file(capsys, tmp_path):
     code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml")
     assert_one_line_error(code, out, err)
     assert "trials.toml trial 1 (G3_1): rpm must be a list of 4 numbers" in err
+
+
+# --- review: hostile logs, physics sanity, warnings -----------------------------------------
+
+
+def write_text(path, text):
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def arc_logs(tmp_path, radius=0.6, speed=0.04, current_A=0.5, hz=100.0, t0=3.0):
+    """The reference arc itself sampled at hz (the last sample exactly at its end) and a
+    constant current over the same span at 1 kHz."""
+    duration = 0.5 * math.pi * radius / speed
+    t = np.linspace(0.0, duration, round(duration * hz) + 1)
+    s = 0.5 * math.pi * t / duration
+    pose = {"t": t + t0, "x": radius * np.sin(s), "y": radius - radius * np.cos(s)}
+    tc = np.linspace(0.0, duration, round(duration * 1e3) + 1)
+    current = {"t": tc + t0, "current": np.full(len(tc), current_A)}
+    return (write_csv(tmp_path / "arc_pose.csv", pose, fmt="%.17g"),
+            write_csv(tmp_path / "arc_current.csv", current, fmt="%.17g"), duration)
+
+
+def test_the_reference_arc_itself_scores_zero_error_and_a_quarter_circumference(capsys, tmp_path):
+    pose, current, duration = arc_logs(tmp_path)
+    got = evaluate_json(capsys, pose, current)
+    # on the arc: only the 0.1 mm sampling of the arc's own points is left (at most 0.05 mm)
+    assert got["eps_rms_m"] < 5e-5
+    # chords of 5 mm on R = 0.6 m fall short of the arc by h^2 / (24 R^2) = 3e-6
+    assert got["distance_m"] == pytest.approx(0.5 * math.pi * 0.6, rel=1e-5)
+    assert got["completed"] is True and got["swept_angle_deg"] == pytest.approx(90.0, abs=1e-6)
+    # a constant current I for T seconds: E = V I T exactly
+    assert got["duration_s"] == pytest.approx(duration, rel=1e-12)
+    assert got["energy_J"] == pytest.approx(12.0 * 0.5 * duration, rel=1e-12)
+    assert got["mean_current_A"] == pytest.approx(0.5, rel=1e-12)
+    assert got["warnings"] == []
+
+
+@pytest.mark.parametrize("which, text, expected", [
+    # pandas renames a repeated column to x.1, which was then ignored as an extra column
+    ("pose", "t,x,y,x\n0.00,0,0,5\n0.01,0.001,0,5\n", "line 1: column 'x' appears twice"),
+    ("pose", "t;x;y\n0;0;0\n0.01;0.001;0\n", "looks semicolon-separated"),
+    # a current sensor wired the other way round gave a negative energy and E_dist
+    ("current", "t,current\n0.000,-0.40\n0.010,-0.41\n0.020,-0.42\n0.030,-0.41\n", "the mean current over the span"),
+    # a path too long to resample: the message named no file
+    ("pose", "t,x,y\n0,0,0\n0.01,1e300,0\n", "pose.csv: resample_path"),
+])
+def test_more_malformed_logs_are_refused_naming_the_file(capsys, tmp_path, which, text, expected):
+    pose, current = tmp_path / "pose.csv", tmp_path / "current.csv"
+    write_text(pose, text if which == "pose" else GOOD_POSE)
+    write_text(current, text if which == "current" else GOOD_CURRENT)
+    code, out, err = run(capsys, "evaluate", "--trajectory", pose, "--current", current, "--radius", "0.6",
+                         "--out", tmp_path / "never", "--json")
+    assert_one_line_error(code, out, err)
+    assert expected in err and f"{which}.csv" in err
+    assert not (tmp_path / "never").exists()
+
+
+def test_a_nul_in_a_log_path_is_one_line(capsys, tmp_path):
+    write_text(tmp_path / "trials.toml", '[[trial]]\ngroup = "G3"\nradius_m = 0.6\nrpm = [6.0, 6.0, 6.0, 6.0]\n'
+                                         'pose = "p\\u0000.csv"\n')
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml")
+    assert_one_line_error(code, out, err)
+    assert "cannot be read" in err
+
+
+def test_a_rover_that_never_moves_says_so_and_json_stays_one_object(capsys, tmp_path):
+    pose = write_text(tmp_path / "still.csv", "t,x,y\n" + "".join(f"{k / 100:.2f},0.1,0.2\n" for k in range(300)))
+    current = write_text(tmp_path / "c.csv", "t,current\n" + "".join(f"{k / 1e3:.3f},0.3\n" for k in range(3000)))
+    code, out, err = run(capsys, "evaluate", "--trajectory", pose, "--current", current, "--radius", "0.6", "--json")
+    assert code == 0
+    got = json.loads(out)  # stdout holds the one object and nothing else
+    assert got["distance_m"] == 0.0 and got["e_dist_J_per_m"] is None
+    assert got["energy_J"] == pytest.approx(12.0 * 0.3 * 2.99, rel=1e-12)
+    assert "did not move" in got["warnings"][0]
+    assert err.startswith("sandsteer: warning: still: the rover did not move") and len(err.splitlines()) == 1
+    # at rest with 0.1 mm capture noise D is not 0 but noise: said too
+    rng = np.random.default_rng(1)
+    noisy = {"t": np.arange(300) / 100.0, "x": 0.1 + rng.normal(0, 1e-4, 300), "y": 0.2 + rng.normal(0, 1e-4, 300)}
+    got = evaluate_json(capsys, write_csv(tmp_path / "noisy.csv", noisy), current)
+    assert got["distance_m"] > 0 and "capture noise" in got["warnings"][0]
+
+
+def test_seconds_and_milliseconds_mixed_up_warn(capsys, tmp_path):
+    """A pose log in ms read as s next to a current log in s overlaps it in its first four rows:
+    scored, but not silently."""
+    pose = write_text(tmp_path / "p.csv", "t,x,y\n" + "".join(f"{10 * k},{4e-4 * k:.5f},0\n" for k in range(3001)))
+    current = write_text(tmp_path / "c.csv", "t,current\n" + "".join(f"{k / 1e3:.3f},0.3\n" for k in range(30001)))
+    code, out, err = run(capsys, "evaluate", "--trajectory", pose, "--current", current, "--radius", "0.6", "--json")
+    assert code == 0 and len(out.splitlines()) == 1
+    warnings = json.loads(out)["warnings"]
+    assert any("covers only 30 s of the 30000 s" in w for w in warnings)
+    assert any("time in ms?" in w for w in warnings)
+    assert len(err.splitlines()) == len(warnings)
+    # millimetres read as metres: a rover at 40 m/s
+    pose_mm = write_text(tmp_path / "p_mm.csv", "t,x,y\n" + "".join(f"{k / 100},{0.4 * k:.5f},0\n" for k in range(3001)))
+    assert any("lengths in mm?" in w for w in evaluate_json(capsys, pose_mm, current)["warnings"])
+
+
+def test_a_yaw_in_degrees_read_as_radians_warns_on_align_start(capsys, tmp_path):
+    rows = "".join(f"{k / 100:.2f},{4e-4 * k:.5f},0,{yaw}\n" for k in range(300) for yaw in ["90"])
+    pose = write_text(tmp_path / "p.csv", "t,x,y,yaw\n" + rows)
+    current = write_text(tmp_path / "c.csv", GOOD_CURRENT.replace("0.030", "3.0"))
+    got = evaluate_json(capsys, pose, current, "--align-start")
+    assert any("in degrees?" in w for w in got["warnings"])
+    # declared, 90 deg against a path along +x is still off, and a yaw of 0 rad is not
+    write_text(pose, "t,x,y,yaw\n" + rows.replace(",90\n", ",0\n"))
+    assert evaluate_json(capsys, pose, current, "--align-start")["warnings"] == []
+
+
+def test_a_group_that_mixes_configurations_is_refused_and_leaves_no_folder(capsys, tmp_path):
+    write_text(tmp_path / "p.csv", GOOD_POSE)
+    write_text(tmp_path / "c.csv", GOOD_CURRENT)
+    table = '[[trial]]\ngroup = "G3"\nradius_m = {r}\nsteer_deg = [{a}, 12.0]\nrpm = [6.0, 7.2, 4.8, 7.2]\n' \
+            'pose = "p.csv"\ncurrent = "c.csv"\n'
+    write_text(tmp_path / "mixed.toml", table.format(r=0.6, a=7.0) + table.format(r=0.6, a=5.0))
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "mixed.toml", "--out", tmp_path / "new")
+    assert_one_line_error(code, out, err)
+    assert "G3_2 drives a different command" in err
+    # a failure found after the checks (radii mixed) leaves no new folder, and an old one as it was
+    write_text(tmp_path / "radii.toml", table.format(r=0.6, a=7.0) + table.format(r=0.9, a=7.0))
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "radii.toml", "--out", tmp_path / "new")
+    assert_one_line_error(code, out, err)
+    assert not (tmp_path / "new").exists()
+    (tmp_path / "old").mkdir()
+    write_text(tmp_path / "old" / "notes.txt", "mine")
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "radii.toml", "--out", tmp_path / "old")
+    assert_one_line_error(code, out, err)
+    assert [p.name for p in (tmp_path / "old").iterdir()] == ["notes.txt"]
+
+
+def test_a_calibration_refused_after_the_checks_leaves_no_folder(capsys, tmp_path):
+    t = np.arange(0.0, 2.0, 0.001)
+    write_csv(tmp_path / "air.csv", {"t": t, "current": np.full(len(t), 0.5)})
+    write_text(tmp_path / "trials.toml", '[[trial]]\ngroup = "air"\nair = true\nrpm = [6.0, 6.0, 6.0, 6.0]\n'
+                                         'current = "air.csv"\n')
+    out = tmp_path / "calib"
+    code, stdout, err = run(capsys, "calibrate", "--trials", tmp_path / "trials.toml", "--fit",
+                            "base_load,gearbox_efficiency", "--out", out)
+    assert_one_line_error(code, stdout, err)
+    assert "do not change the modelled current" in err
+    assert not out.exists()
+
+
+def test_a_motor_fit_started_at_the_truth_stays_there(truth):
+    """The synthetic logs' own motor, fitted from itself on the true sand: within 2 sigma. The
+    torques are sampled every step: at 100 Hz the bin means of the (nonlinear) current came
+    out biased by up to 2 mA, and the base load 2 % off (3 sigma)."""
+    trials = load_trials(truth["folder"] / "trials.toml")
+    evaluated = [evaluate_trial(t) for t in trials]
+    rover = coarse_rover(TRUE_MOTOR)
+    data, _ = cal.current_data(evaluated, rover, PRESETS["quartz_sand"].with_scale("drfm", TRUE_SCALE), "drfm")
+    fit, _ = cal.fit_motor(rover.motor, data)
+    for name, value, sigma in zip(fit.names, fit.value, fit.sigma):
+        assert abs(value - TRUE_MOTOR[name]) < 2.0 * sigma, name

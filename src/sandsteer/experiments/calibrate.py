@@ -229,6 +229,9 @@ def fit_scale(rover, medium, model, static_trials=(), path_trials=(), dt_s=0.002
     warnings = []
     if result.status == 0:
         warnings.append(f"scale fit stopped after {max_nfev} evaluations before converging")
+    if abs(abs(float(result.x[0])) - math.log(10.0)) < 1e-3:
+        warnings.append(f"the scale reached the bound of its search ({k:.3g} x the start): the data ask for a "
+                        "scale outside 0.1-10 x, or something else is wrong (units, frame, configuration)")
     fit = ParameterFit(
         kind="scale " + "+".join(p for p, on in (("static sinkage", static_trials), ("paths", path_trials)) if on),
         names=("scale_N_per_m3",), start=(scale0,), value=(scale,), sigma=(sigma,), correlation=((1.0,),),
@@ -273,7 +276,10 @@ def current_data(evaluated, rover, medium, model, dt_s=0.002, air=()):
         n_bins = max(1, math.floor(j.duration_s / CURRENT_BIN_S))
         used = j.current_time_s <= n_bins * CURRENT_BIN_S
         measured, _ = _bin_means(j.current_time_s[used], j.current_A[used], n_bins)
-        sim = simulate_configuration(ev.trial, rover, medium, n_bins * CURRENT_BIN_S, model, dt_s, wheels)
+        # every step sampled: the current is not linear in the torque (copper loss), so bin means
+        # of 100 Hz samples of a rippling torque are biased (2 % on the base load of a 4 s drive)
+        sim = simulate_configuration(ev.trial, rover, medium, n_bins * CURRENT_BIN_S, model, dt_s, wheels,
+                                     sample_hz=1.0 / dt_s)
         simulations += 1
         tr = sim.trajectory
         torque = np.column_stack([tr[f"{w}_drive_torque_Nm"] for w in ("fl", "fr", "rl", "rr")])

@@ -108,18 +108,19 @@ def cmd_evaluate(args):
         rover, medium = _model(args)
         simulate = (rover, medium, args.model, args.dt)
     if args.out:
-        from ..rover.outputs import prepare_out_dir
+        from .outputs import check_out_dir
 
-        prepare_out_dir(args.out)
+        check_out_dir(args.out)
     report = evaluate_trials(evaluated, simulate)
     if args.out:
         write_evaluation(args.out, report, figures=not args.no_figures)
     if args.json:
         if args.trials:
             keys = ("trials", "groups", "savings", "simulated", "path_spacing_m", "aligned")
-            print(json_text({k: report[k] for k in keys}).replace("\n", " ").strip())
+            print(json.dumps(json.loads(json_text({k: report[k] for k in keys}))))
         else:
             print(json.dumps(json.loads(json_text(report["trials"][0]))))
+        _print_warnings(report)
         return 0
     for row in report["trials"]:
         print(f"{row['name']:16s} {row['group']:8s} eps_RMS {_num(row['eps_rms_m'], 1e3)} mm "
@@ -135,7 +136,16 @@ def cmd_evaluate(args):
     if args.out:
         print(f"written       {args.out}/ (trials.csv/.parquet, groups.csv/.md, savings.csv, errors.parquet, "
               f"bands.parquet, paths.parquet, summary.json" + ("" if args.no_figures else ", paths.png, errors.png") + ")")
+    _print_warnings(report)
     return 0
+
+
+def _print_warnings(report):
+    """The trials' warnings on stderr, one line each (stdout keeps the results, or the one JSON object)."""
+    sys.stdout.flush()
+    for row in report["trials"]:
+        for w in row.get("warnings", ()):
+            print(f"sandsteer: warning: {row['name']}: {w}", file=sys.stderr)
 
 
 def cmd_calibrate(args):
@@ -156,9 +166,9 @@ def cmd_calibrate(args):
         scale_sources(trials, evaluated, args.scale_from)  # refused here, before anything runs
     if motor_fields and not any(ev.joined.current_A is not None for ev in evaluated) and not air:
         raise InputError("--fit motor: no trial has a current log")
-    from ..rover.outputs import prepare_out_dir
+    from .outputs import check_out_dir
 
-    prepare_out_dir(args.out)
+    check_out_dir(args.out)
     report = calibrate_trials(trials, evaluated, air, rover, medium, args.model, fit_scale, motor_fields,
                               args.scale_from, args.dt, source=str(args.trials))
     write_calibration(args.out, report, figures=not args.no_figures)

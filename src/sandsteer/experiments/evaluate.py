@@ -27,6 +27,18 @@ PATH_SPACING_M = 5e-3
 #: How much of the start of a path fixes its initial heading when there is no yaw column [m].
 HEADING_FIT_M = 0.03
 
+#: Thresholds of the warnings a score carries (the logs are scored anyway). A shared span
+#: shorter than this fraction of the pose log drops part of the path (clocks or units that
+#: disagree); motion capture runs at about 100 Hz, so poses further apart than
+#: SLOW_POSE_STEP_S suggest milliseconds read as seconds; the rover drives at about 4 cm/s
+#: (SPEC §7), so a mean speed above FAST_SPEED_M_S suggests millimetres read as metres; a yaw
+#: column more than YAW_MISMATCH_DEG off the direction the path sets out in suggests degrees
+#: read as radians or a yaw about another axis (a rover slips sideways by a few degrees).
+MIN_SPAN_FRACTION = 0.9
+SLOW_POSE_STEP_S = 1.0
+FAST_SPEED_M_S = 1.0
+YAW_MISMATCH_DEG = 30.0
+
 #: Grid of the error-over-time bands [s] (the study's 100 Hz pose rate).
 BAND_STEP_S = 0.01
 #: Rate at which epsilon_RMS samples a measured path [Hz] (SPEC §7: CoM positions at 100 Hz),
@@ -38,7 +50,8 @@ SCORE_HZ = 100.0
 class JoinedTrial:
     """A trial on its common span: time_s (N,) [s] since the span's start at the pose samples,
     xy_m (N, 2) [m] (aligned or as recorded), current_time_s (K,) [s] and current_A (K,) [A]
-    (None without a current log), voltage_V [V], span_s the span's (start, end) in log time."""
+    (None without a current log), voltage_V [V], span_s the span's (start, end) in log time,
+    warnings what looks wrong with the logs (scored anyway)."""
 
     time_s: np.ndarray
     xy_m: np.ndarray
@@ -46,6 +59,7 @@ class JoinedTrial:
     current_A: np.ndarray | None
     voltage_V: float
     span_s: tuple
+    warnings: tuple = ()
 
     @property
     def duration_s(self):
@@ -70,7 +84,8 @@ class TrialScore:
     """The scores of one trial (SPEC §7, §8). eps_rms_m epsilon_RMS [m]; eps_rms_rel the
     fraction of R; distance_m D on the path resampled at path_spacing_m [m]; energy_J
     E = V int I dt [J] and e_dist_J_per_m = E / D [J/m] (None without current, None for a
-    rover that did not move); duration_s the common span [s]; mean_current_A [A]."""
+    rover that did not move); duration_s the common span [s]; mean_current_A [A]; warnings
+    what looks wrong with the trial (a rover that did not move, logs that barely overlap)."""
 
     name: str
     group: str
@@ -88,6 +103,7 @@ class TrialScore:
     voltage_V: float
     aligned: bool
     path_spacing_m: float = PATH_SPACING_M
+    warnings: tuple = ()
 
     def contract(self):
         """The keys ``sandsteer evaluate --json`` promises, then the rest."""
@@ -96,6 +112,7 @@ class TrialScore:
         for k in ("name", "group", "strategy", "radius_m", "mean_current_A", "completed", "swept_angle_deg",
                   "voltage_V", "aligned", "path_spacing_m"):
             record[k] = getattr(self, k)
+        record["warnings"] = list(self.warnings)
         return record
 
 
@@ -147,7 +164,10 @@ def join(pose, current=None, voltage_V=12.0, align_start=False):
         raise InputError(f"{pose.path}: fewer than two poses in the span{shared} ({start:.6g}-{end:.6g} s)")
     xy = pose.xy_m[keep]
     yaw = None if pose.yaw_rad is None else pose.yaw_rad[keep]
+    warnings = _log_warnings(pose, current, start, end)
     if align_start:
+        if yaw is not None:
+            warnings += _yaw_warnings(pose.path, xy, yaw)
         try:
             xy = align_to_arc_start(xy, initial_heading_rad(xy, yaw))
         except InputError as exc:
@@ -160,7 +180,46 @@ def join(pose, current=None, voltage_V=12.0, align_start=False):
         ci = np.concatenate(([np.interp(start, current.time_s, current.current_A)], current.current_A[inside],
                              [np.interp(end, current.time_s, current.current_A)]))
         ct = ct - start
-    return JoinedTrial(t, xy, ct, ci, float(voltage_V), (start, end))
+        mean_A = trapezoid(ci, ct) / (end - start)
+        if not mean_A > 0.0:
+            # the regulated supply only delivers (SPEC §6: nothing is regenerated)
+            raise InputError(f"{current.path}: the mean current over the span is {mean_A:.3g} A; the supply only "
+                             "delivers current, so a sensor wired the other way round or a logger that recorded "
+                             "nothing is likely")
+    return JoinedTrial(t, xy, ct, ci, float(voltage_V), (start, end), tuple(warnings))
+
+
+def _log_warnings(pose, current, start, end):
+    """What looks wrong with the clocks and units of two logs (see :data:`MIN_SPAN_FRACTION`)."""
+    warnings = []
+    pose_span = float(pose.time_s[-1] - pose.time_s[0])
+    if current is not None and end - start < MIN_SPAN_FRACTION * pose_span:
+        warnings.append(f"{current.path} covers only {end - start:.6g} s of the {pose_span:.6g} s of {pose.path}: "
+                        "scored over the shared span only (clocks or time units that disagree?)")
+    step = float(np.median(np.diff(pose.time_s)))
+    if step > SLOW_POSE_STEP_S:
+        warnings.append(f"{pose.path}: poses {step:.6g} s apart (motion capture runs at about 100 Hz): time in "
+                        "ms? declare it (t [ms]) or give --time-units ms")
+    keep = (pose.time_s >= start) & (pose.time_s <= end)
+    xy = pose.xy_m[keep]
+    speed = float(np.sum(np.hypot(*np.diff(xy, axis=0).T))) / (end - start)
+    if speed > FAST_SPEED_M_S:
+        warnings.append(f"{pose.path}: a mean speed of {speed:.3g} m/s (the rover drives at about 0.04 m/s): "
+                        "lengths in mm? declare them (x [mm]) or give --length-units mm")
+    return warnings
+
+
+def _yaw_warnings(path, xy_m, yaw_rad):
+    """A warning where the yaw column disagrees with the direction the path sets out in."""
+    try:
+        moving = initial_heading_rad(xy_m)
+    except InputError:
+        return []  # too short a path to tell
+    off = math.degrees(abs(math.remainder(float(yaw_rad[0]) - moving, 2.0 * math.pi)))
+    if off <= YAW_MISMATCH_DEG:
+        return []
+    return [(f"{path}: the first yaw ({float(yaw_rad[0]):.4g} rad) is {off:.0f} deg off the direction the path "
+             "sets out in; --align-start used the yaw (in degrees? declare yaw [deg])")]
 
 
 def score(joined, radius_m, name="trial", group="trial", strategy="fs", aligned=False,
@@ -177,13 +236,21 @@ def score(joined, radius_m, name="trial", group="trial", strategy="fs", aligned=
     eps_m = rms_error_m(task, np.column_stack([np.interp(grid, t, joined.xy_m[:, k]) for k in (0, 1)]))
     e_dist = metrics.e_dist_elec_J_per_m
     mean_current = None if energy is None else energy / joined.voltage_V / joined.duration_s
+    warnings = list(joined.warnings)
+    reach_m = float(np.max(np.hypot(*(joined.xy_m - joined.xy_m[0]).T)))
+    if metrics.distance_m == 0.0:
+        warnings.append("the rover did not move (D = 0): E_dist is undefined (null)")
+    elif reach_m < path_spacing_m:
+        # a rover at rest still has a path of capture noise: D is then noise, and E/D meaningless
+        warnings.append(f"the rover moved at most {1e3 * reach_m:.3g} mm from its start: D and E_dist measure "
+                        "capture noise, not travel")
     return TrialScore(
         name=name, group=group, strategy=strategy, radius_m=float(radius_m), eps_rms_m=eps_m,
         eps_rms_rel=eps_m / task.radius_m, distance_m=metrics.distance_m, energy_J=energy,
         e_dist_J_per_m=None if e_dist is None or not math.isfinite(e_dist) else e_dist,
         duration_s=joined.duration_s, mean_current_A=mean_current, completed=metrics.completed,
         swept_angle_deg=math.degrees(metrics.swept_angle_rad), voltage_V=joined.voltage_V, aligned=aligned,
-        path_spacing_m=float(path_spacing_m))
+        path_spacing_m=float(path_spacing_m), warnings=tuple(warnings))
 
 
 def error_series(joined, radius_m):
@@ -208,8 +275,11 @@ def evaluate_trial(trial, align_start=False):
     pose = read_pose_log(trial.pose_path, trial.time_units, trial.length_units)
     current = None if trial.current_path is None else read_current_log(trial.current_path, trial.time_units)
     joined = join(pose, current, trial.voltage_V, align_start)
-    return EvaluatedTrial(trial, joined, score(joined, trial.radius_m, trial.name, trial.group, trial.strategy,
-                                               aligned=align_start))
+    try:
+        scored = score(joined, trial.radius_m, trial.name, trial.group, trial.strategy, aligned=align_start)
+    except InputError as exc:
+        raise InputError(f"{trial.pose_path}: {exc}") from None
+    return EvaluatedTrial(trial, joined, scored)
 
 
 def _mean_std(values):
@@ -299,12 +369,14 @@ def group_error_bands(series, step_s=BAND_STEP_S):
     return out
 
 
-def simulate_configuration(trial, rover, medium, duration_s, model="drfm", dt_s=0.002, wheels=None):
+def simulate_configuration(trial, rover, medium, duration_s, model="drfm", dt_s=0.002, wheels=None, sample_hz=100.0):
     """Simulate a trial's configuration (its command on its arc) from rest for duration_s [s]
     without stopping at the sector, so that the simulation covers the interval the trial's logs
-    cover (SPEC §7 fixed-duration mode); returns the :class:`SimulationResult`."""
+    cover (SPEC §7 fixed-duration mode), its trajectory sampled at sample_hz [Hz] (at most
+    1/dt_s); returns the :class:`SimulationResult`."""
     from ..rover.simulate import SimulationSettings, simulate
 
-    settings = SimulationSettings(dt_s=dt_s, duration_s=float(duration_s), stop_at_sector=False, model=model)
+    settings = SimulationSettings(dt_s=dt_s, duration_s=float(duration_s), stop_at_sector=False, model=model,
+                                  sample_hz=min(float(sample_hz), 1.0 / dt_s))
     return simulate(rover, medium, trial.command, ArcTask(trial.radius_m if trial.radius_m else 0.6), settings,
                     wheels=wheels, allow_out_of_range=True)

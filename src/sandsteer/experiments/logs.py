@@ -12,6 +12,7 @@ number in the file (the header is line 1): ``pose.csv line 57: time not increasi
 after 12.35)``.
 """
 
+import csv
 import math
 import re
 from dataclasses import dataclass
@@ -144,7 +145,7 @@ def _read_columns(path, spec, required, caller_units):
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise InputError(f"{path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError) as exc:  # ValueError: a NUL in the path
         raise InputError(f"{path}: cannot be read ({exc})") from None
     if not text.strip():
         raise InputError(f"{path}: empty file (a header row and data rows are needed)")
@@ -162,11 +163,17 @@ def _read_columns(path, spec, required, caller_units):
     while end > 0 and blank[end - 1]:
         end -= 1
     frame = frame.iloc[:end]
-    header = _parse_header(path, list(frame.columns), spec, caller_units)
+    # the header as written: pandas renames a repeated name (x, x.1), which would hide the repeat
+    names = next(csv.reader([text.splitlines()[0]]))
+    if len(names) != len(frame.columns):
+        names = list(frame.columns)
+    header = _parse_header(path, names, spec, caller_units)
     missing = [c for c in required if c not in header]
     if missing:
-        raise InputError(f"{path} line 1: no column {missing[0]!r} (columns: {', '.join(map(str, frame.columns))}; "
-                         f"needed: {', '.join(required)})")
+        hint = next((f"; the file looks {what}-separated, and sandsteer reads comma-separated CSV"
+                     for sep, what in ((";", "semicolon"), ("\t", "tab")) if len(names) == 1 and sep in names[0]), "")
+        raise InputError(f"{path} line 1: no column {missing[0]!r} (columns: {', '.join(map(str, names))}; "
+                         f"needed: {', '.join(required)}{hint})")
     if len(frame) == 0:
         raise InputError(f"{path}: no data rows below the header")
     lines = np.arange(2, len(frame) + 2)
@@ -179,7 +186,7 @@ def _read_columns(path, spec, required, caller_units):
             k = bad[0]
             text_value = raw.iloc[k].strip()
             what = "empty" if text_value == "" else f"not a finite number ({text_value!r})"
-            raise InputError(f"{path} line {lines[k]}: {frame.columns[index]} is {what}")
+            raise InputError(f"{path} line {lines[k]}: {names[index]} is {what}")
         columns[column] = values * factor
     if len(frame) < 2:
         raise InputError(f"{path}: only one data row (at least two are needed)")
@@ -188,7 +195,7 @@ def _read_columns(path, spec, required, caller_units):
     bad = np.flatnonzero(step <= 0.0)
     if len(bad):
         k = bad[0] + 1
-        name = frame.columns[header["t"][0]]
+        name = names[header["t"][0]]
         shown = frame.iloc[k, header["t"][0]].strip(), frame.iloc[k - 1, header["t"][0]].strip()
         if step[bad[0]] == 0.0:
             raise InputError(f"{path} line {lines[k]}: time repeated ({name} {shown[0]} as on line {lines[k - 1]})")

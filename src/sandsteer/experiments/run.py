@@ -46,6 +46,11 @@ def evaluate_trials(evaluated, simulate=None):
     eps_RMS and E_dist beside the measured ones."""
     if not evaluated:
         raise InputError("no trial to evaluate (trials in the air are used by calibrate only)")
+    commands = {}
+    for ev in evaluated:
+        if commands.setdefault(ev.trial.group, ev.trial.command) != ev.trial.command:
+            raise InputError(f"group {ev.trial.group}: trial {ev.trial.name} drives a different command from the "
+                             "group's first trial (repeats share one configuration; give it another group)")
     scores = [ev.score for ev in evaluated]
     rows = group_table(scores)
     trial_rows = [ev.score.contract() for ev in evaluated]
@@ -65,10 +70,6 @@ def evaluate_trials(evaluated, simulate=None):
         wheels = prepare_wheels(rover)
         for row in rows:
             members = [ev for ev in evaluated if ev.trial.group == row["group"]]
-            commands = {ev.trial.command for ev in members}
-            if len(commands) > 1:
-                raise InputError(f"group {row['group']}: its trials drive different commands; --simulate needs "
-                                 "one configuration per group")
             duration = float(np.mean([ev.joined.duration_s for ev in members]))
             result = simulate_configuration(members[0].trial, rover, medium, duration, model, dt_s, wheels)
             s = result.summary
