@@ -439,3 +439,28 @@ def test_a_group_evaluated_without_simulate_stands_beside_the_optimum_of_its_rad
     assert (g3["sim_e_elec"], g3["sim_eps_m"]) == (best["e_dist_elec_J_per_m"], best["eps_rms_m"])
     assert g4["sim_from"] == "none" and "sim_e_elec" not in g4  # no DS sweep among the inputs
     assert g3["meas_e_elec"] == groups.set_index("group").loc["G3", "e_dist_J_per_m_mean"]
+
+
+def test_a_compare_missing_a_sweep_and_an_edited_manifest_are_said_in_place(built, tmp_path):
+    from sandsteer.report.sources import read_sources
+    from sandsteer.report.tables import savings_table, summary_table
+
+    study = tmp_path / "study"
+    shutil.copytree(built["study"], study)
+    shutil.rmtree(study / "r0.6_ds")
+    edited = tmp_path / "edited"
+    shutil.copytree(built["sweep"], edited)
+    manifest = json.loads((edited / "manifest.json").read_text())
+    manifest["identity"]["seed"] = 99  # its hash no longer matches
+    (edited / "manifest.json").write_text(json.dumps(manifest))
+    sources = read_sources([str(study), str(edited)])
+    assert [s.kind for s in sources] == ["compare", "unknown"]
+    assert [w.label for w in sources[0].sweeps] == [f"{study}/r0.6_fs"]
+    missing = "r0.6_ds/ is missing: the R = 0.6 m DS sweep is not in the report beyond comparison.csv"
+    assert sources[0].notes == (missing,)
+    assert "cannot be read" in sources[1].notes[0] and "does not match its hash" in sources[1].notes[0]
+    rows = {r["source"]: r for r in summary_table(sources).rows}
+    assert "r0.6_ds/ is missing" in rows[str(study)]["notes"] and rows[str(edited)]["kind"] == "unknown"
+    # the saving is compare's stored one all the same
+    saving = pd.read_csv(study / "comparison.csv").set_index("strategy").loc["fs", "saving_rel"]
+    assert savings_table(sources).rows[0]["saving_pct"] == 100.0 * saving
