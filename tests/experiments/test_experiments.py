@@ -569,3 +569,18 @@ def test_a_motor_fit_started_at_the_truth_stays_there(truth):
     fit, _ = cal.fit_motor(rover.motor, data)
     for name, value, sigma in zip(fit.names, fit.value, fit.sigma):
         assert abs(value - TRUE_MOTOR[name]) < 2.0 * sigma, name
+
+
+def test_a_scale_fit_that_ends_on_its_bound_says_so(capsys, truth, tmp_path):
+    """Sinkages of 40 mm (centimetres typed as millimetres?) ask for sand ten times softer than
+    the search allows: the fit stops at the bound, whose sigma means nothing, and says so."""
+    write_text(tmp_path / "p.csv", GOOD_POSE)
+    write_text(tmp_path / "trials.toml", '[[trial]]\ngroup = "G3"\nradius_m = 0.6\nsteer_deg = [7.0, 12.0]\n'
+                                         'rpm = [6.0, 7.2, 4.8, 7.2]\npose = "p.csv"\n'
+                                         'static_sinkage_mm = [40.0, 40.0, 40.0, 40.0]\n')
+    code, out, err = run(capsys, "calibrate", "--trials", tmp_path / "trials.toml", "--fit", "scale", "--rover",
+                         truth["folder"] / "rover.toml", "--out", tmp_path / "calib", "--json")
+    assert code == 0, err
+    record = json.loads(out)
+    assert record["fits"][0]["parameters"]["scale_N_per_m3"]["change_rel"] == pytest.approx(-0.9, rel=1e-6)
+    assert any("reached the bound" in w for w in record["warnings"])
