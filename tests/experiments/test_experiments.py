@@ -584,3 +584,14 @@ def test_a_scale_fit_that_ends_on_its_bound_says_so(capsys, truth, tmp_path):
     record = json.loads(out)
     assert record["fits"][0]["parameters"]["scale_N_per_m3"]["change_rel"] == pytest.approx(-0.9, rel=1e-6)
     assert any("reached the bound" in w for w in record["warnings"])
+
+
+def test_a_trials_file_unit_that_a_header_contradicts_is_refused(capsys, tmp_path):
+    """The trials file's units are the caller's, as the flags are: a header that says otherwise
+    is an error, not silently overridden either way."""
+    write_text(tmp_path / "p.csv", "t,x [m],y [m]\n0,0,0\n0.01,0.001,0\n0.02,0.002,0\n")
+    write_text(tmp_path / "trials.toml", 'length_units = "mm"\n[[trial]]\ngroup = "G3"\nradius_m = 0.6\n'
+                                         'rpm = [6.0, 6.0, 6.0, 6.0]\npose = "p.csv"\n')
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml", "--json")
+    assert_one_line_error(code, out, err)
+    assert "p.csv line 1: column 'x [m]' is in m but mm was given" in err

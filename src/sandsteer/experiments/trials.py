@@ -3,7 +3,7 @@
 A TOML file with optional defaults at the top and one ``[[trial]]`` table per trial::
 
     voltage_V = 12.0            # default for every trial (SPEC §8: the regulated 12 V supply)
-    time_units = "s"            # defaults for the logs: s|ms, m|mm (a header unit wins)
+    time_units = "s"            # for the logs: s|ms, m|mm (a header unit that contradicts them is an error)
     length_units = "mm"
 
     [[trial]]
