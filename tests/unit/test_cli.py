@@ -353,3 +353,18 @@ def test_static_sinkage_grows_with_load_and_shrinks_with_scale(capsys, zeta_2e6_
     heavy = run_json(capsys, "sinkage", "--wheel", "smooth", "--load-n", 2 * LOAD_N)["sinkage_mm"]
     dense = run_json(capsys, "sinkage", "--wheel", "smooth", "--medium", zeta_2e6_toml)["sinkage_mm"]
     assert dense < light < heavy
+
+
+@pytest.mark.parametrize("args", [["simulate", "--print-rover"], ["wheel", "--type", "smooth", "--no-check", "--json"]])
+def test_a_reader_that_leaves_early_ends_the_command_quietly(args):
+    import subprocess
+    import sys
+
+    # stdout's reader closes its end before anything is written, as `| head -0` would
+    proc = subprocess.Popen([sys.executable, "-m", "sandsteer", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    proc.stdout.close()
+    with proc.stderr:
+        err = proc.stderr.read()
+    assert proc.wait(timeout=120) == 141  # 128 + SIGPIPE, as a shell tool ends
+    assert "Traceback" not in err and "BrokenPipeError" not in err, err
