@@ -322,3 +322,43 @@ def test_the_slurm_example_runs_the_sweep_on_the_cluster_it_asks_for(local_small
     assert asked["jobs"] == 3 and asked["cores"] == 4 and asked["processes"] == 4
     assert asked["memory"] == "8GB" and asked["queue"] == "short"
     pd.testing.assert_frame_equal(_frame(SweepStore.open(tmp_path / "s")), local_small)
+
+
+def test_workers_never_read_the_mesh_file_and_each_task_carries_only_its_runs(tmp_path):
+    """What the runs share goes to each worker once, as a plugin: the mesh file is deleted
+    before any task runs, and workers see only their run ids and parameters."""
+    import dataclasses
+
+    from distributed import Client, LocalCluster
+
+    from sandsteer.geometry.io import FileWheel, export_stl
+    from sandsteer.sweep import cluster as sweep_cluster
+    from sandsteer.sweep.run import RunContext
+
+    mesh = tmp_path / "wheel.stl"
+    export_stl(SmoothWheel().mesh(), mesh)
+    config = dataclasses.replace(SMALL, rover=dataclasses.replace(ROVER, wheel=FileWheel(str(mesh))))
+    design = config.design()
+    store = SweepStore.create_or_resume(tmp_path / "s", config.identity(), design)
+    context = RunContext(config)  # the client reads the mesh file, once
+    mesh.unlink()
+    values = design[["steer_fl_deg", "steer_fr_deg", "ratio_fr", "ratio_rl", "ratio_rr"]].to_numpy()
+    pending = [(int(i), tuple(values[i])) for i in design["run_id"]]
+    expected = pd.DataFrame(context.run_batch(pending)).drop(columns=["wall_time_s"])  # here, in this process
+    submitted = []
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster, set_as_default=False) as client:
+        real_submit = client.submit
+
+        def spy(fn, *args, **kwargs):
+            submitted.append(args)
+            return real_submit(fn, *args, **kwargs)
+
+        client.submit = spy
+        sweep_cluster.DaskExecutor(client).run(context, store, pending, None)
+    frame = _frame(store)
+    assert (frame["status"] == "ok").all()
+    pd.testing.assert_frame_equal(frame, expected, check_like=True)  # the same runs as in this process
+    # each task carried the sweep's hash and its own runs only
+    assert all(len(args) == 2 and isinstance(args[0], str) and len(args[1]) <= 8 for args in submitted)
+    assert sorted(run_id for _, batch in submitted for run_id, _ in batch) == list(range(8))

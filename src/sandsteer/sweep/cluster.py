@@ -22,7 +22,6 @@ from distributed.diagnostics.plugin import WorkerPlugin
 
 from ..errors import InputError, SweepError
 from .run import WORKER_DIED, RunContext, _batches, failed_row
-from .store import config_hash
 
 #: Seconds to wait for a scheduler before giving up (an unreachable address is an input error).
 CONNECT_TIMEOUT_S = 10.0
@@ -111,7 +110,7 @@ class DaskExecutor:
         from distributed.scheduler import KilledWorker
 
         config = context.config
-        digest = config_hash(config.identity())
+        digest = store.manifest["config_hash"]  # not recomputed: that would read a mesh file again
         name = f"sandsteer-sweep-{digest[:16]}"
         tag = uuid.uuid4().hex[:8]
         try:

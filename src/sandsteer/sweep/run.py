@@ -120,7 +120,8 @@ def _file_digest(path):
     import hashlib
 
     try:
-        return hashlib.sha256(open(path, "rb").read()).hexdigest()
+        with open(path, "rb") as file:
+            return hashlib.sha256(file.read()).hexdigest()
     except OSError as exc:
         raise InputError(f"mesh file {path}: cannot be read ({exc.strerror})") from None
 
