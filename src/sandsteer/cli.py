@@ -457,11 +457,14 @@ def _cmd_simulate(args):
                                                settings.model, tuple(math.radians(a) for a in command.steer_deg))
     result = simulate(rover, medium, command, task, settings, wheels=wheels, equilibrium=equilibrium,
                       allow_out_of_range=args.allow_out_of_range)
+    from .rover.outputs import provenance
+
+    recorded = provenance(rover, medium, settings.model)  # in summary.json and --json alike
     if args.out:
         from .rover.outputs import write_run
 
-        write_run(result, task, args.out)
-    s = result.summary
+        write_run(result, task, args.out, recorded)
+    s = {**result.summary, **recorded}
     if args.json:
         print(json.dumps(s, default=float))
         return 0

@@ -20,6 +20,7 @@ import pandas as pd
 import pytest
 
 from sandsteer.cli import main
+from sandsteer.report.tables import md_escape
 from sandsteer.rover.simulate import GROUPS
 from sandsteer.sweep.store import config_hash
 from tests.experiments.synthetic import pose_and_current, write_csv
@@ -280,7 +281,7 @@ def test_tables_and_figures_are_also_files(built):
                     assert text.split(" ± ")[0] == shown, (key, col)
                     if std is not None:
                         assert csv_row[f"{col}_std"] == pytest.approx(std, rel=1e-15, abs=0.0)
-                assert f"| {text} |" in markdown or f"| {text.replace('|', chr(92) + '|')} |" in markdown
+                assert f"| {md_escape(text)} |" in markdown  # as shown, markup characters escaped
     for key in parsed.figures:
         assert (out / "figures" / f"{key}.png").read_bytes().startswith(b"\x89PNG")
         assert "<svg" in (out / "figures" / f"{key}.svg").read_text(encoding="utf-8")[:2000]
@@ -464,3 +465,191 @@ def test_a_compare_missing_a_sweep_and_an_edited_manifest_are_said_in_place(buil
     # the saving is compare's stored one all the same
     saving = pd.read_csv(study / "comparison.csv").set_index("strategy").loc["fs", "saving_rel"]
     assert savings_table(sources).rows[0]["saving_pct"] == 100.0 * saving
+
+
+# --- what simulate records, and a hostile user's inputs ------------------------------------------
+
+
+def close_all(figures):
+    import matplotlib.pyplot as plt
+
+    for group in figures.values():
+        for f in group:
+            if f.fig is not None:
+                plt.close(f.fig)
+
+
+def test_a_simulate_folder_names_its_rover_wheel_medium_model_and_version(built, tmp_path):
+    from sandsteer.report.sources import read_sources
+    from sandsteer.report.tables import summary_table
+
+    stored = json.loads((built["g3"] / "summary.json").read_text())
+    row = row_of(built["parsed"], "summary", str(built["g3"]))
+    assert row["rover"][0] == "study_rover" and row["wheel"][0].startswith("smooth (radius_m 0.06")
+    assert (row["medium"][0], row["model"][0]) == ("quartz_sand", stored["model"])
+    assert row["version"][0] == stored["code_version"]
+    # the wheel it simulated is drawn (the sweep's is the same smooth wheel: one render for both)
+    wheel = re.search(r'<figure id="figure-wheel-1".*?</figure>', built["page"], re.DOTALL).group(0)
+    assert html.escape(str(built["g3"])) in wheel.split("Used by", 1)[1]
+    # a summary.json written before these were recorded still says so
+    old = tmp_path / "old"
+    shutil.copytree(built["g3"], old)
+    (old / "summary.json").write_text(json.dumps({k: v for k, v in stored.items()
+                                                  if k not in ("rover_toml", "medium_toml", "code_version")}))
+    row = summary_table(read_sources([str(old)])).rows[0]
+    assert row["rover"] == row["version"] == "not recorded" and row["wheel"].startswith("not recorded")
+
+
+def test_nested_folders_given_together_are_shown_once(built):
+    from sandsteer.report.figures import build_figures
+    from sandsteer.report.sources import read_sources
+    from sandsteer.report.tables import configurations
+
+    fs = built["study"] / "r0.6_fs"
+    sources = read_sources([str(fs / "optimum"), str(built["study"]), str(fs), str(built["sweep"] / "optimum"),
+                            str(built["sweep"])])
+    assert [s.kind for s in sources] == ["compare", "sweep"]
+    assert sources[0].notes == (f"{fs / 'optimum'} was given too: it is part of this folder and shown once, here",
+                                f"{fs} was given too: it is part of this folder and shown once, here")
+    assert [c["source"] for c in configurations(sources)] == [f"{built['study']}/r0.6_fs", f"{built['study']}/r0.6_ds",
+                                                              str(built["sweep"])]
+    figures = build_figures(sources)
+    try:
+        assert len(figures["forces"]) == 3 and len(figures["sweeps"]) == 3
+    finally:
+        close_all(figures)
+
+
+def test_names_that_share_a_slug_keep_their_own_figures_and_dollars_are_not_mathtext(built, tmp_path, capsys):
+    names = ["run 1", "run-1", "cost $\\frac$ <b>&amp;\"q\"'|*"]
+    for name in names:
+        shutil.copytree(built["g3"], tmp_path / name)
+    out = tmp_path / "out"
+    assert main(["report", *(str(tmp_path / n) for n in names), "--out", str(out)]) == 0
+    capsys.readouterr()
+    record = json.loads((out / "report.json").read_text())
+    forces = [k for k in record["figures"] if k.startswith("forces-")]
+    assert len(forces) == len(set(forces)) == 3
+    assert len({(out / "figures" / f"{k}.png").read_bytes() for k in forces}) == 3  # titles differ: none overwritten
+    page = (out / "index.html").read_text(encoding="utf-8")
+    parsed = parse_page(page)
+    assert {r["source"][0] for r in parsed.tables["summary"]} == {str(tmp_path / n) for n in names}
+    assert "<b>" not in page and html.escape(str(tmp_path / names[2])) in page
+    markdown = (out / "tables" / "summary.md").read_text(encoding="utf-8")
+    assert "cost $\\\\frac$ \\<b\\>\\&amp;\"q\"'\\|\\*" in markdown and "<b>" not in markdown
+
+
+def partial_copy(built, tmp_path, keep):
+    copy = tmp_path / f"partial{keep}"
+    shutil.copytree(built["sweep"], copy)
+    for part in sorted((copy / "results").glob("*.parquet"))[keep:]:
+        part.unlink()
+    return copy
+
+
+def test_a_sweep_still_running_or_with_no_run_finished_says_so(built, tmp_path):
+    from sandsteer.report.figures import scatter_figures
+    from sandsteer.report.sources import read_sources
+    from sandsteer.report.tables import summary_table
+
+    part = partial_copy(built, tmp_path, 1)
+    (part / "best.json").unlink()  # still running: not yet selected
+    zero = partial_copy(built, tmp_path, 0)
+    sources = read_sources([str(part), str(zero)])
+    stored = len(sources[0].results)
+    assert 0 < stored < 8
+    assert sources[0].notes[0].startswith(f"{stored} of 8 runs stored: the sweep has not finished")
+    assert sources[1].notes[0] == f"no run has finished (0 of 8); sandsteer optimize --out {zero} resumes"
+    assert [r["runs"] for r in summary_table(sources).rows] == [f"{stored} of 8", "0 of 8"]
+    figures = scatter_figures(sources)
+    assert [f.note for f in figures] == ["no selection stored: no scatter", "no run has finished: no scatter"]
+
+
+def test_a_scatter_of_thousands_of_runs_is_a_translucent_raster(built):
+    from dataclasses import replace
+
+    from sandsteer.report.figures import LARGE_SWEEP, scatter_figures
+    from sandsteer.report.sources import read_sources
+
+    sweep = read_sources([str(built["sweep"])])[0]
+    many = pd.concat([sweep.results] * 1000, ignore_index=True).assign(run_id=np.arange(8 * 1000))
+    (figure,) = scatter_figures([replace(sweep, results=many)])
+    try:
+        big = [c for c in figure.fig.axes[0].collections if len(c.get_offsets()) > LARGE_SWEEP]
+        assert big and all(c.get_rasterized() and c.get_alpha() < 1 for c in big)
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(figure.fig)
+
+
+def test_an_out_that_is_holds_or_lies_in_an_input_or_holds_added_files_is_refused_untouched(built, tmp_path, capsys):
+    g3 = tmp_path / "g3"
+    shutil.copytree(built["g3"], g3)
+    before = sorted(p.name for p in g3.iterdir())
+    for out in (g3, g3 / "report", tmp_path):
+        code = main(["report", str(g3), "--out", str(out)])
+        captured = capsys.readouterr()
+        assert_one_line_error(code, captured.out, captured.err)
+        assert "input folder" in captured.err
+    assert sorted(p.name for p in g3.iterdir()) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g3"]
+    # a report with a file of someone's added: replacing it would lose the file
+    out = tmp_path / "report"
+    assert main(["report", str(g3), "--out", str(out)]) == 0
+    capsys.readouterr()
+    (out / "figures" / "mine.txt").write_text("mine\n")
+    code = main(["report", str(g3), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert_one_line_error(code, captured.out, captured.err)
+    assert "files it did not write (figures/mine.txt)" in captured.err
+    assert (out / "figures" / "mine.txt").read_text() == "mine\n"
+
+
+def test_an_interrupted_report_leaves_the_previous_one_whole(built, tmp_path, monkeypatch, capsys):
+    from sandsteer.report import page
+
+    out = tmp_path / "report"
+    assert main(["report", str(built["g3"]), "--out", str(out)]) == 0
+    files = sorted(str(p.relative_to(out)) for p in out.rglob("*"))
+    real = page._write
+
+    def interrupted(folder, *args):
+        real(folder, *args)  # everything written, then Ctrl-C before the swap
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(page, "_write", interrupted)
+    assert main(["report", str(built["g4"]), "--out", str(out)]) == 130
+    capsys.readouterr()
+    assert sorted(str(p.relative_to(out)) for p in out.rglob("*")) == files
+    assert [s["path"] for s in json.loads((out / "report.json").read_text())["sources"]] == [str(built["g3"])]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["report"]
+
+
+def test_svg_files_name_no_url_but_their_namespaces_and_dtd(built):
+    allowed = {"http://www.w3.org/2000/svg", "http://www.w3.org/1999/xlink",
+               "http://www.w3.org/Graphics/SVG/1.1/DTD/svg11.dtd"}
+    for svg in (built["report"] / "figures").glob("*.svg"):
+        urls = set(re.findall(r"https?://[^\"'\s<>)]+", svg.read_text(encoding="utf-8")))
+        assert urls <= allowed, (svg.name, urls - allowed)
+
+
+def test_tables_fit_an_a4_page_width_even_with_long_folder_names(built, tmp_path):
+    long = tmp_path / ("a_folder_name_without_any_space_to_break_at_" * 2) / "study"
+    shutil.copytree(built["study"], long)
+    out = tmp_path / "report"
+    assert main(["report", str(long), str(built["g3"]), "--out", str(out)]) == 0
+    measure = """<script>window.addEventListener("load", function () {
+      var pre = document.createElement("pre"); pre.id = "verdict"; var t = document.querySelectorAll("table");
+      var widths = []; for (var i = 0; i < t.length; i++) widths.push(t[i].getBoundingClientRect().width);
+      pre.textContent = JSON.stringify({body: document.body.clientWidth, tables: widths});
+      document.body.appendChild(pre); });</script>"""
+    page = out / "m.html"
+    page.write_text((out / "index.html").read_text(encoding="utf-8").replace("<head>", "<head>" + measure, 1))
+    code, dom, err = run_browser(["--window-size=794,1123", "--virtual-time-budget=5000", "--dump-dom",
+                                  page.as_uri()], tmp_path)
+    found = re.search(r'<pre id="verdict">(.*?)</pre>', dom, re.DOTALL)
+    assert code == 0 and found, err[-500:]
+    seen = json.loads(html.unescape(found.group(1)))
+    assert len(seen["tables"]) == 5 and max(seen["tables"]) <= seen["body"] + 1, seen
+    assert "@media print" in (out / "index.html").read_text(encoding="utf-8")

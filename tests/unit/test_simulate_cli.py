@@ -15,8 +15,8 @@ import pandas as pd
 import pytest
 
 from sandsteer.cli import main
-from tests.unit.cli_checks import assert_one_line_error
 from sandsteer.rover.spec import RoverSpec, load_rover
+from tests.unit.cli_checks import assert_one_line_error
 
 COARSE_WHEEL = '[wheel]\ntype = "spiral"\nsegment_mm = 4.0\nslices = 4\n'
 SHORT = ("--duration", "2")
@@ -335,3 +335,21 @@ def test_wheel_flag_with_a_mesh_file_equals_the_built_in_wheel(tmp_path, capsys)
     # binary STL stores float32 coordinates: the same wheel to about 1e-7
     for key in ("eps_rms_m", "distance_m", "e_dist_elec_J_per_m", "initial_sinkage_m"):
         assert from_file[key] == pytest.approx(built_in[key], rel=1e-4), key
+
+
+def test_summary_records_the_rover_medium_model_and_code_version(capsys, rover_file, tmp_path):
+    import tomllib
+
+    from sandsteer import __version__
+    from sandsteer.rover.spec import rover_from_dict
+    from sandsteer.terrain.media import load_medium, medium_from_dict
+
+    out_dir = tmp_path / "run"
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, "--model", "rft3d", "--duration", "0.5",
+                         "--out", out_dir, "--json")
+    assert code == 0, err
+    summary = json.loads((out_dir / "summary.json").read_text(encoding="utf-8"))
+    assert summary == {**json.loads(out), **{k: summary[k] for k in TIMING_KEYS}}  # --json prints the same record
+    assert (summary["model"], summary["code_version"]) == ("rft3d", __version__)
+    assert rover_from_dict(tomllib.loads(summary["rover_toml"]), where="summary") == load_rover(rover_file)
+    assert medium_from_dict(tomllib.loads(summary["medium_toml"]), where="summary") == load_medium("quartz_sand")

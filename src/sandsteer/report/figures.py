@@ -8,7 +8,8 @@ recorded (the generators are cheap; a mesh file that is gone is reported in plac
 
 import math
 import re
-from dataclasses import dataclass
+from collections import Counter
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -16,6 +17,8 @@ from ..plots import _pyplot, force_figure, sweep_scatter
 from ..task import ArcTask, error_along_path_m
 from .sources import toml_table, wheel_text
 from .tables import _sweeps
+
+LARGE_SWEEP = 1000  # runs above which a scatter's points are drawn as a raster, translucent
 
 
 @dataclass(frozen=True)
@@ -34,6 +37,12 @@ def slug(text):
     return re.sub(r"[^A-Za-z0-9]+", "-", text).strip("-").lower() or "x"
 
 
+def plain(text):
+    """``text`` (a folder or trial name) for matplotlib as it is: a pair of ``$`` would be read as
+    mathtext, and one that does not parse stops the figure from being drawn."""
+    return str(text).replace("$", r"\$")
+
+
 def force_figures(sources):
     """The study's force figure (per-wheel F_x, F_y, F_z and the CoM path) for every simulation
     and sweep optimum."""
@@ -43,7 +52,7 @@ def force_figures(sources):
     for sim in sims:
         s = sim.summary
         fig = force_figure(sim.trajectory, ArcTask(float(s["radius_m"])))
-        fig.suptitle(f"{sim.label}: steering {s['steer_deg'][0]:g}/{s['steer_deg'][1]:g} deg, wheels "
+        fig.suptitle(f"{plain(sim.label)}: steering {s['steer_deg'][0]:g}/{s['steer_deg'][1]:g} deg, wheels "
                      + "/".join(f"{r:.2f}" for r in s["wheel_rpm"]) + " RPM", fontsize=10)
         out.append(Figure(f"forces-{slug(sim.label)}", f"Forces and path: {sim.label}",
                           "Sand force on each wheel in the body frame over time, and the CoM path against the arc.", fig))
@@ -57,25 +66,25 @@ def results_figure(sources):
     for sim in [s for s in sources if s.kind == "simulation"] + [w.optimum for w in _sweeps(sources) if w.optimum]:
         radius = float(sim.summary["radius_m"])
         xy = np.column_stack([sim.trajectory["x_m"], sim.trajectory["y_m"]])
-        paths.append((radius, sim.label, "sim", xy))
-        errors.append((radius, sim.label, "sim", sim.trajectory["time_s"], error_along_path_m(ArcTask(radius), xy)))
+        paths.append((radius, plain(sim.label), "sim", xy))
+        errors.append((radius, plain(sim.label), "sim", sim.trajectory["time_s"], error_along_path_m(ArcTask(radius), xy)))
     for ev in (s for s in sources if s.kind == "evaluation"):
         radius_of = dict(zip(ev.groups["group"], ev.groups["radius_m"].astype(float)))
         if ev.paths is not None:
             for (source, trial, group), part in ev.paths.groupby(["source", "trial", "group"], sort=False):
                 style = "meas" if source == "measured" else "sim"
-                label = f"{ev.label} {trial}" if style == "meas" else f"{ev.label} {group} simulated"
+                label = plain(f"{ev.label} {trial}" if style == "meas" else f"{ev.label} {group} simulated")
                 paths.append((radius_of[group], label, style, part[["x_m", "y_m"]].to_numpy()))
         if ev.errors is not None:
             for (source, trial, group), part in ev.errors.groupby(["source", "trial", "group"], sort=False):
                 if source == "simulated":
-                    errors.append((radius_of[group], f"{ev.label} {group} simulated", "sim",
+                    errors.append((radius_of[group], plain(f"{ev.label} {group} simulated"), "sim",
                                    part["time_s"].to_numpy(), part["error_m"].to_numpy()))
                 else:
                     errors.append((radius_of[group], trial, "trial", part["time_s"].to_numpy(), part["error_m"].to_numpy()))
         if ev.bands is not None:
             for group, part in ev.bands.groupby("group", sort=False):
-                bands.append((radius_of[group], f"{ev.label} {group}", part))
+                bands.append((radius_of[group], plain(f"{ev.label} {group}"), part))
     radii = sorted({p[0] for p in paths} | {b[0] for b in bands})
     if not radii:
         return Figure("results", "Paths and tracking error", "", None,
@@ -127,13 +136,18 @@ def scatter_figures(sources):
     for w in _sweeps(sources):
         key = f"scatter-{slug(w.label)}"
         title = f"Sweep: {w.label}"
-        if w.best is None or not len(w.results):
-            out.append(Figure(key, title, "", None, "no selection stored: no scatter"))
+        if not len(w.results) or w.best is None:
+            why = "no run has finished" if not len(w.results) else "no selection stored"
+            out.append(Figure(key, title, "", None, f"{why}: no scatter"))
             continue
         selection = sel.select(w.results, w.best["eps_acc_m"], w.best["objective"], w.best["allow_incomplete"])
         front = w.pareto if w.pareto is not None else w.results.iloc[:0]
         fig = sweep_scatter(w.results, selection, front, w.best["eps_acc_m"])
-        fig.axes[0].set_title(f"{w.label}: {w.strategy.upper()}, R = {w.radius_m:g} m", fontsize=10)
+        for points in fig.axes[0].collections:  # thousands of runs: a raster layer, dots that show density
+            if len(points.get_offsets()) > LARGE_SWEEP:
+                points.set_rasterized(True)
+                points.set_alpha(0.35)
+        fig.axes[0].set_title(f"{plain(w.label)}: {w.strategy.upper()}, R = {w.radius_m:g} m", fontsize=10)
         note = "" if w.feasible else "no feasible run: the feasible set is empty and there is no optimum"
         out.append(Figure(key, title, f"{len(w.results)} stored runs; eps_acc = {1e3 * w.best['eps_acc_m']:g} mm "
                           f"({'incomplete runs allowed' if w.best['allow_incomplete'] else 'completed runs only'}).",
@@ -142,11 +156,13 @@ def scatter_figures(sources):
 
 
 def wheel_figures(sources):
-    """A render of each distinct wheel the recorded rovers name."""
+    """A render of each distinct wheel the recorded rovers name (a sweep's manifest, a
+    simulation's summary.json, a calibration's rover.toml)."""
     from ..errors import InputError
     from ..rover.spec import rover_from_dict
 
     rovers = [(w.label, w.identity.get("rover_toml")) for w in _sweeps(sources)]
+    rovers += [(s.label, s.rover_toml) for s in sources if s.kind == "simulation"]
     rovers += [(c.label, c.rover_toml) for c in sources if c.kind == "calibration"]
     wheels = {}  # the wheel table's items -> (rover TOML, folders using it)
     for label, text in rovers:
@@ -162,7 +178,8 @@ def wheel_figures(sources):
         except (InputError, OSError) as exc:
             out.append(Figure(f"wheel-{k}", title, used, None, f"cannot be drawn: {' '.join(str(exc).split())}"))
             continue
-        out.append(Figure(f"wheel-{k}", title, f"{used} {len(mesh.faces)} triangles.", _mesh_figure(mesh, wheel_text(text))))
+        out.append(Figure(f"wheel-{k}", title, f"{used} {len(mesh.faces)} triangles.",
+                          _mesh_figure(mesh, plain(wheel_text(text)))))
     return out
 
 
@@ -195,6 +212,15 @@ def _mesh_figure(mesh, title):
 
 
 def build_figures(sources):
-    """Every figure of the report, in page order, grouped by section."""
-    return {"forces": force_figures(sources), "results": [results_figure(sources)],
-            "sweeps": scatter_figures(sources), "wheels": wheel_figures(sources)}
+    """Every figure of the report, in page order, grouped by section; each with its own key
+    (folders whose names differ only in punctuation or case, "run 1" and "run-1", share a slug)."""
+    groups = {"forces": force_figures(sources), "results": [results_figure(sources)],
+              "sweeps": scatter_figures(sources), "wheels": wheel_figures(sources)}
+    count, seen = Counter(f.key for g in groups.values() for f in g), Counter()
+    for group in groups.values():
+        for i, f in enumerate(group):
+            if count[f.key] > 1:
+                seen[f.key] += 1
+                if seen[f.key] > 1:
+                    group[i] = replace(f, key=f"{f.key}-{seen[f.key]}")
+    return groups

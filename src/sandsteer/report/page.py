@@ -20,10 +20,13 @@ from string import Template
 from .. import __version__
 from ..errors import InputError
 from .figures import build_figures
-from .sources import read_sources
+from .sources import check_folders, read_sources
 from .tables import build_tables
 
 MARKER = "report.json"
+# no creator link (matplotlib's home page), date or Dublin Core type URI in the SVG files: only
+# the namespace declarations and the SVG DTD name a URL, and nothing is loaded from one
+SVG_METADATA = {"Creator": None, "Date": None, "Format": None, "Type": None}
 KIND = "sandsteer report"
 
 PAGE = Template("""<!DOCTYPE html>
@@ -33,8 +36,8 @@ PAGE = Template("""<!DOCTYPE html>
 <title>$title</title>
 <style>
 body { font-family: sans-serif; margin: 1.5em auto; max-width: 1250px; color: #222; }
-table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; }
-th, td { border: 1px solid #bbb; padding: 3px 7px; }
+table { border-collapse: collapse; margin: 0.5em 0 1.5em; font-size: 0.85em; max-width: 100%; }
+th, td { border: 1px solid #bbb; padding: 3px 7px; overflow-wrap: anywhere; }
 th { background: #eee; }
 td.num { text-align: right; font-variant-numeric: tabular-nums; }
 caption { caption-side: bottom; text-align: left; font-size: 0.9em; color: #555; padding-top: 3px; }
@@ -42,6 +45,14 @@ caption { caption-side: bottom; text-align: left; font-size: 0.9em; color: #555;
 figure { margin: 1em 0 2em; }
 figure img { max-width: 100%; border: 1px solid #ddd; }
 figcaption { font-size: 0.9em; color: #444; }
+@media print {
+  body { margin: 0; max-width: none; font-size: 10pt; }
+  table { font-size: 7pt; }
+  th, td { padding: 1px 3px; }
+  tr, figure, .note { break-inside: avoid; }
+  h2 { break-after: avoid; }
+  a { color: inherit; text-decoration: none; }
+}
 </style>
 </head>
 <body>
@@ -57,10 +68,12 @@ $body
 
 def build_report(paths, out_dir):
     """Read the folders ``paths`` and write the report into ``out_dir``; returns report.json's
-    record. Raises InputError for a path that is not a folder or an --out that holds something
-    else than a report, before anything is written."""
+    record. Raises InputError, before anything is written, for a path that is not a folder, an
+    --out that is, holds or lies inside an input, and an --out that holds anything but a report
+    (a report with other files added to it included: replacing it would lose them)."""
     out = Path(out_dir)
-    _check_out(out)
+    check_folders(paths)
+    _check_out(out, paths)
     sources = read_sources(paths)
     tables = build_tables(sources)
     figures = build_figures(sources)
@@ -83,17 +96,33 @@ def build_report(paths, out_dir):
     return record
 
 
-def _check_out(out):
+def _check_out(out, paths):
     if out.exists() and not out.is_dir():
         raise InputError(f"report --out {out}: exists and is not a folder")
+    where = out.resolve()
+    for p in paths:
+        source = Path(p).resolve()
+        if where == source or source in where.parents:
+            raise InputError(f"report --out {out}: is {'' if where == source else 'inside '}the input folder {p}; "
+                             "a report goes beside what it reads, not into it")
+        if where in source.parents:
+            raise InputError(f"report --out {out}: holds the input folder {p}, which replacing it would lose")
     if out.is_dir() and any(out.iterdir()):
         marker = out / MARKER
         try:
-            ok = json.loads(marker.read_text(encoding="utf-8")).get("kind") == KIND
-        except (OSError, ValueError, AttributeError):
+            record = json.loads(marker.read_text(encoding="utf-8"))
+            ok = record.get("kind") == KIND
+            ours = {MARKER, *record.get("files", [])}
+        except (OSError, ValueError, AttributeError, TypeError):
             ok = False
         if not ok:
             raise InputError(f"report --out {out}: holds files that are not a sandsteer report; use another folder")
+        added = sorted(str(f.relative_to(out)) for f in out.rglob("*")
+                       if not f.is_dir() and f.relative_to(out).as_posix() not in ours)
+        if added:
+            shown = ", ".join(added[:3]) + (f" and {len(added) - 3} more" if len(added) > 3 else "")
+            raise InputError(f"report --out {out}: holds a report and files it did not write ({shown}), which "
+                             "replacing it would lose; move them or use another folder")
 
 
 def _swap_in(tmp, out):
@@ -127,7 +156,7 @@ def _write(folder, sources, tables, figures):
             if f.fig is None:
                 continue
             f.fig.savefig(folder / "figures" / f"{f.key}.png", format="png", dpi=110)
-            f.fig.savefig(folder / "figures" / f"{f.key}.svg", format="svg")
+            f.fig.savefig(folder / "figures" / f"{f.key}.svg", format="svg", metadata=SVG_METADATA)
             images[f.key] = (folder / "figures" / f"{f.key}.png").read_bytes()
             written += [f"figures/{f.key}.png", f"figures/{f.key}.svg"]
     record = {"kind": KIND, "sandsteer_version": __version__, "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
@@ -154,7 +183,7 @@ SECTIONS = (
     ("forces", "Force histories", "Per-wheel sand forces and the CoM path, for every simulation and sweep optimum."),
     ("results", "Paths and tracking error", ""),
     ("sweeps", "Sweeps", "Tracking error against energy per metre of every stored run."),
-    ("wheels", "Wheels", "The wheel mesh each sweep or calibration simulated, built from its recorded rover."),
+    ("wheels", "Wheels", "The wheel mesh each sweep, simulation or calibration used, built from its recorded rover."),
 )
 
 

@@ -14,7 +14,7 @@ page shows in place; only a path that is not a folder at all is an :class:`Input
 import json
 import math
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from ..errors import InputError
@@ -46,7 +46,7 @@ class Simulation:
     label: str
     summary: dict
     trajectory: dict
-    rover_toml: str | None = None  # from the sweep manifest when this is a sweep's optimum/
+    rover_toml: str | None = None  # summary.json's, or the sweep manifest's for a sweep's optimum/
     notes: tuple = ()
 
     kind = "simulation"
@@ -155,7 +155,9 @@ def check_folders(paths):
 
 
 def read_sources(paths):
-    """A record per folder (duplicates, by resolved path, read once), in the order given."""
+    """A record per folder, in the order given: duplicates (by resolved path) read once, and a
+    folder that another given folder already holds (a compare's sweep, a sweep's optimum/)
+    shown once, inside its holder, whose notes say so."""
     check_folders(paths)
     seen, out = set(), []
     for p in paths:
@@ -164,7 +166,26 @@ def read_sources(paths):
             continue
         seen.add(key)
         out.append(read_source(p))
-    return out
+    return _drop_nested(out)
+
+
+def _inner(source):
+    """The resolved folders a record already shows: a compare's sweeps and their optima, a
+    sweep's optimum/."""
+    sweeps = source.sweeps if source.kind == "compare" else (source,) if source.kind == "sweep" else ()
+    inner = {w.path.resolve() for w in sweeps if w is not source}
+    return inner | {w.optimum.path.resolve() for w in sweeps if w.optimum is not None}
+
+
+def _drop_nested(sources):
+    nested = set().union(*(_inner(s) for s in sources))
+    kept = [s for s in sources if s.path.resolve() not in nested]
+    notes = {id(s): [] for s in kept}
+    for s in sources:
+        if s.path.resolve() in nested:
+            holder = next(h for h in kept if s.path.resolve() in _inner(h))
+            notes[id(holder)].append(f"{s.label} was given too: it is part of this folder and shown once, here")
+    return [replace(s, notes=s.notes + tuple(notes[id(s)])) if notes[id(s)] else s for s in kept]
 
 
 def read_source(path, label=None):
@@ -201,6 +222,8 @@ def _simulation(path, label, rover_toml=None):
     if not isinstance(summary, dict) or "eps_rms_m" not in summary or "radius_m" not in summary:
         raise InputError("summary.json is not a simulation summary")
     frame = pd.read_parquet(path / "trajectory.parquet")
+    recorded = summary.get("rover_toml")  # simulate --out records it; older summaries do not
+    rover_toml = rover_toml or (recorded if isinstance(recorded, str) else None)
     return Simulation(path, label, summary, {c: frame[c].to_numpy() for c in frame.columns}, rover_toml)
 
 
@@ -216,8 +239,12 @@ def _sweep(path, label):
     best = _json(path / "best.json") if (path / "best.json").is_file() else None
     pareto = pd.read_csv(path / "pareto.csv") if (path / "pareto.csv").is_file() else None
     identity = store.identity
+    total = store.manifest.get("runs")
+    if isinstance(total, int) and 0 < len(results) < total:  # still running, or stopped
+        notes.append(f"{len(results)} of {total} runs stored: the sweep has not finished (sandsteer optimize "
+                     f"--out {path} resumes); its scatter and selection cover the stored runs only")
     if not len(results):
-        notes.append(f"no run has finished (0 of {store.manifest['runs']}); sandsteer optimize --out {path} resumes")
+        notes.append(f"no run has finished (0 of {total}); sandsteer optimize --out {path} resumes")
     elif best is None:
         notes.append(f"no selection stored (no best.json); sandsteer select {path} writes one")
     elif best.get("run_id") is None:

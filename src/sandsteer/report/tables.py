@@ -67,9 +67,9 @@ class Table:
         return text if std is None else f"{text} ± {format(std, column.spec)}"
 
     def markdown(self):
-        head = "| " + " | ".join(c.header for c in self.columns) + " |"
+        head = "| " + " | ".join(md_escape(c.header) for c in self.columns) + " |"
         rule = "|" + "|".join("---" for _ in self.columns) + "|"
-        body = ["| " + " | ".join(self.text(r, c).replace("|", "\\|") for c in self.columns) + " |" for r in self.rows]
+        body = ["| " + " | ".join(md_escape(self.text(r, c)) for c in self.columns) + " |" for r in self.rows]
         return "\n".join([f"**{self.title}**", "", head, rule, *body]) + "\n"
 
     def html(self):
@@ -89,6 +89,15 @@ class Table:
         caption = f"<caption>{esc(self.caption)}</caption>" if self.caption else ""
         return (f'<table id="table-{esc(self.key)}" data-table="{esc(self.key)}">{caption}<thead><tr>{head}</tr></thead>'
                 f"<tbody>{''.join(body)}</tbody></table>")
+
+
+# Markdown would read these in a folder or trial name as markup, or as HTML (``<b>``, ``&amp;``)
+_MD_SPECIAL = str.maketrans({c: "\\" + c for c in "\\`*[]<>&|"})
+
+
+def md_escape(text):
+    """``text`` as literal Markdown: backslash before each character a renderer reads as markup."""
+    return text.translate(_MD_SPECIAL)
 
 
 def _pct(value):
@@ -241,10 +250,14 @@ def summary_table(sources):
             rows.append(_sweep_summary(s, "sweep"))
         elif s.kind == "simulation":
             m = s.summary
-            rows.append({"source": s.label, "kind": "simulation", "rover": "not recorded",
-                         "wheel": f"not recorded ({m.get('triangles_per_wheel')} triangles per wheel)",
-                         "medium": m.get("medium"), "model": m.get("model"), "seed": "none (deterministic)", "runs": 1,
-                         "version": "not recorded", "notes": "; ".join(s.notes)})
+            rover = toml_table(s.rover_toml)
+            medium = toml_table(m.get("medium_toml") if isinstance(m.get("medium_toml"), str) else None)
+            rows.append({"source": s.label, "kind": "simulation", "rover": rover.get("name") or "not recorded",
+                         "wheel": wheel_text(s.rover_toml) or
+                         f"not recorded ({m.get('triangles_per_wheel')} triangles per wheel)",
+                         "medium": medium.get("name") or m.get("medium"), "model": m.get("model"),
+                         "seed": "none (deterministic)", "runs": 1,
+                         "version": m.get("code_version") or "not recorded", "notes": "; ".join(s.notes)})
         elif s.kind == "evaluation":
             sim = (s.summary.get("simulated") or [{}])[0]
             rows.append({"source": s.label, "kind": "evaluation", "rover": "not recorded", "wheel": "not recorded",
@@ -269,8 +282,14 @@ def _sweep_summary(s, kind):
     identity = s.identity
     return {"source": s.label, "kind": kind, "rover": toml_table(identity.get("rover_toml")).get("name"),
             "wheel": wheel_text(identity.get("rover_toml")), "medium": toml_table(identity.get("medium_toml")).get("name"),
-            "model": identity.get("model"), "seed": identity.get("seed"), "runs": identity.get("samples"),
+            "model": identity.get("model"), "seed": identity.get("seed"), "runs": _runs(s),
             "version": s.manifest.get("sandsteer_version"), "notes": "; ".join(s.notes)}
+
+
+def _runs(sweep):
+    """The sweep's run count, as "stored of designed" while it has not finished."""
+    total, done = sweep.manifest.get("runs", sweep.identity.get("samples")), len(sweep.results)
+    return total if done == total else f"{done} of {total}"
 
 
 def calibration_table(sources):

@@ -2,6 +2,10 @@
 
 Every file is written to a temporary name in the output folder and renamed into place, so a
 reader never sees a half-written file.
+
+summary.json is the run's summary plus, where the caller gives it (``simulate --out``), what the
+run was made of: the rover and the medium as resolved TOML, the force model and the code
+version, recorded the way a sweep manifest records them (``SweepConfig.identity``).
 """
 
 import json
@@ -26,8 +30,18 @@ def prepare_out_dir(out_dir):
     return out
 
 
-def write_run(result, task, out_dir):
-    """Write the four files of ``result`` into ``out_dir`` (created if needed)."""
+def provenance(rover, medium, model):
+    """What a run was made of, as summary.json records it: ``rover_toml`` and ``medium_toml``
+    (resolved TOML, as in a sweep manifest), ``model`` and ``code_version``."""
+    from .. import __version__
+
+    return {"rover_toml": rover.to_toml(), "medium_toml": medium.to_toml(), "model": model,
+            "code_version": __version__}
+
+
+def write_run(result, task, out_dir, extra=None):
+    """Write the four files of ``result`` into ``out_dir`` (created if needed); ``extra`` (a
+    dict, e.g. :func:`provenance`) is added to summary.json."""
     import pandas as pd
 
     from ..plots import force_figure, trajectory_figure
@@ -35,7 +49,7 @@ def write_run(result, task, out_dir):
     out = prepare_out_dir(out_dir)
     frame = pd.DataFrame(result.trajectory)
     atomic_write(out / "trajectory.parquet", lambda p: frame.to_parquet(p, index=False))
-    text = json.dumps(result.summary, indent=2, default=float) + "\n"
+    text = json.dumps({**result.summary, **(extra or {})}, indent=2, default=float) + "\n"
     atomic_write(out / "summary.json", lambda p: Path(p).write_text(text, encoding="utf-8"))
     fig = force_figure(result.trajectory, task)
     atomic_write(out / "forces.png", lambda p: fig.savefig(p, format="png", dpi=110))
