@@ -9,11 +9,14 @@ file's content included) goes to each worker once, as a worker plugin, so a task
 its run ids and parameters, and a worker that joins or restarts mid-sweep is set up too.
 
 Faults: Dask reruns the tasks of a worker that dies on another worker; a task that keeps
-killing workers (``KilledWorker``) is split into single runs, and a single run that kills
-workers is recorded as failed with that reason, as on one machine. Losing the scheduler ends
+killing workers (``KilledWorker``) is split into single runs, a single run that still does is
+tried again as a suspect, one suspect in flight at a time and ``SUSPECT_TRIES`` times, so that
+a run that only shared a worker with the culprit is not blamed; a suspect that kills workers
+every time is recorded as failed with that reason, as on one machine. Losing the scheduler ends
 the sweep with one line (exit 1); what was stored stays and rerunning resumes.
 """
 
+import collections
 import logging
 import sys
 import uuid
@@ -25,6 +28,8 @@ from .run import WORKER_DIED, RunContext, _batches, failed_row
 
 #: Seconds to wait for a scheduler before giving up (an unreachable address is an input error).
 CONNECT_TIMEOUT_S = 10.0
+#: Times a run that killed workers is tried again alone before it is stored as failed.
+SUSPECT_TRIES = 2
 
 # per worker process: the RunContext of each sweep whose plugin is installed, by config hash
 _CONTEXTS = {}
@@ -117,28 +122,46 @@ class DaskExecutor:
             self.client.register_plugin(SweepPlugin(digest, config, context.wheels), name=name)
         except Exception as exc:  # noqa: BLE001 - whatever stops the workers' setup, said in one line
             raise SweepError(f"Dask workers cannot set up the sweep ({_one_line(exc)})") from None
-        futures = {}
+        futures = {}  # future -> (batch, stage, tries): stage "batch", "single" or "suspect"
+        suspects = collections.deque()  # (batch, tries as a suspect so far)
 
-        def submit(batch):
+        def submit(batch, stage, tries=0):
             key = f"sandsteer-runs-{batch[0][0]}-{len(batch)}-{tag}-{uuid.uuid4().hex[:6]}"
             future = self.client.submit(_run_batch, digest, batch, key=key, pure=False, retries=0)
-            futures[future] = batch
+            futures[future] = (batch, stage, tries)
             return future
+
+        def next_suspect():
+            if suspects and not any(stage == "suspect" for _, stage, _ in futures.values()):
+                batch, tries = suspects.popleft()
+                queue.add(submit(batch, "suspect", tries + 1))
 
         stored = 0
         lost = False
         try:
-            queue = as_completed([submit(b) for b in _batches(pending, self.threads())], loop=self.client.loop)
+            queue = as_completed([submit(b, "batch") for b in _batches(pending, self.threads())],
+                                 loop=self.client.loop)
             for future in queue:
-                batch = futures.pop(future)
+                batch, stage, tries = futures.pop(future)
                 try:
                     rows = future.result()
                 except KilledWorker:
-                    if len(batch) > 1:  # one of its runs kills workers: find it, alone
+                    # Dask blames every task that was on a worker when it died, so a run that
+                    # kills workers uses up its neighbours' retries too: a batch is split into
+                    # single runs; a single run is tried again as a suspect, one suspect at a
+                    # time, SUSPECT_TRIES times; only a suspect that kills its worker every
+                    # time is stored as failed
+                    rows = None
+                    if stage == "batch" and len(batch) > 1:
                         for run in batch:
-                            queue.add(submit([run]))
+                            queue.add(submit([run], "single"))
+                    elif stage == "single" or tries < SUSPECT_TRIES:
+                        suspects.append((batch, tries))
+                    else:
+                        rows = [failed_row(run_id, params, WORKER_DIED) for run_id, params in batch]
+                    next_suspect()
+                    if rows is None:
                         continue
-                    rows = [failed_row(run_id, params, WORKER_DIED) for run_id, params in batch]
                 except (FutureCancelledError, OSError) as exc:
                     lost = True
                     raise SweepError(f"lost the Dask scheduler ({_one_line(exc)}); {stored} runs stored, "
@@ -152,6 +175,7 @@ class DaskExecutor:
                 stored += len(rows)
                 if bar:
                     bar.update(len(batch))
+                next_suspect()
         finally:
             # Ctrl-C, a lost scheduler, an error: nothing in flight is kept; what is stored stays
             if not lost:
