@@ -536,14 +536,9 @@ def _executor(opts):
         for name in ["distributed", *logging.root.manager.loggerDict]:
             if name.startswith("distributed"):
                 logging.getLogger(name).setLevel(logging.CRITICAL)
-    return open_executor(_check_workers(opts), opts.get("scheduler"), opts.get("cluster"))
+    return open_executor(opts.get("workers"), opts.get("scheduler"), opts.get("cluster"))
 
 
-def _check_workers(opts):
-    workers = opts.get("workers")
-    if workers is not None and workers < 1:
-        raise InputError(f"--workers must be at least 1, got {workers}")
-    return workers
 
 
 def _cmd_optimize(args):
@@ -592,13 +587,13 @@ def _cmd_compare(args):
     from .files import atomic_write
     from .sweep import options as so
     from .sweep.outputs import write_selection
-    from .sweep.run import SweepConfig, run_sweep
+    from .sweep.run import SweepConfig, check_workers, run_sweep
     from .sweep.store import config_hash, first_difference, read_manifest
 
     opts = so.options_from(args)
     radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]
     choice = _selection_options(opts)
-    _check_workers(opts)  # a bad count is refused before any folder is read
+    check_workers(opts.get("workers"))  # a bad count is refused before any folder is read
     out = Path(args.out)
     plans = []
     for radius in radii:  # every configuration is resolved and checked before any run starts

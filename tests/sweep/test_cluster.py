@@ -91,6 +91,19 @@ class Processes:
         return self.start([sys.executable, "-m", "sandsteer", *args], stdout=subprocess.PIPE,
                           stderr=subprocess.PIPE, text=True)
 
+    def cluster(self):
+        """A scheduler and a `dask worker` of two processes; returns (scheduler process, address)."""
+        scheduler, address = self.scheduler()
+        self.workers(address, 2)
+        return scheduler, address
+
+    def sweep_partway(self, where, out, batches=1):
+        """`sandsteer optimize` of the longer sweep into ``out`` on ``where`` (its executor
+        flags), returned once ``batches`` batches are stored."""
+        cli = self.sandsteer(["optimize", *CLI_LONGER, *where, "--out", str(out)])
+        _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= batches, f"{batches} stored batches", cli)
+        return cli
+
     def kill_all(self):
         for proc in self.started:
             if proc.poll() is None:
@@ -136,8 +149,7 @@ def test_a_local_cluster_of_two_processes_gives_the_local_table(local_small, tmp
 
 
 def test_separate_scheduler_and_worker_processes_give_the_local_table(local_small, procs, tmp_path, capsys):
-    _, address = procs.scheduler()
-    procs.workers(address, 2)
+    _, address = procs.cluster()
     code = main(["optimize", *CLI_SMALL, "--scheduler", address, "--out", str(tmp_path / "s")])
     assert code == 3, capsys.readouterr().err
     pd.testing.assert_frame_equal(_frame(SweepStore.open(tmp_path / "s")), local_small)
@@ -147,11 +159,9 @@ def test_separate_scheduler_and_worker_processes_give_the_local_table(local_smal
 def test_a_worker_killed_partway_has_its_runs_redone_elsewhere(local_longer, procs, tmp_path):
     from distributed import Client
 
-    _, address = procs.scheduler()
-    procs.workers(address, 2)
+    _, address = procs.cluster()
     out = tmp_path / "s"
-    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--scheduler", address, "--out", str(out)])
-    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 1, "the first batch", cli)
+    cli = procs.sweep_partway(["--scheduler", address], out)
     with Client(address, timeout=30, set_as_default=False) as client:
         pids = client.run(os.getpid)  # worker address -> pid of the worker process
         busy = [a for a, tasks in client.processing().items() if tasks]
@@ -168,11 +178,9 @@ def test_a_worker_killed_partway_has_its_runs_redone_elsewhere(local_longer, pro
 
 
 def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_longer, procs, tmp_path):
-    _, address = procs.scheduler()
-    procs.workers(address, 2)
+    _, address = procs.cluster()
     out = tmp_path / "s"
-    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--scheduler", address, "--out", str(out)])
-    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 2, "two batches", cli)
+    cli = procs.sweep_partway(["--scheduler", address], out, batches=2)
     os.killpg(cli.pid, signal.SIGKILL)
     cli.communicate(timeout=30)
     first = {p.name: p.read_bytes() for p in _parts(out)}
@@ -192,11 +200,9 @@ def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_lon
 
 
 def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(local_longer, procs, tmp_path):
-    scheduler, address = procs.scheduler()
-    procs.workers(address, 2)
+    scheduler, address = procs.cluster()
     out = tmp_path / "s"
-    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--scheduler", address, "--out", str(out)])
-    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 1, "the first batch", cli)
+    cli = procs.sweep_partway(["--scheduler", address], out)
     os.killpg(scheduler.pid, signal.SIGKILL)
     start = time.monotonic()
     code, _, err = _finish(cli, timeout_s=120)
@@ -215,8 +221,7 @@ def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(lo
 
 def test_ctrl_c_on_a_local_cluster_stops_cleanly_and_the_store_resumes(local_longer, procs, tmp_path):
     out = tmp_path / "s"
-    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--cluster", "local", "--workers", "2", "--out", str(out)])
-    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 1, "the first batch", cli)
+    cli = procs.sweep_partway(["--cluster", "local", "--workers", "2"], out)
     os.kill(cli.pid, signal.SIGINT)
     code, _, err = _finish(cli, timeout_s=120)
     assert code == 130, err

@@ -256,10 +256,7 @@ def open_executor(workers=None, scheduler=None, cluster=None):
     running Dask cluster, ``cluster="local"`` starts a Dask LocalCluster of ``workers``
     processes, otherwise ``workers`` processes on this machine. Use it as a context manager:
     leaving it closes the client and any cluster it started."""
-    if workers is not None:
-        if isinstance(workers, bool) or int(workers) != workers or workers < 1:
-            raise InputError(f"--workers must be a whole number of at least 1, got {workers}")
-        workers = int(workers)
+    workers = check_workers(workers)
     if scheduler and cluster:
         raise InputError("--scheduler and --cluster exclude each other: connect to a cluster or start one")
     if scheduler or cluster:
@@ -271,6 +268,15 @@ def open_executor(workers=None, scheduler=None, cluster=None):
             raise InputError(f"--cluster {cluster}: unknown (choose local, or --scheduler ADDRESS)")
         return DaskExecutor.local(workers or default_workers())
     return LocalExecutor(workers or default_workers())
+
+
+def check_workers(workers):
+    """``workers`` as a whole number of at least 1, or None (every core)."""
+    if workers is None:
+        return None
+    if isinstance(workers, bool) or int(workers) != workers or workers < 1:
+        raise InputError(f"--workers must be at least 1, got {workers}")
+    return int(workers)
 
 
 def _sweep(config, out_dir, fresh, progress, executor):
