@@ -258,3 +258,62 @@ def test_mirrored_command_gives_the_mirrored_run(wheels):
     assert b["heading_rad"] == pytest.approx(-a["heading_rad"], abs=1e-9)
     # the wheels are summed in another order: round-off, amplified by the abrupt contact switches
     assert b["elec_power_W"] == pytest.approx(a["elec_power_W"], rel=1e-6)
+
+
+# --- per-wheel sinkage, slip ratio, slip angle, spin rate (trajectory columns) -----------------
+
+WHEELS = ("fl", "fr", "rl", "rr")
+
+
+def test_wheel_states_of_a_straight_drive(wheels):
+    """Straight at 6 RPM on every wheel: no slip angle, the mirror-image wheels alike, a slip
+    ratio within [0, 1] once the start's lurch is over (0.1 s) whose rolling speed
+    (1 - s) omega r adds up to the distance driven, the sinkage at t = 0 the static one, and
+    the sinkage the outer radius less the wheel centre's height: the lowest point lies between
+    the lugs' root and tip circles, mostly within a millimetre of the tips."""
+    r = _run(wheels, Command((0.0, 0.0), (6.0,) * 4), duration=5.0)
+    t, s = r.trajectory, r.summary
+    assert s["status"] == "ok"
+    omega = 6.0 * 2 * math.pi / 60
+    radius = COARSE.wheel_radius_m
+    pitch, roll = math.radians(s["static_pitch_deg"]), math.radians(s["static_roll_deg"])
+    tilt_z = np.array([-math.sin(pitch), math.cos(pitch) * math.sin(roll), math.cos(pitch) * math.cos(roll)])
+    for i, w in enumerate(WHEELS):
+        assert np.all(t[f"{w}_omega_rad_s"] == omega)
+        assert np.max(np.abs(t[f"{w}_slip_angle_rad"])) < 1e-9
+        slip = t[f"{w}_slip_ratio"]
+        assert slip[0] == 1.0  # starts from rest: spinning in place
+        assert np.all((slip[t["time_s"] > 0.1] >= 0.0) & (slip[t["time_s"] > 0.1] <= 1.0))
+        rolled = np.sum(((1.0 - slip) * omega * radius)[:-1] * np.diff(t["time_s"]))
+        assert rolled == pytest.approx(t["x_m"][-1] - t["x_m"][0], rel=0.01)
+        sinkage = t[f"{w}_sinkage_m"]
+        assert sinkage[0] == pytest.approx(s["initial_sinkage_per_wheel_m"][i], abs=1e-12)
+        centre_z = t["z_m"] + COARSE.wheel_centres_m()[i] @ tilt_z
+        gap = (radius - centre_z) - sinkage
+        assert np.all(gap >= -1e-12) and np.all(gap < COARSE.wheel.tip_radius_m - COARSE.wheel.root_radius_m)
+        assert np.median(gap) < 1e-3
+        assert np.all((sinkage > 0.0) & (sinkage < radius))
+    for left, right in (("fl", "fr"), ("rl", "rr")):
+        for key in ("sinkage_m", "slip_ratio"):
+            assert t[f"{right}_{key}"] == pytest.approx(t[f"{left}_{key}"], abs=1e-12), key
+    # the rear wheels carry more of the weight and sink deeper
+    assert np.mean(t["rl_sinkage_m"]) > np.mean(t["fl_sinkage_m"])
+
+
+def test_wheel_states_of_mirrored_turns_are_mirrored(wheels):
+    """A turn and its mirror image (see the test above it): wheel FL of one is wheel FR of the
+    other, with the same sinkage and slip ratio and the opposite slip angle; turning left at
+    the outer wheels' higher speed, the inner front wheel is steered less than the path turns
+    and slides outward: a non-zero slip angle."""
+    s = SimulationSettings(duration_s=3.0, stop_at_sector=False)
+    task = ArcTask(0.6)
+    a = simulate(COARSE, SAND, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), task, s, wheels=wheels).trajectory
+    b = simulate(COARSE, SAND, Command((-12.0, -7.0), (7.2, 6.0, 7.2, 4.8)), task, s, wheels=wheels,
+                 allow_out_of_range=True).trajectory
+    for w, m in (("fl", "fr"), ("fr", "fl"), ("rl", "rr"), ("rr", "rl")):
+        assert b[f"{w}_sinkage_m"] == pytest.approx(a[f"{m}_sinkage_m"], abs=1e-7)
+        assert b[f"{w}_slip_ratio"] == pytest.approx(a[f"{m}_slip_ratio"], abs=1e-6)
+        assert b[f"{w}_slip_angle_rad"] == pytest.approx(-a[f"{m}_slip_angle_rad"], abs=1e-6)
+        assert b[f"{w}_omega_rad_s"] == pytest.approx(a[f"{m}_omega_rad_s"], rel=1e-15)
+    late = a["time_s"] > 1.0
+    assert np.max(np.abs(a["fl_slip_angle_rad"][late])) > math.radians(0.1)

@@ -154,7 +154,8 @@ def test_out_writes_the_four_files(capsys, rover_file, tmp_path):
     for column in ("time_s", "x_m", "y_m", "elec_power_W"):
         assert column in frame.columns
     for w in ("fl", "fr", "rl", "rr"):
-        for column in (f"{w}_force_x_N", f"{w}_force_z_N", f"{w}_drive_torque_Nm", f"{w}_current_A"):
+        for column in (f"{w}_force_x_N", f"{w}_force_z_N", f"{w}_drive_torque_Nm", f"{w}_current_A",
+                       f"{w}_sinkage_m", f"{w}_slip_ratio", f"{w}_slip_angle_rad", f"{w}_omega_rad_s"):
             assert column in frame.columns, column
     assert np.isfinite(frame.to_numpy()).all()
     t = frame["time_s"].to_numpy()

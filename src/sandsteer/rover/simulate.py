@@ -253,6 +253,80 @@ def _wheel_sinkages(rover, wheels, pose, steer_rad):
     return np.array(out)
 
 
+WHEELS = ("fl", "fr", "rl", "rr")
+
+
+def _lowest_points(mesh):
+    """The vertices a lowest point can be at: those of the convex hull (the minimum of a linear
+    function over the mesh lies on it), a few hundred instead of thousands."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    try:
+        return mesh.vertices[ConvexHull(mesh.vertices).vertices]
+    except (QhullError, ValueError):
+        return mesh.vertices
+
+
+def wheel_states(rover, wheels, steer_rad, wheel_speed_rad_s, equilibrium, trajectory):
+    """Per-wheel terramechanics state at every sample of ``trajectory`` (column name -> (n,)
+    arrays from the kernel: time, pose, world-frame velocities, yaw rate), from the rover
+    geometry; nothing is integrated again. For wheel w in FL, FR, RL, RR (columns ``w_...``):
+
+    * ``w_sinkage_m``: depth of the wheel's lowest mesh point below the surface z = 0 [m], the
+      mesh turned by R_z(heading) R_tilt R_z(delta_w) R_y(omega_w t) as the kernel turns it
+      (negative: the wheel is clear of the sand);
+    * ``w_slip_ratio``: s = 1 - v_x / (omega_w r), v the wheel-centre velocity in the wheel
+      frame (x the rolling direction, y the axle), r the outer radius (as ``force --slip``):
+      0 rolling without slip, 1 spinning in place, negative when the wheel is dragged faster
+      than its rim turns; NaN for a wheel that does not turn (omega_w r = 0);
+    * ``w_slip_angle_rad``: atan2(v_y, v_x) of the same velocity [rad] (0 for a wheel at rest);
+    * ``w_omega_rad_s``: the wheel's spin rate about its axle [rad/s] (prescribed).
+
+    The wheel-centre velocity is v_c = v + omega_z e_z x r_c (roll and pitch are static), as in
+    ``kernels.rover.sand_on_wheels``."""
+    t = np.asarray(trajectory["time_s"], dtype=float)
+    heading = np.asarray(trajectory["heading_rad"], dtype=float)
+    z = np.asarray(trajectory["z_m"], dtype=float)
+    W_v = np.stack([np.asarray(trajectory[k], dtype=float) for k in ("vx_m_s", "vy_m_s", "vz_m_s")])
+    yaw_rate = np.asarray(trajectory["yaw_rate_rad_s"], dtype=float)
+    cos_h, sin_h = np.cos(heading), np.sin(heading)
+    tilt = _tilt(equilibrium.pitch_rad, equilibrium.roll_rad)
+    B_R_steer = _steer_rotations(tuple(steer_rad) + (0.0, 0.0))
+    B_centres = rover.wheel_centres_m(steer_rad)
+    radius = rover.wheel_radius_m
+    out = {}
+    for i, w in enumerate(WHEELS):
+        H_r = tilt @ B_centres[i]  # the centre in the heading frame H (the world turned by the heading)
+        W_rx, W_ry = cos_h * H_r[0] - sin_h * H_r[1], sin_h * H_r[0] + cos_h * H_r[1]
+        W_vc = W_v + np.stack([-yaw_rate * W_ry, yaw_rate * W_rx, np.zeros_like(t)])
+        H_vc = np.stack([cos_h * W_vc[0] + sin_h * W_vc[1], -sin_h * W_vc[0] + cos_h * W_vc[1], W_vc[2]])
+        H_R_C = tilt @ B_R_steer[i]  # the wheel frame C in H
+        C_vc = H_R_C.T @ H_vc
+        omega = float(wheel_speed_rad_s[i])
+        rim = omega * radius
+        out[f"{w}_sinkage_m"] = -(z + H_r[2] + _lowest_below_centre(_lowest_points(wheels[i % 2].mesh),
+                                                                      H_R_C[2], omega * t))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[f"{w}_slip_ratio"] = 1.0 - C_vc[0] / rim if rim != 0.0 else np.full_like(t, np.nan)
+        out[f"{w}_slip_angle_rad"] = np.arctan2(C_vc[1], C_vc[0])
+        out[f"{w}_omega_rad_s"] = np.full_like(t, omega)
+    return out
+
+
+def _lowest_below_centre(points, H_z_of_C, spin_rad, chunk=4096):
+    """(n,) lowest height [m] of ``points`` (k, 3) (wheel frame, about the centre) relative to
+    the centre, the wheel turned by R_y(spin_rad) (n,) inside a frame whose z row in H is
+    ``H_z_of_C`` (3,)."""
+    a, b, c = H_z_of_C
+    lowest = np.empty(len(spin_rad))
+    for start in range(0, len(spin_rad), chunk):
+        phi = spin_rad[start:start + chunk]
+        # z row of H_R_C R_y(phi)
+        rows = np.stack([a * np.cos(phi) - c * np.sin(phi), np.full_like(phi, b), a * np.sin(phi) + c * np.cos(phi)])
+        lowest[start:start + chunk] = (points @ rows).min(axis=0)
+    return lowest
+
+
 def equilibrium_from_sinkage(rover, wheels, medium, sinkage_m, model="drfm", steer_rad=(0.0, 0.0)):
     """The pose that best matches measured per-wheel sinkages FL, FR, RL, RR [m] (SPEC §5:
     "or measured sinkage given"), by least squares over heave, pitch and roll; the loads are
@@ -336,6 +410,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     n = int(result[kr.RESULT_SAMPLES])
     traj = {name: samples[:n, j].copy() for j, name in enumerate(kr.SAMPLE_COLUMNS)}
     traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
+    traj.update(wheel_states(rover, wheels, steer_rad, np.array(command.wheel_rpm) * RPM, eq, traj))
     status = STATUS_TEXT[int(result[kr.RESULT_STATUS])]
     if unbalanced:
         status = (f"failed: the sand cannot carry the rover at rest (static equilibrium off by "
