@@ -634,6 +634,9 @@ def _cmd_compare(args):
         print(markdown)
         print(f"written       {out}/ (comparison.md, comparison.csv" + (", comparison.png" if choice["figures"] else "")
               + ", one sweep folder per radius and strategy)")
+    if all(record["run_id"] is None for record in records.values()):
+        print("sandsteer: no feasible run for any strategy at any radius: nothing to compare", file=sys.stderr)
+        return EXIT_NO_FEASIBLE
     return 0
 
 

@@ -129,6 +129,20 @@ def test_compare_gives_fs_and_ds_per_radius_with_the_saving(tmp_path, capsys):
         assert (tmp_path / "study" / name).exists(), name
 
 
+def test_compare_with_no_feasible_run_for_any_strategy_exits_3_as_optimize_does(tmp_path, capsys):
+    """1 s runs never complete the arc: no sweep has a feasible run. The table, the files and the
+    JSON are still written, and the last stderr line says there is nothing to compare."""
+    code = main(["compare", "--radii", "0.6", "--samples", "2", "--wheel", "smooth", "--duration", "1",
+                 "--workers", "1", "--out", str(tmp_path / "study"), "--json"])
+    out, err = capsys.readouterr()
+    assert code == 3
+    rows = json.loads(out)["rows"]
+    assert [r["run_id"] for r in rows] == [None, None]
+    assert err.splitlines()[-1] == "sandsteer: no feasible run for any strategy at any radius: nothing to compare"
+    for name in ("comparison.md", "comparison.csv", "comparison.png", "r0.6_fs/best.json", "r0.6_ds/best.json"):
+        assert (tmp_path / "study" / name).exists(), name
+
+
 def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path, capsys):
     code = main(["optimize", *SMALL, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "s")])
     out, err = capsys.readouterr()

@@ -371,7 +371,8 @@ def test_sweep_scatter_draws_the_runs_threshold_optimum_and_front(eps_acc_m):
     fig = plots.sweep_scatter(results, sel, front, eps_acc_m)
     ax = fig.axes[0]
     ok_points, feasible_points = ax.collections[0].get_offsets(), ax.collections[1].get_offsets()
-    assert len(ok_points) == int(results["status"].eq("ok").sum())
+    ok = results[results["status"].eq("ok") & results["completed"] & np.isfinite(results["e_dist_elec_J_per_m"])]
+    assert len(ok_points) == len(ok)  # completed status-ok runs; the incomplete have their own mark
     assert len(feasible_points) == len(sel.feasible)
     labels = [t.get_text() for t in ax.get_legend().get_texts()]
     assert f"eps_acc = {1e3 * eps_acc_m:g} mm" in labels
@@ -423,7 +424,102 @@ def test_comparison_figure_bars_and_savings():
     ax = plots.comparison_figure(rows).axes[0]
     assert sorted(p.get_height() for p in ax.patches) == [150.0, 150.0, 200.0]
     texts = [t.get_text() for t in ax.texts]
-    assert "saving 25.0 %" in texts and "saving n/a" in texts and "none" in texts
+    assert "saving 25.0 %" in texts and "saving n/a" in texts and "DS: none" in texts
     assert [t.get_text() for t in ax.get_xticklabels()] == ["R = 0.45 m", "R = 0.9 m"]
     empty = plots.comparison_figure([])
     assert len(empty.axes[0].patches) == 0
+
+
+# --- figures of small sweeps: nothing clipped, nothing invisible --------------------------------
+
+
+def _texts_inside_axes(ax):
+    """Every text drawn in ``ax`` lies inside its box (in display pixels), none overlapping."""
+    ax.figure.canvas.draw()
+    renderer = ax.figure.canvas.get_renderer()
+    box = ax.get_window_extent(renderer)
+    extents = [(t.get_text(), t.get_window_extent(renderer)) for t in ax.texts if t.get_text()]
+    for text, e in extents:
+        assert box.x0 <= e.x0 and e.x1 <= box.x1 and box.y0 <= e.y0 and e.y1 <= box.y1, text
+    for a, (ta, ea) in enumerate(extents):
+        for tb, eb in extents[a + 1:]:
+            assert not ea.overlaps(eb), (ta, tb)
+    return [t for t, _ in extents]
+
+
+@pytest.mark.usefixtures("close_figures")
+def test_comparison_figure_with_no_feasible_run_has_no_energy_axis_and_its_texts_inside():
+    none = best_record(select(table(run(1, 0.5, 150.0)), 0.05), radius_m=0.6)
+    ax = plots.comparison_figure(comparison_rows([(0.6, none, dict(none))])).axes[0]
+    texts = _texts_inside_axes(ax)
+    assert "FS: none" in texts and "DS: none" in texts and "saving n/a" in texts
+    assert any("no feasible run" in t for t in texts)
+    assert len(ax.patches) == 0 and list(ax.get_yticks()) == [] and ax.get_ylabel() == ""
+
+
+@pytest.mark.usefixtures("close_figures")
+def test_comparison_figure_of_one_radius_with_one_bar_keeps_its_texts_inside():
+    fs = record_for(0.6, "fs", 0.02, 150.0)
+    ds = record_for(0.6, "ds", 0.09, 200.0)  # infeasible at 0.05 m
+    ax = plots.comparison_figure(comparison_rows([(0.6, fs, ds)])).axes[0]
+    texts = _texts_inside_axes(ax)
+    assert "DS: none" in texts and "saving n/a" in texts
+    assert [p.get_height() for p in ax.patches] == [150.0]
+    assert ax.get_ylim() == pytest.approx((0.0, 1.15 * 150.0))
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["FS"]
+
+
+@pytest.mark.usefixtures("close_figures")
+def test_sweep_scatter_draws_pruned_runs_with_their_bound_and_marks_incomplete_runs():
+    """A small pruned sweep (the README's first command, in miniature): 5 of 8 runs pruned at
+    3 mm, one status-ok run that did not complete the sector, two feasible. Every run is drawn:
+    the pruned at the part run's eps_RMS (at least the bound) with a legend entry stating the
+    bound, the incomplete with its own mark and entry; the axes hold every point."""
+    rows = [run(i, 0.003 + 0.0005 * i, 200.0 + 40 * i, status="pruned", completed=False) for i in range(5)]
+    rows += [run(5, 0.0025, 500.0, completed=False), run(6, 0.002, 300.0), run(7, 0.001, 350.0)]
+    results = table(*rows)
+    sel = select(results, 0.003)
+    fig = plots.sweep_scatter(results, sel, pareto_front(results), 0.003, prune_eps_m=0.003)
+    ax = fig.axes[0]
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "pruned (5): eps_RMS > 3 mm, part run" in labels
+    assert "status ok, did not complete (1)" in labels
+    assert "status ok, completed (2)" in labels and "feasible (2)" in labels
+    assert "eps_acc = 3 mm (the pruning bound)" in labels
+    by_label = {c.get_label(): c for c in ax.collections}
+    pruned = by_label["pruned (5): eps_RMS > 3 mm, part run"].get_offsets()
+    np.testing.assert_allclose(np.asarray(pruned), [[1e3 * (0.003 + 0.0005 * i), 200.0 + 40 * i] for i in range(5)])
+    assert (np.asarray(pruned)[:, 0] >= 3.0).all()
+    assert 0.0 < by_label["pruned (5): eps_RMS > 3 mm, part run"].get_alpha() < 0.5  # faded
+    incomplete = by_label["status ok, did not complete (1)"]
+    np.testing.assert_allclose(np.asarray(incomplete.get_offsets()), [[2.5, 500.0]])
+    assert incomplete.get_paths()[0] != by_label["status ok, completed (2)"].get_paths()[0]  # its own marker
+    x0, x1 = ax.get_xlim()
+    y0, y1 = ax.get_ylim()
+    assert x0 < 1.0 and x1 > 5.0 and y0 < 200.0 and y1 > 500.0
+
+
+@pytest.mark.usefixtures("close_figures")
+def test_sweep_scatter_of_an_all_pruned_sweep_is_not_empty():
+    """Every run pruned (a small DS sweep): the axes span the pruned runs' energies, not the
+    empty axes' +-0.04; with every run failed, the axes say there is nothing to draw."""
+    results = table(*[run(i, 0.004 + 0.001 * i, 180.0 + 10 * i, status="pruned", completed=False) for i in range(4)])
+    ax = plots.sweep_scatter(results, select(results, 0.003), pareto_front(results), 0.003, prune_eps_m=0.003).axes[0]
+    y0, y1 = ax.get_ylim()
+    assert y0 < 180.0 < 210.0 < y1 and y1 - y0 < 100.0
+    failed = table(*[run(i, math.nan, math.nan, status="failed: sunk", completed=False) for i in range(3)])
+    ax = plots.sweep_scatter(failed, select(failed, 0.003), pareto_front(failed), 0.003).axes[0]
+    assert "no run to draw: 3 runs, 3 failed" in _texts_inside_axes(ax)
+
+
+@pytest.mark.usefixtures("close_figures")
+def test_parameter_panels_draw_the_pruned_runs_faded():
+    results = sweep_table(40)
+    pruned = results[results["status"].eq("pruned")]
+    assert len(pruned)
+    fig = plots.parameter_panels(results)
+    for j, name in enumerate(PARAMETERS):
+        faded = fig.axes[j].collections[1]
+        np.testing.assert_allclose(faded.get_offsets()[:, 0], pruned[name])
+        np.testing.assert_allclose(faded.get_offsets()[:, 1], 1e3 * pruned["eps_rms_m"])
+        assert faded.get_alpha() < 0.5

@@ -142,7 +142,8 @@ def scatter_figures(sources):
             continue
         selection = sel.select(w.results, w.best["eps_acc_m"], w.best["objective"], w.best["allow_incomplete"])
         front = w.pareto if w.pareto is not None else w.results.iloc[:0]
-        fig = sweep_scatter(w.results, selection, front, w.best["eps_acc_m"])
+        fig = sweep_scatter(w.results, selection, front, w.best["eps_acc_m"],
+                            prune_eps_m=w.identity.get("prune_eps_m") or None)
         for points in fig.axes[0].collections:  # thousands of runs: a raster layer, dots that show density
             if len(points.get_offsets()) > LARGE_SWEEP:
                 points.set_rasterized(True)

@@ -44,7 +44,7 @@ def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, 
     if figures and len(results):
         from .. import plots
 
-        fig = plots.sweep_scatter(results, selection, front, eps_acc_m)
+        fig = plots.sweep_scatter(results, selection, front, eps_acc_m, prune_eps_m=config.prune_eps_m or None)
         _save(fig, store.dir / "scatter.png")
         fig = plots.parameter_panels(results, objective)
         _save(fig, store.dir / "parameters.png")
