@@ -653,3 +653,27 @@ def test_tables_fit_an_a4_page_width_even_with_long_folder_names(built, tmp_path
     seen = json.loads(html.unescape(found.group(1)))
     assert len(seen["tables"]) == 5 and max(seen["tables"]) <= seen["body"] + 1, seen
     assert "@media print" in (out / "index.html").read_text(encoding="utf-8")
+
+
+def test_the_wheel_picture_keeps_its_long_title_inside_the_figure():
+    """A spiral wheel's title names every parameter: wrapped, it stays inside the picture."""
+    from types import SimpleNamespace
+
+    from sandsteer.geometry.wheels import SpiralWheel
+    from sandsteer.report.figures import wheel_figures
+    from sandsteer.rover.spec import RoverSpec
+
+    toml = RoverSpec(wheel=SpiralWheel(segment_mm=4.0, slices=4)).to_toml()
+    (figure,) = wheel_figures([SimpleNamespace(kind="simulation", label="run", rover_toml=toml)])
+    fig = figure.fig
+    try:
+        fig.canvas.draw()
+        renderer = fig.canvas.get_renderer()
+        title = fig.axes[0].title
+        assert "side_factor 3" in title.get_text() and "triangles" in title.get_text()
+        e, box = title.get_window_extent(renderer), fig.bbox
+        assert box.x0 <= e.x0 and e.x1 <= box.x1 and box.y0 <= e.y0 and e.y1 <= box.y1
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)

@@ -184,6 +184,20 @@ def wheel_figures(sources):
     return out
 
 
+def _wrap_items(text, width):
+    """``text``, a comma-separated list, in lines of at most about ``width`` characters, broken
+    after commas only (a parameter and its value stay together)."""
+    lines = []
+    for item in text.split(", "):
+        if lines and len(lines[-1]) + 2 + len(item) <= width:
+            lines[-1] += ", " + item
+        else:
+            if lines:
+                lines[-1] += ","
+            lines.append(item)
+    return lines
+
+
 def _mesh_figure(mesh, title):
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
@@ -208,7 +222,11 @@ def _mesh_figure(mesh, title):
     ax.set_xlabel("x [mm]")
     ax.set_ylabel("y, axle [mm]")
     ax.set_zlabel("z [mm]")
-    ax.set_title(f"{title}\n{len(mesh.faces)} triangles", fontsize=9)
+    # a spiral wheel's parameters run past the picture's width on one line: wrapped, and the
+    # axes lowered to leave the lines room
+    lines = _wrap_items(title, 70) + [f"{len(mesh.faces)} triangles"]
+    ax.set_title("\n".join(lines), fontsize=9)
+    fig.subplots_adjust(top=0.98 - 0.035 * len(lines))
     return fig
 
 
