@@ -677,3 +677,23 @@ def test_the_wheel_picture_keeps_its_long_title_inside_the_figure():
         import matplotlib.pyplot as plt
 
         plt.close(fig)
+
+
+def test_a_trial_group_evaluated_without_simulate_shows_the_settings_of_its_trials_file(tmp_path, capsys):
+    """The trials file gives every trial's steering and wheel speeds: groups.csv keeps them per
+    group, and the report's settings table shows them (it showed n/a without --simulate)."""
+    from tests.experiments.test_experiments import arc_logs
+
+    pose, current, _ = arc_logs(tmp_path)
+    (tmp_path / "trials.toml").write_text(
+        f'[[trial]]\ngroup = "G3"\nradius_m = 0.6\nsteer_deg = [7.0, 12.0]\nrpm = [6.0, 7.2, 4.8, 7.2]\n'
+        f'pose = "{pose.name}"\ncurrent = "{current.name}"\n', encoding="utf-8")
+    assert main(["evaluate", "--trials", str(tmp_path / "trials.toml"), "--out", str(tmp_path / "eval")]) == 0
+    groups = pd.read_csv(tmp_path / "eval" / "groups.csv")
+    settings = ["steer_fl_deg", "steer_fr_deg", "rpm_fl", "rpm_fr", "rpm_rl", "rpm_rr"]
+    assert groups.loc[0, settings].tolist() == [7.0, 12.0, 6.0, 7.2, 4.8, 7.2]
+    assert main(["report", str(tmp_path / "eval"), "--out", str(tmp_path / "report")]) == 0
+    capsys.readouterr()
+    table = pd.read_csv(tmp_path / "report" / "tables" / "settings.csv")
+    (row,) = table.to_dict("records")
+    assert [row[c] for c in table.columns[-6:]] == [7.0, 12.0, 6.0, 7.2, 4.8, 7.2]

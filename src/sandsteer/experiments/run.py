@@ -19,6 +19,10 @@ from .evaluate import (
 )
 
 
+#: The command of a group, in its row (groups.csv): steering FL, FR [deg], wheel speeds [RPM].
+GROUP_SETTINGS = ("steer_fl_deg", "steer_fr_deg", "rpm_fl", "rpm_fr", "rpm_rl", "rpm_rr")
+
+
 def _with_units(trial, time_units, length_units):
     return replace(trial, time_units=trial.time_units or time_units, length_units=trial.length_units or length_units)
 
@@ -53,6 +57,12 @@ def evaluate_trials(evaluated, simulate=None):
                              "group's first trial (repeats share one configuration; give it another group)")
     scores = [ev.score for ev in evaluated]
     rows = group_table(scores)
+    for row in rows:
+        # the command the trials file gives the group; a single trial named without one
+        # (no --group, --steer-deg or --rpm: no strategy) has none to record
+        if row["strategy"] is not None:
+            command = commands[row["group"]]
+            row.update(zip(GROUP_SETTINGS, (*command.steer_deg, *command.wheel_rpm)))
     trial_rows = [ev.score.contract() for ev in evaluated]
     errors, paths = [], []
     for ev in evaluated:

@@ -155,7 +155,9 @@ def configurations(sources):
                    "meas_eps_rel_pct_std": _pct(g.get("eps_rms_rel_std")),
                    "meas_e_elec": g.get("e_dist_J_per_m_mean"), "meas_e_elec_std": g.get("e_dist_J_per_m_std")}
             sim = simulated.get(g["group"], {})
-            row.update(_settings(sim.get("steer_deg"), sim.get("wheel_rpm")))
+            # the simulated command is the group's own; without --simulate groups.csv gives it
+            row.update(_settings(sim.get("steer_deg") or _stored(g, "steer_fl_deg", "steer_fr_deg"),
+                                 sim.get("wheel_rpm") or _stored(g, "rpm_fl", "rpm_fr", "rpm_rl", "rpm_rr")))
             if finite(g.get("sim_e_dist_J_per_m")) is not None:
                 row.update(sim_eps_m=g.get("sim_eps_rms_m"), sim_eps_rel_pct=_pct(g.get("sim_eps_rms_rel")),
                            sim_e_elec=g.get("sim_e_dist_J_per_m"), sim_e_mech=sim.get("e_dist_mech_J_per_m"),
@@ -170,6 +172,12 @@ def configurations(sources):
                     row["sim_from"] = "none"
             configs.append(row)
     return configs
+
+
+def _stored(row, *keys):
+    """The values of ``keys`` in a stored row, or None unless every one is a finite number."""
+    values = [finite(row.get(k)) for k in keys]
+    return None if any(v is None for v in values) else values
 
 
 def _settings(steer, rpm):
@@ -193,7 +201,7 @@ def settings_table(configs):
             Column("rpm_rr", "RR [RPM]", ".2f"))
     return Table("settings", "Settings per configuration (the study's format)", cols, tuple(configs),
                  "Steering of the front wheels and the four wheel speeds; a sweep's speeds are its ratios times "
-                 "its ref_rpm. n/a: not stored (no feasible run, or a trial group evaluated without --simulate).")
+                 "its ref_rpm. n/a: not stored (no feasible run, or a single trial evaluated without its command).")
 
 
 def tracking_table(configs):
