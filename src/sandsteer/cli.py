@@ -485,7 +485,7 @@ def _cmd_simulate(args):
     print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
           f"compile {s['compile_time_s']:.1f} s")
     if args.out:
-        print(f"written       {args.out}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
+        print(f"written       {Path(args.out)}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
     return 0
 
 
@@ -659,7 +659,7 @@ def _cmd_report(args):
     record = build_report(args.dirs, args.out)
     for note in record["notes"]:
         print(f"note          {note}")
-    print(f"written       {args.out}/ (index.html, {len(record['tables'])} tables in tables/ as CSV and Markdown, "
+    print(f"written       {Path(args.out)}/ (index.html, {len(record['tables'])} tables in tables/ as CSV and Markdown, "
           f"{len(record['figures'])} figures in figures/ as PNG and SVG, report.json)")
     return 0
 

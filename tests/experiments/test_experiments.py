@@ -595,3 +595,13 @@ def test_a_trials_file_unit_that_a_header_contradicts_is_refused(capsys, tmp_pat
     code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml", "--json")
     assert_one_line_error(code, out, err)
     assert "p.csv line 1: column 'x [m]' is in m but mm was given" in err
+
+
+def test_an_out_folder_given_with_a_trailing_slash_is_written_with_one(capsys, tmp_path):
+    """``--out eval/`` (as the README writes it): the messages name ``eval/``, not ``eval//``."""
+    pose, current, _ = arc_logs(tmp_path)
+    write_text(tmp_path / "trials.toml", f'[[trial]]\ngroup = "A"\nradius_m = 0.6\nrpm = [6, 6, 6, 6]\n'
+                                         f'pose = "{pose.name}"\ncurrent = "{current.name}"\n')
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml", "--out", f"{tmp_path / 'eval'}/")
+    assert code == 0, err
+    assert f"written       {tmp_path / 'eval'}/ (" in out and "//" not in out

@@ -5,6 +5,7 @@ each (:mod:`.run`), printing. Registered by :mod:`sandsteer.cli`; bad input of a
 import json
 import math
 import sys
+from pathlib import Path
 
 from ..errors import InputError
 from .logs import LENGTH_UNITS, TIME_UNITS
@@ -134,7 +135,7 @@ def cmd_evaluate(args):
         print()
         print(groups_markdown(report["groups"], report["savings"]), end="")
     if args.out:
-        print(f"written       {args.out}/ (trials.csv/.parquet, groups.csv/.md, savings.csv, errors.parquet, "
+        print(f"written       {Path(args.out)}/ (trials.csv/.parquet, groups.csv/.md, savings.csv, errors.parquet, "
               f"bands.parquet, paths.parquet, summary.json" + ("" if args.no_figures else ", paths.png, errors.png") + ")")
     _print_warnings(report)
     return 0
@@ -176,9 +177,10 @@ def cmd_calibrate(args):
         print(json_text(report["record"]).replace("\n", " ").strip())
         return 0
     print("\n".join(fit_lines(report["fits"])))
-    print(f"written       {args.out}/ (medium.toml, rover.toml, fit.json"
+    out = Path(args.out)  # "calib/" and "calib" alike: one slash before the file names
+    print(f"written       {out}/ (medium.toml, rover.toml, fit.json"
           + (", currents.png" if report["currents"] is not None and not args.no_figures else "") + ")")
-    print(f"use           sandsteer simulate --medium {args.out}/medium.toml --rover {args.out}/rover.toml ...")
+    print(f"use           sandsteer simulate --medium {out / 'medium.toml'} --rover {out / 'rover.toml'} ...")
     for w in report["record"]["warnings"]:
         print(f"sandsteer: warning: {w}", file=sys.stderr)
     return 0
