@@ -265,7 +265,10 @@ def _medium(args):
 
 
 def _vec(values, digits=6):
-    return "(" + ", ".join(f"{v:+.{digits}g}" for v in values) + ")"
+    """A vector for people: components below 1e-9 of the largest are round-off (the mirror
+    symmetry of a wheel cancels to about 1e-17 of it) and are shown as 0."""
+    floor = 1e-9 * max((abs(v) for v in values), default=0.0)
+    return "(" + ", ".join(f"{(v if abs(v) >= floor else 0.0):+.{digits}g}" for v in values) + ")"
 
 
 # --- commands --------------------------------------------------------------------------------

@@ -161,6 +161,20 @@ def test_force_text_output_reports_the_same_wrench(capsys):
     assert f"{r['force_N'][2]:+.6g}" in out
 
 
+def test_force_text_shows_round_off_components_as_zero(capsys):
+    """A mirrored spiral wheel rolling straight: F_y, M_x and M_z are round-off (1e-17 of the
+    N-sized components), printed as 0, not as +3.95768e-17; the JSON keeps the raw numbers."""
+    r = run_json(capsys, "force", "--wheel", "spiral")
+    fx, fy, fz = r["force_N"]
+    assert 0 < abs(fy) < 1e-12 * abs(fz)  # the round-off is there
+    code, out, err = run(capsys, "force", "--wheel", "spiral")
+    assert code == 0 and err == ""
+    lines = dict(line.split(None, 1) for line in out.splitlines() if line.startswith(("force ", "moment ")))
+    assert lines["force"] == f"({fx:+.6g}, +0, {fz:+.6g}) N"
+    assert lines["moment"] == f"(+0, {r['moment_Nm'][1]:+.6g}, +0) N m"
+    assert "e-1" not in out
+
+
 def test_velocity_mode_drag_opposes_motion(capsys):
     """Dragged forward at 30 mm/s without spinning: the drag -x acts at the bottom of the wheel,
     r = (0, 0, -R), so M = r x F has M_y = r_z F_x - r_x F_z = (-R)(F_x) > 0 from the drag; the
