@@ -265,7 +265,10 @@ def _medium(args):
 
 
 def _vec(values, digits=6):
-    return "(" + ", ".join(f"{v:+.{digits}g}" for v in values) + ")"
+    """A vector for people: components below 1e-9 of the largest are round-off (the mirror
+    symmetry of a wheel cancels to about 1e-17 of it) and are shown as 0."""
+    floor = 1e-9 * max((abs(v) for v in values), default=0.0)
+    return "(" + ", ".join(f"{(v if abs(v) >= floor else 0.0):+.{digits}g}" for v in values) + ")"
 
 
 # --- commands --------------------------------------------------------------------------------
@@ -485,7 +488,7 @@ def _cmd_simulate(args):
     print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
           f"compile {s['compile_time_s']:.1f} s")
     if args.out:
-        print(f"written       {args.out}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
+        print(f"written       {Path(args.out)}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
     return 0
 
 
@@ -634,6 +637,9 @@ def _cmd_compare(args):
         print(markdown)
         print(f"written       {out}/ (comparison.md, comparison.csv" + (", comparison.png" if choice["figures"] else "")
               + ", one sweep folder per radius and strategy)")
+    if all(record["run_id"] is None for record in records.values()):
+        print("sandsteer: no feasible run for any strategy at any radius: nothing to compare", file=sys.stderr)
+        return EXIT_NO_FEASIBLE
     return 0
 
 
@@ -656,7 +662,7 @@ def _cmd_report(args):
     record = build_report(args.dirs, args.out)
     for note in record["notes"]:
         print(f"note          {note}")
-    print(f"written       {args.out}/ (index.html, {len(record['tables'])} tables in tables/ as CSV and Markdown, "
+    print(f"written       {Path(args.out)}/ (index.html, {len(record['tables'])} tables in tables/ as CSV and Markdown, "
           f"{len(record['figures'])} figures in figures/ as PNG and SVG, report.json)")
     return 0
 
