@@ -21,6 +21,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .errors import InputError
+from .limits import RADIUS_RANGE_M
 
 #: Spacing [m] of the dense arc samples the RMS error is measured against. SPEC §7 asks for
 #: <= 1 mm. The nearest *sample* is farther than the arc itself by up to spacing/2 along the
@@ -51,6 +52,9 @@ class ArcTask:
 
     def __post_init__(self):
         _require_positive("radius_m", self.radius_m)
+        lo, hi = RADIUS_RANGE_M
+        if not lo <= self.radius_m <= hi:
+            raise InputError(f"arc task: radius_m {self.radius_m:g} m outside {lo:g}-{hi:g} m")
         _require_positive("sector_rad", self.sector_rad)
         if self.sector_rad > math.pi:
             raise InputError(f"arc task: sector_rad must be at most pi (swept angles lie in (-pi, pi]), "

@@ -595,3 +595,66 @@ def test_a_trials_file_unit_that_a_header_contradicts_is_refused(capsys, tmp_pat
     code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml", "--json")
     assert_one_line_error(code, out, err)
     assert "p.csv line 1: column 'x [m]' is in m but mm was given" in err
+
+
+@pytest.mark.parametrize("line, expected", [
+    ("steer_deg = [700.0, 0.0]\nrpm = [6.0, 6.0, 6.0, 6.0]", "steering FL 700 deg outside 0-15 deg"),
+    ("steer_deg = [20.0, 0.0]\nrpm = [6.0, 6.0, 6.0, 6.0]", "steering FL 20 deg outside 0-15 deg"),
+    ("rpm = [6e9, 6.0, 6.0, 6.0]", "wheel speed FL 6e+09 RPM outside -600-600 RPM"),
+    ("ratios = [1.0, 1.0, 1.0]\nref_rpm = 1e7", "wheel speed FL 1e+07 RPM"),
+])
+@pytest.mark.parametrize("simulate", [[], ["--simulate"]], ids=["evaluate", "evaluate --simulate"])
+def test_a_trials_file_command_is_checked_as_simulate_checks_its_flags(capsys, tmp_path, line, expected, simulate):
+    """The trial's command goes through the check simulate's flags go through (Command.check):
+    700 deg or 6e9 RPM used to be scored, and simulated as 'ok'."""
+    write_text(tmp_path / "p.csv", GOOD_POSE)
+    write_text(tmp_path / "trials.toml", f'[[trial]]\ngroup = "G3"\nradius_m = 0.6\n{line}\npose = "p.csv"\n')
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml", *simulate, "--out", tmp_path / "o")
+    assert_one_line_error(code, out, err)
+    assert "trials.toml trial 1 (G3_1)" in err and expected in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_a_trials_file_radius_and_a_single_trial_command_are_checked_too(capsys, tmp_path):
+    write_text(tmp_path / "p.csv", GOOD_POSE)
+    write_text(tmp_path / "trials.toml", '[[trial]]\ngroup = "G3"\nradius_m = 1e300\nrpm = [6.0, 6.0, 6.0, 6.0]\n'
+                                         'pose = "p.csv"\n')
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml")
+    assert_one_line_error(code, out, err)
+    assert "trials.toml trial 1 (G3_1)" in err and "0.05-20 m" in err
+    code, out, err = run(capsys, "evaluate", "--trajectory", tmp_path / "p.csv", "--radius", "0.6",
+                         "--steer-deg", "700", "0", "--rpm", "6", "6", "6", "6")
+    assert_one_line_error(code, out, err)
+    assert "steering FL 700 deg" in err
+
+
+def test_a_trials_file_that_points_at_another_file_never_echoes_its_content(capsys, tmp_path):
+    """The error about a log without the needed columns quoted its header: a trials file
+    pointing at a system file printed that file's first line."""
+    write_text(tmp_path / "secret.txt", "root:SECRET-FIRST-LINE:0:0\nmore secrets\n")
+    write_text(tmp_path / "trials.toml", '[[trial]]\ngroup = "G3"\nradius_m = 0.6\nrpm = [6.0, 6.0, 6.0, 6.0]\n'
+                                         'pose = "secret.txt"\n')
+    code, out, err = run(capsys, "evaluate", "--trials", tmp_path / "trials.toml")
+    assert_one_line_error(code, out, err)
+    assert "secret.txt line 1: no column 't'" in err
+    assert "SECRET" not in err and ":0:0" not in err
+
+
+def test_a_log_that_is_a_folder_or_over_the_size_cap_is_one_line(capsys, tmp_path, monkeypatch):
+    import sandsteer.limits as limits
+
+    (tmp_path / "folder.csv").mkdir()
+    code, out, err = run(capsys, "evaluate", "--trajectory", tmp_path / "folder.csv", "--radius", "0.6")
+    assert_one_line_error(code, out, err)
+    assert "folder.csv: is a folder" in err
+    write_text(tmp_path / "p.csv", GOOD_POSE)
+    monkeypatch.setitem(limits.FILE_SIZE_LIMITS, "log", 50)
+    code, out, err = run(capsys, "evaluate", "--trajectory", tmp_path / "p.csv", "--radius", "0.6")
+    assert_one_line_error(code, out, err)
+    assert "p.csv" in err and "larger than" in err
+
+
+def test_evaluate_with_nothing_to_evaluate_says_what_is_missing(capsys):
+    code, out, err = run(capsys, "evaluate")
+    assert_one_line_error(code, out, err)
+    assert "nothing to evaluate: give --trajectory" in err and "not both" not in err

@@ -236,3 +236,18 @@ def test_compare_refuses_a_mismatched_folder_before_running_anything(tmp_path, c
 def _write(path, text):
     path.write_text(text, encoding="utf-8")
     return str(path)
+
+
+@pytest.mark.parametrize("argv", [
+    ["optimize", "--radius", "1e300"],
+    ["optimize", "--radius", "0.01"],
+    ["compare", "--radii", "0.6", "1e300"],
+])
+def test_an_implausible_radius_is_refused_before_anything_is_written(tmp_path, capsys, argv):
+    """R outside 0.05-20 m used to be swept, every run stored as failed, and a 300-digit
+    threshold printed."""
+    code = main([*argv, "--samples", "4", "--workers", "1", "--out", str(tmp_path / "o")])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "radius" in err and "0.05-20 m" in err
+    assert not (tmp_path / "o").exists()

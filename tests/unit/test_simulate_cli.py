@@ -297,6 +297,13 @@ BAD_INPUT = {
     "unknown medium": (["--medium", "quicksand"], "unknown medium"),
     "unknown model": (["--model", "rft2d"], "unknown force model"),
     "unknown flag": (["--bogus"], "--bogus"),
+    # plausible ranges (README): wheel speeds within 600 RPM, steering within 90 deg, R in 0.05-20 m
+    "wheel speed beyond 600 RPM": (["--rpm", "6e9", "6", "6", "6"], "wheel speed FL 6e+09 RPM"),
+    "ratio times ref-rpm beyond 600 RPM": (["--ratios", "1e9", "1", "1"], "wheel speed FR"),
+    "steering beyond 90 deg even when allowed": (["--steer-deg", "700", "0", "--allow-out-of-range"],
+                                                 "steering FL 700 deg"),
+    "radius far too large": (["--radius", "1e300"], "radius"),
+    "radius far too small": (["--radius", "0.001"], "0.05-20 m"),
 }
 
 

@@ -52,27 +52,36 @@ def _add_common(p, positive):
     p.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
     p.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
     p.add_argument("--dt", type=positive, default=0.002, help="simulation time step [s] (default 0.002)")
+    p.add_argument("--allow-out-of-range", action="store_true",
+                   help="permit trials steered outside 0-15 deg (as simulate does)")
 
 
-def _model(args):
+def _rover(args):
     from ..rover.spec import RoverSpec, load_rover
+
+    return load_rover(args.rover) if args.rover else RoverSpec()
+
+
+def _model(args, rover):
     from ..terrain.media import MODELS, load_medium
 
     if args.model not in MODELS:
         raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
     if not 0 < args.dt <= 0.01:
         raise InputError(f"--dt {args.dt:g} s: must lie in (0, 0.01] s")
-    return (load_rover(args.rover) if args.rover else RoverSpec()), load_medium(args.medium)
+    return rover, load_medium(args.medium)
 
 
-def _single_command(args):
+def _single_command(args, rover):
     from ..rover.simulate import GROUPS, Command
 
     if args.group and args.group.upper() in GROUPS and not (args.steer_deg or args.rpm):
         radius, steer, rpm = GROUPS[args.group.upper()]
         return Command(steer, rpm), radius
     if args.steer_deg or args.rpm:
-        return Command(tuple(args.steer_deg or (0.0, 0.0)), tuple(args.rpm or (6.0,) * 4)), None
+        command = Command(tuple(args.steer_deg or (0.0, 0.0)), tuple(args.rpm or (6.0,) * 4))
+        command.check(rover, args.allow_out_of_range)  # as simulate checks its flags
+        return command, None
     return None, None
 
 
@@ -86,15 +95,17 @@ def cmd_evaluate(args):
     from .trials import load_trials
 
     if (args.trials is None) == (args.trajectory is None):
-        raise InputError("give --trajectory (one trial) or --trials FILE.toml (many), not both")
+        raise InputError("give --trajectory (one trial) or --trials FILE.toml (many), not both" if args.trials
+                         else "nothing to evaluate: give --trajectory POSE.csv (one trial) or --trials FILE.toml (many)")
+    rover = _rover(args)  # checked (and read once) before any log
     if args.trials:
         for flag in ("current", "radius", "steer_deg", "rpm", "group"):
             if getattr(args, flag) is not None:
                 raise InputError(f"--{flag.replace('_', '-')} belongs to a single trial; the trials file gives it")
-        trials = load_trials(args.trials)
+        trials = load_trials(args.trials, rover, args.allow_out_of_range)
         evaluated, _ = read_trials(trials, args.align_start, args.time_units, args.length_units)
     else:
-        command, group_radius = _single_command(args)
+        command, group_radius = _single_command(args, rover)
         radius = args.radius or group_radius
         if radius is None:
             raise InputError("--radius is needed with --trajectory")
@@ -105,7 +116,7 @@ def cmd_evaluate(args):
         evaluated, _ = read_trials([trial], args.align_start)
     simulate = None
     if args.simulate:
-        rover, medium = _model(args)
+        rover, medium = _model(args, rover)
         simulate = (rover, medium, args.model, args.dt)
     if args.out:
         from .outputs import check_out_dir
@@ -157,8 +168,8 @@ def cmd_calibrate(args):
     fit_scale, motor_fields = parse_fit(args.fit)
     if args.scale_from and not fit_scale:
         raise InputError("--scale-from applies only when --fit includes scale")
-    rover, medium = _model(args)
-    trials = load_trials(args.trials)
+    rover, medium = _model(args, _rover(args))
+    trials = load_trials(args.trials, rover, args.allow_out_of_range)
     evaluated, air = read_trials(trials, args.align_start, args.time_units, args.length_units)
     if fit_scale:
         from .run import scale_sources

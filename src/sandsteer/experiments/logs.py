@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..limits import check_file_size
 
 TIME_UNITS = {"s": 1.0, "ms": 1e-3}
 LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
@@ -141,6 +142,9 @@ def _read_columns(path, spec, required, caller_units):
     for kind, value in caller_units.items():
         _check_unit_flag(kind, value, TIME_UNITS if kind == "time" else LENGTH_UNITS)
     path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not a log file")
+    check_file_size(path, "log", "log")
     try:
         text = path.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
@@ -172,8 +176,10 @@ def _read_columns(path, spec, required, caller_units):
     if missing:
         hint = next((f"; the file looks {what}-separated, and sandsteer reads comma-separated CSV"
                      for sep, what in ((";", "semicolon"), ("\t", "tab")) if len(names) == 1 and sep in names[0]), "")
-        raise InputError(f"{path} line 1: no column {missing[0]!r} (columns: {', '.join(map(str, names))}; "
-                         f"needed: {', '.join(required)}{hint})")
+        # the header is not echoed: a path that names some other file (a trials file pointing
+        # at a system file) must not have its first line printed
+        raise InputError(f"{path} line 1: no column {missing[0]!r} among the header's {len(names)} columns "
+                         f"(needed: {', '.join(required)}{hint})")
     if len(frame) == 0:
         raise InputError(f"{path}: no data rows below the header")
     lines = np.arange(2, len(frame) + 2)

@@ -30,6 +30,7 @@ from pathlib import Path
 from ..config import read_toml
 from ..errors import InputError
 from ..rover.simulate import Command
+from ..task import ArcTask
 from .logs import LENGTH_UNITS, TIME_UNITS
 
 STRATEGIES = ("fs", "ds")
@@ -61,6 +62,11 @@ class Trial:
     def __post_init__(self):
         if not self.air and (self.radius_m is None or not _positive_number(self.radius_m)):
             raise InputError(f"trial {self.name}: radius_m must be a positive number")
+        if not self.air:
+            try:
+                ArcTask(self.radius_m)  # the range every arc accepts
+            except InputError as exc:
+                raise InputError(f"trial {self.name}: {str(exc).split(': ', 1)[-1]}") from None
         if not _positive_number(self.voltage_V):
             raise InputError(f"trial {self.name}: voltage_V must be a positive number")
         if self.strategy is not None and self.strategy not in STRATEGIES:
@@ -98,10 +104,15 @@ def _text(where, key, value):
     return value
 
 
-def load_trials(path):
+def load_trials(path, rover=None, allow_out_of_range=False):
     """The trials of a trials file, in file order; log paths are resolved against the file's
-    folder. Every problem is one :class:`InputError` naming the file and the trial."""
+    folder. Each trial's command is checked as ``simulate`` checks its flags
+    (:meth:`Command.check` against ``rover``, default the built-in one). Every problem is one
+    :class:`InputError` naming the file and the trial."""
+    from ..rover.spec import RoverSpec
+
     path = Path(path)
+    rover = rover or RoverSpec()
     data = read_toml(path, "trials file")
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
@@ -114,6 +125,10 @@ def load_trials(path):
     for index, table in enumerate(tables, start=1):
         where = f"trials file {path} trial {index}"
         trial = _trial(where, {**defaults, **table}, path.parent, counts)
+        try:
+            trial.command.check(rover, allow_out_of_range)
+        except InputError as exc:
+            raise InputError(f"{where} ({trial.name}): {exc}") from None
         if trial.name in names:
             raise InputError(f"{where}: name {trial.name!r} used twice")
         names.add(trial.name)

@@ -17,6 +17,7 @@ from ..errors import InputError
 from ..force import PreparedWheel
 from ..kernels import rover as kr
 from ..kernels.wrench import new_wrench_buffer, wheel_wrench
+from ..limits import MAX_STEER_DEG, MAX_WHEEL_RPM
 from ..task import arc_metrics
 from ..terrain.media import MODELS
 from .spec import RoverSpec
@@ -78,11 +79,18 @@ class Command:
         return cls(tuple(steer_deg), (ref_rpm, ref_rpm * ratios[0], ref_rpm * ratios[1], ref_rpm * ratios[2]))
 
     def check(self, rover, allow_out_of_range=False):
-        if not allow_out_of_range:
-            for name, a in zip(("FL", "FR"), self.steer_deg):
-                if not 0.0 <= a <= rover.steer_limit_deg:
-                    raise InputError(f"steering {name} {a:g} deg outside 0-{rover.steer_limit_deg:g} deg "
-                                     "(--allow-out-of-range to permit)")
+        """Refuse a command ``rover`` cannot drive: steering outside 0 to its steer limit
+        (unless ``allow_out_of_range``, and never beyond +-MAX_STEER_DEG), wheel speeds beyond
+        +-MAX_WHEEL_RPM. The one check of simulate's flags, sweeps and trials files."""
+        for name, a in zip(("FL", "FR"), self.steer_deg):
+            if not allow_out_of_range and not 0.0 <= a <= rover.steer_limit_deg:
+                raise InputError(f"steering {name} {a:g} deg outside 0-{rover.steer_limit_deg:g} deg "
+                                 "(--allow-out-of-range to permit)")
+            if not abs(a) <= MAX_STEER_DEG:
+                raise InputError(f"steering {name} {a:g} deg outside -{MAX_STEER_DEG:g}-{MAX_STEER_DEG:g} deg")
+        for name, rpm in zip(("FL", "FR", "RL", "RR"), self.wheel_rpm):
+            if not abs(rpm) <= MAX_WHEEL_RPM:
+                raise InputError(f"wheel speed {name} {rpm:g} RPM outside -{MAX_WHEEL_RPM:g}-{MAX_WHEEL_RPM:g} RPM")
 
 
 @dataclass(frozen=True)

@@ -66,6 +66,12 @@ class SweepConfig:
         if self.model not in MODELS:
             raise InputError(f"unknown force model {self.model!r} (choose from {', '.join(MODELS)})")
         self.settings()  # validates dt, duration and the pruning threshold
+        # the design's extreme commands pass the check every run's command passes, up front
+        r = self.space.ranges
+        ratios = tuple(r[name][1] for name in ("ratio_fr", "ratio_rl", "ratio_rr"))
+        for end in (0, 1):
+            steer = (r["steer_fl_deg"][end], r["steer_fr_deg"][end]) if self.space.strategy == "fs" else (0.0, 0.0)
+            Command.from_ratios(steer, ratios, self.ref_rpm).check(self.rover, self.space.allow_out_of_range)
 
     def settings(self):
         return SimulationSettings(dt_s=self.dt_s, duration_s=self.duration_s, model=self.model,
