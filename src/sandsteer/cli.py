@@ -7,7 +7,6 @@ of any kind ends in exactly one line on stderr and exit status 2.
 
 import argparse
 import dataclasses
-import json
 import math
 import os
 import signal
@@ -17,6 +16,7 @@ import warnings
 from pathlib import Path
 
 from .errors import InputError, SweepError
+from .jsonout import dumps
 
 EXIT_USAGE = 2
 WHEEL_NAMES = ("smooth", "spiral", "grouser")
@@ -99,6 +99,8 @@ def _parser():
                        help="generator parameter, e.g. --set lugs=8 --set twist_deg=20 (repeatable)")
     wheel.add_argument("--export", metavar="FILE.stl", help="write the mesh as STL [m]")
     wheel.add_argument("--no-check", action="store_true", help="skip the resolution check")
+    wheel.add_argument("--allow-large-mesh", action="store_true",
+                       help="build meshes above 2,000,000 triangles (the resolution check builds 4x the wheel's)")
     wheel.add_argument("--json", action="store_true", help="print JSON only")
 
     sinkage = sub.add_parser("sinkage", allow_abbrev=False, help="static sinkage of a wheel under a vertical load")
@@ -247,21 +249,42 @@ def _mesh(args, settings=()):
     name = getattr(args, "type", None) or args.wheel
     if name in WHEEL_NAMES:
         generator = _generator(name, settings)
-        return generator.mesh(), generator
+        return generator.mesh(getattr(args, "allow_large_mesh", False)), generator
     if settings:
         raise InputError("--set applies to built-in wheels only")
     return load_mesh(name, args.mesh_units, args.axle, args.centre_mm), None
 
 
 def _medium(args):
+    from .limits import MAX_SCALE_N_PER_M3
     from .terrain.media import MODELS, load_medium
 
     if args.model not in MODELS:
         raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
     medium = load_medium(args.medium)
     if args.scale is not None:
+        if not args.scale <= MAX_SCALE_N_PER_M3:
+            raise InputError(f"--scale {args.scale:g}: outside (0, {MAX_SCALE_N_PER_M3:g}] N/m^3")
         medium = medium.with_scale(args.model, args.scale)
     return medium
+
+
+def _check_wheel_state(args, mesh):
+    """Refuse a wheel state of ``force`` or ``sinkage`` whose force would not be finite or
+    mean anything, naming the flag and the range it accepts (sandsteer.limits)."""
+    from .limits import MAX_SPEED_M_S, MAX_WHEEL_RPM, SLIP_RANGE
+
+    if not abs(args.rpm) <= MAX_WHEEL_RPM:
+        raise InputError(f"--rpm {args.rpm:g}: outside -{MAX_WHEEL_RPM:g}-{MAX_WHEEL_RPM:g} RPM")
+    if args.slip is not None and not SLIP_RANGE[0] <= args.slip <= SLIP_RANGE[1]:
+        raise InputError(f"--slip {args.slip:g}: outside {SLIP_RANGE[0]:g} to {SLIP_RANGE[1]:g}")
+    height_mm = 1e3 * float(mesh.vertices[:, 2].max() - mesh.vertices[:, 2].min())
+    if getattr(args, "sinkage_mm", None) is not None and not args.sinkage_mm <= height_mm:
+        raise InputError(f"--sinkage-mm {args.sinkage_mm:g}: outside 0-{height_mm:.4g} mm (the wheel's height)")
+    for axis in "xyz":
+        value = getattr(args, f"v{axis}_mm_s", None)
+        if value is not None and not abs(value) <= 1e3 * MAX_SPEED_M_S:
+            raise InputError(f"--v{axis}-mm-s {value:g}: outside -{1e3 * MAX_SPEED_M_S:g}-{1e3 * MAX_SPEED_M_S:g} mm/s")
 
 
 def _vec(values, digits=6):
@@ -279,6 +302,7 @@ def _cmd_force(args):
         raise InputError("--slip cannot be combined with --vx-mm-s/--vy-mm-s/--vz-mm-s (choose slip or velocity)")
     medium = _medium(args)
     mesh, _ = _mesh(args)
+    _check_wheel_state(args, mesh)
     wheel = PreparedWheel.from_mesh(mesh)
     spin = math.radians(args.spin_deg)
     omega = args.rpm * 2.0 * math.pi / 60.0
@@ -309,7 +333,7 @@ def _cmd_force(args):
         "centre_height_mm": state.centre_z_m * 1e3,
     }
     if args.json:
-        print(json.dumps(result))
+        print(dumps(result))
         return 0
     print(f"wheel     {mesh.name}: {wrench.triangles} triangles, {wrench.buried_triangles} buried")
     print(f"model     {args.model}, medium {medium.name} (scale {medium.scale(args.model):.4g} N/m^3), "
@@ -329,6 +353,16 @@ def _cmd_wheel(args):
     from .resolution import check_resolution
     from .terrain.media import PRESETS
 
+    if (args.type or args.wheel) in WHEEL_NAMES and not args.allow_large_mesh:
+        from .geometry.wheels import check_triangles
+        from .limits import MAX_TRIANGLES
+
+        generator = _generator(args.type or args.wheel, args.set)
+        check_triangles(generator)  # refused before anything is built or exported
+        fine = generator.refined().triangle_count()
+        if not args.no_check and fine > MAX_TRIANGLES:
+            raise InputError(f"the resolution check builds the wheel with 4x its triangles ({fine:,}), more than the "
+                             f"{MAX_TRIANGLES:,} sandsteer builds: --no-check skips it, --allow-large-mesh builds it")
     mesh, generator = _mesh(args, args.set)
     if args.export:
         export_stl(mesh, args.export)
@@ -344,7 +378,7 @@ def _cmd_wheel(args):
         "resolution_check": None,
     }
     if generator is not None and not args.no_check:
-        (check,) = check_resolution(generator, PRESETS["quartz_sand"])
+        (check,) = check_resolution(generator, PRESETS["quartz_sand"], allow_large_mesh=args.allow_large_mesh)
         result["resolution_check"] = {
             "sinkage_m": check.sinkage_m, "rpm": 6.0, "slip": 0.2, "model": "drfm", "medium": "quartz_sand",
             "refined_triangles": check.refined_triangles,
@@ -352,7 +386,7 @@ def _cmd_wheel(args):
             "converged": check.converged,
         }
     if args.json:
-        print(json.dumps(result))
+        print(dumps(result))
         return 0
     print(f"wheel         {mesh.name}")
     if generator is not None:
@@ -379,13 +413,14 @@ def _cmd_sinkage(args):
 
     medium = _medium(args)
     mesh, _ = _mesh(args)
+    _check_wheel_state(args, mesh)
     wheel = PreparedWheel.from_mesh(mesh)
     sinkage = static_sinkage(wheel, args.load_n, medium, args.model, args.rpm, args.slip,
                              math.radians(args.spin_deg), dynamic=not args.no_dynamic)
     result = {"sinkage_mm": sinkage * 1e3, "load_N": args.load_n, "model": args.model, "medium": medium.name,
               "rpm": args.rpm, "triangles": mesh.triangle_count}
     if args.json:
-        print(json.dumps(result))
+        print(dumps(result))
     else:
         motion = "pressing straight down" if args.rpm == 0 else f"{args.rpm:g} RPM at slip {args.slip:g}"
         print(f"static sinkage {sinkage * 1e3:.3f} mm under {args.load_n:g} N ({mesh.name}, {args.model}, "
@@ -466,7 +501,7 @@ def _cmd_simulate(args):
         write_run(result, task, args.out, recorded)
     s = {**result.summary, **recorded}
     if args.json:
-        print(json.dumps(s, default=float))
+        print(dumps(s))
         return 0
 
     def num(value, scale=1.0, fmt=".1f"):
@@ -509,7 +544,7 @@ def _report_selection(store, eps, choice, as_json):
 
     record, refined, message = write_selection(store, eps, **choice)
     if as_json:
-        print(json.dumps(record))
+        print(dumps(record))
     else:
         print("\n".join(summary_lines(record, refined)))
         print(f"written       {store.dir}/ (best.json, table.md, pareto.csv"
@@ -629,7 +664,7 @@ def _cmd_compare(args):
         atomic_write(out / "comparison.png", lambda p: fig.savefig(p, format="png", dpi=110))
         plt.close(fig)
     if args.json:
-        print(json.dumps({"rows": rows, "objective": choice["objective"]}))
+        print(dumps({"rows": rows, "objective": choice["objective"]}))
     else:
         print(markdown)
         print(f"written       {out}/ (comparison.md, comparison.csv" + (", comparison.png" if choice["figures"] else "")

@@ -4,11 +4,16 @@ import tomllib
 from pathlib import Path
 
 from .errors import InputError
+from .limits import check_file_size
 
 
 def read_toml(path, label):
     """The mapping in the TOML file ``path``; ``label`` ('medium file', 'rover file') starts
-    every error message, which also names the file."""
+    every error message, which also names the file. A file above the TOML size cap
+    (``limits.FILE_SIZE_LIMITS``) is refused before it is read."""
+    if Path(path).is_dir():
+        raise InputError(f"{label} {path}: is a folder, not a file")
+    check_file_size(path, "toml", label)
     try:
         return tomllib.loads(Path(path).read_text(encoding="utf-8"))  # TOML is UTF-8 by definition
     except FileNotFoundError:

@@ -51,8 +51,8 @@ def lug_pitch_rad(generator, mesh):
     return 2.0 * math.pi / max(1, int(round(2.0 * math.pi * mesh.outer_radius_m / (generator.segment_mm * 1e-3))))
 
 
-def _averaged(generator, sinkage_m, medium, model, rpm, slip, phases, side_ratio=0.0):
-    mesh = generator.mesh()
+def _averaged(generator, sinkage_m, medium, model, rpm, slip, phases, side_ratio=0.0, allow_large_mesh=False):
+    mesh = generator.mesh(allow_large_mesh)
     wheel = PreparedWheel.from_mesh(mesh)
     omega = rpm * 2.0 * math.pi / 60.0
     radius = mesh.outer_radius_m
@@ -72,14 +72,15 @@ def _change(coarse, fine):
 
 
 def check_resolution(generator, medium, model="drfm", sinkages_m=(DEFAULT_SINKAGE_M,), rpm=DEFAULT_RPM,
-                     slip=DEFAULT_SLIP, phases=PHASES, side_ratio=0.0):
+                     slip=DEFAULT_SLIP, phases=PHASES, side_ratio=0.0, allow_large_mesh=False):
     """Compare ``generator``'s mesh with ``generator.refined()`` (4x the triangles).
-    ``side_ratio`` v_y / v_x makes the wheel skid sideways, so that its flat side faces lead."""
+    ``side_ratio`` v_y / v_x makes the wheel skid sideways, so that its flat side faces lead.
+    Either mesh above MAX_TRIANGLES is refused before it is built unless ``allow_large_mesh``."""
     checks = []
     fine = generator.refined()
     for sinkage_m in sinkages_m:
-        f0, m0, n0 = _averaged(generator, sinkage_m, medium, model, rpm, slip, phases, side_ratio)
-        f1, m1, n1 = _averaged(fine, sinkage_m, medium, model, rpm, slip, phases, side_ratio)
+        f0, m0, n0 = _averaged(generator, sinkage_m, medium, model, rpm, slip, phases, side_ratio, allow_large_mesh)
+        f1, m1, n1 = _averaged(fine, sinkage_m, medium, model, rpm, slip, phases, side_ratio, allow_large_mesh)
         checks.append(ResolutionCheck(
             sinkage_m=float(sinkage_m), triangles=n0, refined_triangles=n1,
             force_z_N=float(f0[2]), moment_y_Nm=float(m0[1]),

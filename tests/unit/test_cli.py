@@ -66,12 +66,17 @@ def bad_files(tmp_path_factory):
     (d / "invalid.toml").write_text("zeta_N_per_m3 = [2.0e6\n")
     names = ("A00", "A10", "B11", "B01", "B-11", "C11", "C01", "C-11", "D10")
     (d / "text_coefficients.toml").write_text("[li_coefficients]\n" + "".join(f'"{n}" = "x"\n' for n in names))
+    (d / "folder.stl").mkdir()
+    (d / "folder.toml").mkdir()
     return d
 
 
 BAD_INPUT = {
     "missing mesh": (["force", "--wheel", "{d}/missing.stl"], "no such file"),
-    "not a mesh": (["force", "--wheel", "{d}/x.stl"], "x.stl"),
+    # random bytes: the message said "ModuleNotFoundError: No module named 'charset_normalizer'"
+    "not a mesh": (["force", "--wheel", "{d}/x.stl"], "x.stl: no triangles could be read (not a valid STL file"),
+    "a folder as the mesh": (["force", "--wheel", "{d}/folder.stl"], "folder.stl: is a folder"),
+    "a folder as the medium": (["force", "--wheel", "smooth", "--medium", "{d}/folder.toml"], "is a folder"),
     "open mesh": (["force", "--wheel", "{d}/open.stl"], "not closed"),
     "NaN vertex": (["force", "--wheel", "{d}/nan.stl"], "not all finite"),
     "unknown model": (["force", "--wheel", "smooth", "--model", "rft2d"], "unknown force model"),
@@ -94,6 +99,19 @@ BAD_INPUT = {
     "export to a missing folder": (["wheel", "--type", "smooth", "--no-check", "--export", "{d}/no/out.stl"],
                                    "does not exist"),
     "too heavy": (["sinkage", "--wheel", "smooth", "--load-n", "1e6"], "deeper than its radius"),
+    # a mesh over the triangle cap is refused before it is built (it grew to 3.7 GB in 90 s)
+    "mesh over the triangle cap": (["wheel", "--type", "smooth", "--set", "segment_mm=0.01", "--set", "slices=2000"],
+                                   "at least 150,800,000 triangles, more than the 2,000,000"),
+    "resolution check over the cap": (["wheel", "--type", "smooth", "--set", "segment_mm=0.1", "--set", "slices=40"],
+                                      "--no-check skips it"),
+    # values that made a non-finite result are refused with the accepted range (README)
+    "sinkage beyond the wheel": (["force", "--wheel", "smooth", "--sinkage-mm", "1e308", "--json"],
+                                 "--sinkage-mm 1e+308: outside 0-120 mm"),
+    "rpm beyond 600": (["force", "--wheel", "smooth", "--rpm", "1e308", "--json"], "--rpm"),
+    "slip beyond 10": (["force", "--wheel", "smooth", "--slip", "1e300", "--json"], "--slip"),
+    "speed beyond 10 m/s": (["force", "--wheel", "smooth", "--vx-mm-s", "1e308", "--json"], "--vx-mm-s"),
+    "scale beyond 1e9": (["force", "--wheel", "smooth", "--scale", "1e300", "--json"], "--scale"),
+    "sinkage rpm beyond 600": (["sinkage", "--wheel", "smooth", "--rpm", "1e308", "--json"], "--rpm"),
 }
 
 
@@ -102,6 +120,35 @@ def test_bad_input_is_one_line_and_exit_2(capsys, bad_files, argv, fragment):
     code, out, err = run(capsys, *[a.format(d=bad_files) for a in argv])
     assert_one_line_error(code, out, err)
     assert fragment in err
+
+
+def test_allow_large_mesh_lifts_the_triangle_cap(capsys, monkeypatch):
+    import sandsteer.geometry.wheels as wheels
+    import sandsteer.limits as limits
+
+    monkeypatch.setattr(wheels, "MAX_TRIANGLES", 1000)
+    monkeypatch.setattr(limits, "MAX_TRIANGLES", 1000)
+    code, out, err = run(capsys, "wheel", "--type", "smooth", "--no-check")
+    assert_one_line_error(code, out, err)
+    assert "3,060 triangles, more than the 1,000" in err and "--allow-large-mesh" in err
+    result = run_json(capsys, "wheel", "--type", "smooth", "--no-check", "--allow-large-mesh")
+    assert result["triangles"] == 3060
+
+
+def test_input_files_over_the_size_cap_are_refused_before_they_are_read(capsys, monkeypatch, tmp_path):
+    import sandsteer.limits as limits
+
+    big = tmp_path / "big.toml"  # 3 MiB of comments: above the 2 MiB TOML cap as shipped
+    big.write_text("# padding\n" * 300_000 + "zeta_N_per_m3 = 2.0e6\n", encoding="utf-8")
+    code, out, err = run(capsys, "force", "--wheel", "smooth", "--medium", big)
+    assert_one_line_error(code, out, err)
+    assert "big.toml: 2.9 MiB, larger than the 2 MiB" in err
+    stl = tmp_path / "wheel.stl"
+    SmoothWheel().mesh().to_trimesh().export(stl)
+    monkeypatch.setitem(limits.FILE_SIZE_LIMITS, "mesh", 1000)
+    code, out, err = run(capsys, "force", "--wheel", stl)
+    assert_one_line_error(code, out, err)
+    assert "wheel.stl" in err and "larger than" in err
 
 
 EXPORT_FAILURES = {

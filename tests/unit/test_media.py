@@ -170,8 +170,8 @@ def test_medium_spec_errors(tmp_path):
     bad.write_text("zeta_N_per_m3 = \n")
     with pytest.raises(InputError, match="not valid TOML"):
         load_medium(bad)
-    with pytest.raises(InputError, match="cannot be read"):
-        load_medium(tmp_path)  # a folder
+    with pytest.raises(InputError, match="is a folder, not a file"):
+        load_medium(tmp_path)
 
 
 def test_medium_is_frozen():

@@ -136,7 +136,7 @@ def test_obj_and_ply_load(tmp_path, smooth, suffix):
 @pytest.mark.parametrize("name, content, message", [
     ("missing.stl", None, "no such file"),
     ("wheel.txt", "solid x\nendsolid x\n", "unsupported type"),
-    ("empty.stl", "solid x\nendsolid x\n", "contains no triangles"),
+    ("empty.stl", "solid x\nendsolid x\n", "no triangles could be read"),
 ])
 def test_unreadable_files_are_input_errors(tmp_path, name, content, message):
     path = tmp_path / name

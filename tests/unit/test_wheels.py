@@ -461,6 +461,50 @@ def test_refined_gives_about_four_times_the_triangles(wheel):
     assert 3.0 < ratio < 5.0
 
 
+# --- the triangle cap ----------------------------------------------------------------------
+
+
+@PROPERTY
+@given(st.one_of(spiral_wheels(), smooth_wheels(), grouser_wheels()))
+def test_triangle_count_from_the_parameters_is_the_mesh_count(wheel):
+    assert wheel.triangle_count() == wheel.mesh().triangle_count
+
+
+@pytest.mark.parametrize("wheel", [SpiralWheel(), SmoothWheel(), GrouserWheel()], ids=lambda w: w.kind)
+def test_triangle_count_of_the_defaults_and_their_refinements(wheel):
+    assert wheel.triangle_count() == wheel.mesh().triangle_count
+    assert wheel.refined().triangle_count() == wheel.refined().mesh().triangle_count
+
+
+@pytest.mark.parametrize("wheel", [
+    SmoothWheel(segment_mm=0.01, slices=2000),   # grew to 3.7 GB in 90 s before it was killed
+    SpiralWheel(segment_mm=1e-7),                # a profile of a billion points
+    SpiralWheel(lugs=10**9),
+    SpiralWheel(side_factor=1e-9),               # side faces of rings a nanometre apart
+    GrouserWheel(segment_mm=1e-7),
+    GrouserWheel(grousers=10**6, grouser_thickness_mm=1e-5),
+], ids=["smooth 0.01 mm x 2000", "spiral 1e-7 mm", "1e9 lugs", "side factor 1e-9", "grouser 1e-7 mm", "1e6 grousers"])
+def test_a_mesh_over_the_cap_is_refused_before_it_is_built(wheel, monkeypatch):
+    import sandsteer.geometry.wheels as wheels
+
+    def never(*args, **kwargs):
+        raise AssertionError("the mesh was built")
+
+    monkeypatch.setattr(wheels, "swept_profile_mesh", never)
+    with pytest.raises(MeshError, match=r"more than the 2,000,000 .*--allow-large-mesh"):
+        wheel.mesh()
+    assert wheel.triangle_count() > 2_000_000
+
+
+def test_allow_large_builds_above_the_cap(monkeypatch):
+    import sandsteer.geometry.wheels as wheels
+
+    monkeypatch.setattr(wheels, "MAX_TRIANGLES", 1000)
+    with pytest.raises(MeshError, match="3,060 triangles"):
+        SmoothWheel().mesh()
+    assert SmoothWheel().mesh(allow_large=True).triangle_count == 3060
+
+
 # --- parameter validation ------------------------------------------------------------------
 
 

@@ -12,13 +12,12 @@ paths with source "simulated"), ``summary.json``, ``paths.png`` and ``errors.png
 calibrate: ``medium.toml``, ``rover.toml``, ``fit.json`` and ``currents.png`` (motor fits).
 """
 
-import json
-import math
 import os
 from pathlib import Path
 
 from ..errors import InputError
 from ..files import atomic_write
+from ..jsonout import dumps
 from ..rover.outputs import prepare_out_dir
 
 EVALUATE_FILES = ("trials.csv", "trials.parquet", "groups.csv", "groups.md", "savings.csv", "errors.parquet",
@@ -43,19 +42,9 @@ def check_out_dir(out_dir):
     return out
 
 
-def _json_safe(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_safe(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_json_safe(v) for v in value]
-    return value
-
-
 def json_text(record):
     """Strict JSON (no NaN or infinity: null) of a record, with a final newline."""
-    return json.dumps(_json_safe(record), indent=2, default=float, allow_nan=False) + "\n"
+    return dumps(record, indent=2) + "\n"
 
 
 def _text(out, name, text):

@@ -12,6 +12,7 @@ import numpy as np
 import trimesh
 
 from ..errors import InputError, MeshError
+from ..limits import check_file_size
 from .mesh import TriMesh, check_mesh
 
 #: Length of one file unit in metres.
@@ -44,17 +45,24 @@ def load_mesh(path, mesh_units="m", axle="y", centre_mm=None):
         raise InputError(f"unknown mesh units {mesh_units!r} (choose m or mm)")
     if axle not in AXLE_TO_BODY:
         raise InputError(f"unknown axle axis {axle!r} (choose x, y or z)")
+    if path.is_dir():
+        raise InputError(f"mesh file {path}: is a folder, not a mesh file")
     if not path.is_file():
         raise InputError(f"mesh file {path}: no such file")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise InputError(f"mesh file {path}: unsupported type (use {', '.join(MESH_SUFFIXES)})")
+    check_file_size(path, "mesh", "mesh file")
+    kind = path.suffix[1:].upper()
     try:
         # unprocessed: trimesh's processing silently drops triangles with NaN or infinite corners
         loaded = trimesh.load(path, force="mesh", process=False)
+    except ImportError as exc:  # a reader trimesh needs is not installed: not the file's fault
+        raise InputError(f"mesh file {path}: cannot be read, trimesh lacks a module ({exc}); "
+                         "reinstall sandsteer") from None
     except Exception as exc:  # trimesh raises many types for unreadable files
-        raise InputError(f"mesh file {path}: not a readable mesh ({type(exc).__name__}: {exc})") from None
+        raise InputError(f"mesh file {path}: not a valid {kind} file ({type(exc).__name__}: {exc})") from None
     if not isinstance(loaded, trimesh.Trimesh) or len(loaded.faces) == 0:
-        raise InputError(f"mesh file {path}: contains no triangles")
+        raise InputError(f"mesh file {path}: no triangles could be read (not a valid {kind} file, or an empty one)")
     if not np.all(np.isfinite(loaded.vertices)):
         raise MeshError(f"mesh file {path}: vertex coordinates are not all finite (NaN or infinity)")
     loaded.process()  # merge duplicate vertices (STL stores each triangle's corners apart)

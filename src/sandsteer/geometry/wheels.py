@@ -17,7 +17,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, MeshError
+from ..limits import MAX_TRIANGLES
 from .mesh import TriMesh
 
 # --- the profile -------------------------------------------------------------------------
@@ -29,6 +30,20 @@ def _resample_polar(corner_psi, corner_rho, segment_m, piece_factor=None):
     Returns (psi, rho) arrays."""
     psi_out, rho_out = [], []
     n = len(corner_psi)
+    for i, pieces in enumerate(_piece_counts(corner_psi, corner_rho, segment_m, piece_factor)):
+        p0, r0 = corner_psi[i], corner_rho[i]
+        p1 = corner_psi[(i + 1) % n] + (2.0 * math.pi if i == n - 1 else 0.0)
+        r1 = corner_rho[(i + 1) % n]
+        t = np.arange(pieces) / pieces
+        psi_out.append(p0 + t * (p1 - p0))
+        rho_out.append(r0 + t * (r1 - r0))
+    return np.concatenate(psi_out), np.concatenate(rho_out)
+
+
+def _piece_counts(corner_psi, corner_rho, segment_m, piece_factor=None):
+    """How many chords :func:`_resample_polar` cuts each piece into."""
+    counts = []
+    n = len(corner_psi)
     for i in range(n):
         piece_m = segment_m * (1.0 if piece_factor is None else piece_factor[i])
         p0, r0 = corner_psi[i], corner_rho[i]
@@ -36,11 +51,8 @@ def _resample_polar(corner_psi, corner_rho, segment_m, piece_factor=None):
         r1 = corner_rho[(i + 1) % n]
         # along a piece the radius is linear in angle (an Archimedean spiral or a circle)
         length = math.hypot(r1 - r0, 0.5 * (r0 + r1) * (p1 - p0))
-        pieces = max(1, math.ceil(length / piece_m))
-        t = np.arange(pieces) / pieces
-        psi_out.append(p0 + t * (p1 - p0))
-        rho_out.append(r0 + t * (r1 - r0))
-    return np.concatenate(psi_out), np.concatenate(rho_out)
+        counts.append(max(1, math.ceil(length / piece_m)))
+    return counts
 
 
 def _spiral_corners(tip_radius_m, root_radius_m, lugs, flank_fraction):
@@ -118,14 +130,10 @@ class _Points:
         return self.first_id + len(self.psi) - 1
 
 
-def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m, side_factor):
-    """Triangulate the flat side face under a star-shaped profile, with rings
-    ``side_factor`` times the segment apart at the rim.
-
-    Returns (psi, rho) of the new interior vertices (ids from ``first_id``) and the triangles
-    as id triples (orientation not yet fixed)."""
-    points = _Points(first_id)
-    n = len(profile_psi)
+def _face_rings(profile_rho, segment_m, side_factor):
+    """The rings of a flat side face under a star-shaped profile (see :func:`_side_face`):
+    the radius r_band of the band's feet, the band's rings (ascending radii) and the inner
+    disc's rings as (radius, point count), outermost first."""
     r_band = 0.97 * float(profile_rho.min())
     r_max = float(profile_rho.max())
 
@@ -139,7 +147,28 @@ def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m, side
     while radius - spacing(radius) > r_band + 0.5 * spacing(radius):
         radius -= spacing(radius)
         rings.append(radius)
-    rings = np.array(rings[::-1])
+    # inner disc: rings whose spacing grows toward the axle, each with about as many points
+    # as keep its triangles near-equilateral
+    disc, radius = [], r_band
+    while True:
+        step = spacing(radius)
+        radius -= step
+        count = max(6, round(2.0 * math.pi * radius / step))
+        if radius < 1.5 * step or count <= 6:
+            break
+        disc.append((radius, count))
+    return r_band, np.array(rings[::-1]), disc
+
+
+def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m, side_factor):
+    """Triangulate the flat side face under a star-shaped profile, with rings
+    ``side_factor`` times the segment apart at the rim.
+
+    Returns (psi, rho) of the new interior vertices (ids from ``first_id``) and the triangles
+    as id triples (orientation not yet fixed)."""
+    points = _Points(first_id)
+    n = len(profile_psi)
+    r_band, rings, disc = _face_rings(profile_rho, segment_m, side_factor)
     feet = [points.add(p, r_band) for p in profile_psi]
     rays = []
     for k in range(n):
@@ -150,17 +179,9 @@ def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m, side
     for k in range(n):
         (ka, ia), (kb, ib) = rays[k], rays[(k + 1) % n]
         tris += _zipper(ka, kb, ia, ib)
-    # inner disc: rings whose spacing grows toward the axle, each with about as many points
-    # as keep its triangles near-equilateral
     outer_psi = np.asarray(profile_psi, dtype=float)
     outer_ids = feet
-    radius = r_band
-    while True:
-        step = spacing(radius)
-        radius -= step
-        count = max(6, round(2.0 * math.pi * radius / step))
-        if radius < 1.5 * step or count <= 6:
-            break
+    for radius, count in disc:
         ring_psi = outer_psi[0] + 2.0 * math.pi * np.arange(count) / count
         ring_ids = [points.add(p, radius) for p in ring_psi]
         tris += _zip_rings(outer_psi, outer_ids, ring_psi, ring_ids)
@@ -169,6 +190,33 @@ def _side_face(profile_psi, profile_rho, boundary_ids, first_id, segment_m, side
     m = len(outer_ids)
     tris += [(outer_ids[i], outer_ids[(i + 1) % m], centre) for i in range(m)]
     return np.array(points.psi), np.array(points.rho), tris
+
+
+#: Triangle counts up to this are exact; above it :meth:`triangle_count` may return a lower
+#: bound (still above it), so that counting never costs what building would.
+EXACT_COUNT_LIMIT = 20_000_000
+
+
+def swept_triangle_count(profile_rho, slices, segment_m, side_factor):
+    """The number of triangles :func:`swept_profile_mesh` makes of this profile over
+    ``slices`` intervals, counted without making them (the same rings, the same zips); above
+    :data:`EXACT_COUNT_LIMIT`, possibly a lower bound above that limit."""
+    profile_rho = np.asarray(profile_rho, dtype=float)
+    k = len(profile_rho)
+    tread = 2 * k * slices
+    # rings lie at most 4 side_factor segments apart across the face, and each holds at least
+    # 12 triangles of each face: past 4e6 steps there are more than 2.4e7 triangles
+    steps = float(profile_rho.max()) / (side_factor * segment_m)
+    if tread > EXACT_COUNT_LIMIT or steps > 4e6:
+        return max(tread, int(min(6.0 * steps, 1e18)))
+    _, rings, disc = _face_rings(profile_rho, segment_m, side_factor)
+    # a zip of polylines of a and b points makes a + b - 2 triangles; a ray holds its foot, the
+    # band rings below its profile point, and the profile point
+    inner = np.searchsorted(rings, profile_rho - 0.3 * segment_m, side="left")
+    band = 2 * int(np.sum(inner + 1))
+    counts = [k] + [count for _, count in disc]
+    rings_zip = sum(a + b for a, b in zip(counts[:-1], counts[1:]))
+    return tread + 2 * (band + rings_zip + counts[-1])
 
 
 def _zip_rings(a_psi, a_ids, b_psi, b_ids):
@@ -255,6 +303,20 @@ def _positive(name, value):
         raise InputError(f"wheel parameter {name} must be a positive number, got {value!r}")
 
 
+def check_triangles(wheel, allow_large=False):
+    """Refuse to build ``wheel`` when its mesh would exceed :data:`MAX_TRIANGLES` (counted from
+    its parameters, before anything is built), unless ``allow_large``."""
+    if allow_large:
+        return
+    count = wheel.triangle_count()
+    if count > MAX_TRIANGLES:
+        many = f"{count:,}" if count <= EXACT_COUNT_LIMIT else f"at least {count:,}"
+        raise MeshError(f"{wheel.kind} wheel (segment_mm={wheel.segment_mm:g}, slices={wheel.slices}, "
+                        f"side_factor={wheel.side_factor:g}): {many} triangles, more than the "
+                        f"{MAX_TRIANGLES:,} sandsteer builds (a larger segment_mm or fewer slices; "
+                        "--allow-large-mesh to build it anyway)")
+
+
 @dataclass(frozen=True)
 class SpiralWheel:
     """The study's spiral-lugged wheel (SPEC §3); defaults are the 0.12 m x 0.06 m wheel.
@@ -304,11 +366,28 @@ class SpiralWheel:
         """The same wheel with ``factor`` times finer resolution in both directions."""
         return replace(self, segment_mm=self.segment_mm / factor, slices=self.slices * factor)
 
-    def mesh(self):
-        segment_m = self.segment_mm * 1e-3
+    def triangle_count(self):
+        """Triangles of :meth:`mesh`, counted from the parameters (above EXACT_COUNT_LIMIT
+        possibly a lower bound)."""
+        if 4 * self.lugs * self.slices > EXACT_COUNT_LIMIT:  # at least two profile points per lug
+            return 4 * self.lugs * self.slices
+        corners = _spiral_corners(self.tip_radius_m, self.root_radius_m, self.lugs, self.flank_fraction)
+        k = sum(_piece_counts(*corners, self.segment_mm * 1e-3, [STEEP_FACE_FACTOR, 1.0] * self.lugs))
+        if 2 * k * self.slices > EXACT_COUNT_LIMIT:
+            return 2 * k * self.slices
+        return swept_triangle_count(self._profile()[1], self.slices, self.segment_mm * 1e-3, self.side_factor)
+
+    def _profile(self):
         corners = _spiral_corners(self.tip_radius_m, self.root_radius_m, self.lugs, self.flank_fraction)
         # the steep faces (even pieces) get twice the resolution of the flanks: they lead
-        psi, rho = _resample_polar(*corners, segment_m, [STEEP_FACE_FACTOR, 1.0] * self.lugs)
+        return _resample_polar(*corners, self.segment_mm * 1e-3, [STEEP_FACE_FACTOR, 1.0] * self.lugs)
+
+    def mesh(self, allow_large=False):
+        """The closed mesh [m] in the wheel body frame; over MAX_TRIANGLES it is refused
+        before it is built unless ``allow_large``."""
+        check_triangles(self, allow_large)
+        segment_m = self.segment_mm * 1e-3
+        psi, rho = self._profile()
         y = _slices(self.width_m, self.slices)
         twist = math.radians(self.twist_deg)
         if self.mirrored:
@@ -344,11 +423,25 @@ class SmoothWheel:
     def refined(self, factor=2):
         return replace(self, segment_mm=self.segment_mm / factor, slices=self.slices * factor)
 
-    def mesh(self):
-        segment_m = self.segment_mm * 1e-3
+    def _count(self):
         # an even count keeps the cylinder symmetric fore and aft (and its bounding-box centre
         # on the axle, where a re-imported file puts it by default)
-        count = max(12, 2 * math.ceil(math.pi * self.radius_m / segment_m))
+        return max(12, 2 * math.ceil(math.pi * self.radius_m / (self.segment_mm * 1e-3)))
+
+    def triangle_count(self):
+        """Triangles of :meth:`mesh`, counted from the parameters (above EXACT_COUNT_LIMIT
+        possibly a lower bound)."""
+        if 2 * self._count() * self.slices > EXACT_COUNT_LIMIT:
+            return 2 * self._count() * self.slices
+        return swept_triangle_count(np.full(self._count(), self.radius_m), self.slices, self.segment_mm * 1e-3,
+                                    self.side_factor)
+
+    def mesh(self, allow_large=False):
+        """The closed mesh [m] in the wheel body frame; over MAX_TRIANGLES it is refused
+        before it is built unless ``allow_large``."""
+        check_triangles(self, allow_large)
+        segment_m = self.segment_mm * 1e-3
+        count = self._count()
         psi = -math.pi + 2.0 * math.pi * np.arange(count) / count
         y = _slices(self.width_m, self.slices)
         return swept_profile_mesh(psi, np.full(count, self.radius_m), y, np.zeros_like(y), segment_m, "smooth wheel",
@@ -391,11 +484,27 @@ class GrouserWheel:
     def refined(self, factor=2):
         return replace(self, segment_mm=self.segment_mm / factor, slices=self.slices * factor)
 
-    def mesh(self):
+    def triangle_count(self):
+        """Triangles of :meth:`mesh`, counted from the parameters (above EXACT_COUNT_LIMIT
+        possibly a lower bound)."""
         segment_m = self.segment_mm * 1e-3
-        psi, rho = _grouser_profile(
-            self.radius_m, self.grouser_height_mm * 1e-3, self.grouser_thickness_mm * 1e-3, self.grousers, segment_m
-        )
+        # each plate has two faces of n_face + 1 points, and the gaps cover over half the rim
+        n_face = max(2, math.ceil(2.0 * self.grouser_height_mm * 1e-3 / segment_m))
+        k = self.grousers * 2 * (n_face + 1) + max(0, math.floor(math.pi * self.radius_m / segment_m) - self.grousers)
+        if 2 * k * self.slices > EXACT_COUNT_LIMIT:
+            return 2 * k * self.slices
+        return swept_triangle_count(self._profile()[1], self.slices, segment_m, self.side_factor)
+
+    def _profile(self):
+        return _grouser_profile(self.radius_m, self.grouser_height_mm * 1e-3, self.grouser_thickness_mm * 1e-3,
+                                self.grousers, self.segment_mm * 1e-3)
+
+    def mesh(self, allow_large=False):
+        """The closed mesh [m] in the wheel body frame; over MAX_TRIANGLES it is refused
+        before it is built unless ``allow_large``."""
+        check_triangles(self, allow_large)
+        segment_m = self.segment_mm * 1e-3
+        psi, rho = self._profile()
         y = _slices(self.width_m, self.slices)
         return swept_profile_mesh(psi, rho, y, np.zeros_like(y), segment_m, "grouser wheel", self.side_factor)
 

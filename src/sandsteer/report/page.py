@@ -19,6 +19,7 @@ from string import Template
 
 from .. import __version__
 from ..errors import InputError
+from ..jsonout import dumps
 from .figures import build_figures
 from .sources import check_folders, read_sources
 from .tables import build_tables
@@ -166,7 +167,7 @@ def _write(folder, sources, tables, figures):
               "figures": [f.key for g in figures.values() for f in g if f.fig is not None],
               "notes": _notes(sources, figures), "files": ["index.html", *written]}
     (folder / "index.html").write_text(page_html(sources, tables, figures, images, record), encoding="utf-8")
-    (folder / MARKER).write_text(json.dumps(record, indent=2) + "\n", encoding="utf-8")
+    (folder / MARKER).write_text(dumps(record, indent=2) + "\n", encoding="utf-8")
     return record
 
 

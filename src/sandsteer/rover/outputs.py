@@ -49,7 +49,7 @@ def write_run(result, task, out_dir, extra=None):
     out = prepare_out_dir(out_dir)
     frame = pd.DataFrame(result.trajectory)
     atomic_write(out / "trajectory.parquet", lambda p: frame.to_parquet(p, index=False))
-    text = json.dumps({**result.summary, **(extra or {})}, indent=2, default=float) + "\n"
+    text = dumps({**result.summary, **(extra or {})}, indent=2) + "\n"
     atomic_write(out / "summary.json", lambda p: Path(p).write_text(text, encoding="utf-8"))
     fig = force_figure(result.trajectory, task)
     atomic_write(out / "forces.png", lambda p: fig.savefig(p, format="png", dpi=110))
