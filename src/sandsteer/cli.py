@@ -480,8 +480,9 @@ def _cmd_simulate(args):
 
         default_duration_s(task, command, rover.wheel_radius_m)
     if args.out:
-        from .rover.outputs import prepare_out_dir
+        from .rover.outputs import check_run_out_dir, prepare_out_dir
 
+        check_run_out_dir(args.out)
         prepare_out_dir(args.out)
     wheels = equilibrium = None
     if args.initial_sinkage_mm:

@@ -328,6 +328,31 @@ def test_out_is_an_existing_file(capsys, rover_file, tmp_path):
     assert list(tmp_path.iterdir()) == [target]
 
 
+@pytest.mark.parametrize("folder", ["other", "/"], ids=["a folder of other files", "the filesystem root"])
+def test_out_that_holds_other_files_is_refused_and_left_alone(capsys, rover_file, tmp_path, folder):
+    """--out wrote into any existing folder, the root included, overwriting its files."""
+    target = tmp_path / folder if folder == "other" else folder
+    if folder == "other":
+        target.mkdir()
+        (target / "summary.json").write_text('{"mine": true}\n', encoding="utf-8")
+        (target / "notes.txt").write_text("keep me\n", encoding="utf-8")
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, *SHORT, "--out", target)
+    assert_one_line_error(code, out, err)
+    assert "holds files that are not a simulate output" in err
+    if folder == "other":
+        assert sorted(p.name for p in target.iterdir()) == ["notes.txt", "summary.json"]
+        assert (target / "summary.json").read_text(encoding="utf-8") == '{"mine": true}\n'
+
+
+def test_out_that_holds_an_earlier_run_or_nothing_is_written(capsys, rover_file, tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for _ in range(2):  # an empty folder, then the same folder holding that run
+        code, _, err = run(capsys, "simulate", "--rover", rover_file, "--duration", "0.2", "--out", empty, "--json")
+        assert code == 0, err
+        assert (empty / "summary.json").is_file()
+
+
 def test_wheel_flag_with_a_mesh_file_equals_the_built_in_wheel(tmp_path, capsys):
     from sandsteer.geometry.io import export_stl
     from sandsteer.geometry.wheels import SmoothWheel

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..files import atomic_write
+from ..jsonout import dumps
 from ..task import error_along_path_m
 
 FILES = ("trajectory.parquet", "summary.json", "forces.png", "trajectory.png")
@@ -28,6 +29,27 @@ def prepare_out_dir(out_dir):
     except OSError as exc:
         raise InputError(f"--out {out}: cannot be created ({exc.strerror})") from None
     return out
+
+
+def check_run_out_dir(out_dir):
+    """Refuse, before any work, an ``--out`` of ``simulate`` that is not a new or empty folder
+    or one that holds an earlier simulate output (told by its summary.json): its files would
+    be overwritten (a folder such as / or a home folder)."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: exists and is not a folder")
+    if out.is_dir() and next(out.iterdir(), None) is not None and not _holds_a_run(out):
+        raise InputError(f"--out {out}: holds files that are not a simulate output (give a new or empty folder, "
+                         "or one that an earlier simulate wrote)")
+    return out
+
+
+def _holds_a_run(out):
+    try:
+        summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError):
+        return False
+    return isinstance(summary, dict) and {"steps", "sim_time_s", "status"} <= set(summary)
 
 
 def provenance(rover, medium, model):
