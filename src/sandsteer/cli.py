@@ -443,6 +443,7 @@ def _cmd_simulate(args):
         wheel.mesh()  # a bad file is refused here, before anything runs
         rover = dataclasses.replace(rover, wheel=wheel)
     if args.print_rover:
+        print("# keys a rover file leaves out come from the default rover (sandsteer simulate --print-rover)")
         print(rover.to_toml(), end="")
         return 0
     if args.model not in MODELS:

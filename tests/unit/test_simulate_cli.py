@@ -9,12 +9,14 @@ bad input ends in one stderr line, exit 2, nothing on stdout and no files writte
 
 import json
 import math
+import tomllib
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from sandsteer.cli import main
+from sandsteer.geometry.wheels import SpiralWheel
 from sandsteer.rover.spec import RoverSpec, load_rover
 from tests.unit.cli_checks import assert_one_line_error
 
@@ -29,8 +31,12 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def rover_file(tmp_path_factory):
+    """The default rover with a coarse wheel, for speed, every key written (so no key is
+    defaulted, and nothing is said on stderr)."""
     path = tmp_path_factory.mktemp("rover") / "coarse_rover.toml"
-    path.write_text("# the default rover with a coarse wheel, for speed\n" + COARSE_WHEEL, encoding="utf-8")
+    wheel = tomllib.loads(COARSE_WHEEL)["wheel"]
+    coarse = RoverSpec(wheel=SpiralWheel(**{k: v for k, v in wheel.items() if k != "type"}))
+    path.write_text(coarse.to_toml(), encoding="utf-8")
     return path
 
 
@@ -85,6 +91,30 @@ def test_print_default_rover(capsys, tmp_path):
     printed = tmp_path / "default.toml"
     printed.write_text(out, encoding="utf-8")
     assert load_rover(printed) == RoverSpec()
+
+
+def test_print_rover_says_where_missing_keys_come_from(capsys):
+    code, out, err = run(capsys, "simulate", "--print-rover")
+    assert code == 0
+    assert out.splitlines()[0] == "# keys a rover file leaves out come from the default rover (sandsteer simulate --print-rover)"
+
+
+@pytest.mark.parametrize("text, said", [
+    ("chassis_length_m = 0.3\n", "name, mass_kg, chassis_width_m"),
+    ("", "it is empty"),
+    ('mass_kg = 3.0\n[motor]\nbase_load_W = 3.0\n', "motor.gear_ratio"),
+], ids=["without mass_kg", "empty", "a partial [motor]"])
+def test_a_rover_file_that_leaves_keys_out_says_which_once(capsys, tmp_path, text, said):
+    """A rover TOML without mass_kg, or empty, silently took the defaults."""
+    path = tmp_path / "partial.toml"
+    path.write_text(text, encoding="utf-8")
+    code, out, err = run(capsys, "simulate", "--rover", path, "--print-rover")
+    assert code == 0
+    assert err.startswith(f"sandsteer: warning: rover file {path}: ") and said in err
+    assert err.rstrip().endswith("taken from the default rover (sandsteer simulate --print-rover shows it)")
+    assert len(err.splitlines()) == 1
+    code, out, err = run(capsys, "simulate", "--rover", path, "--print-rover")
+    assert code == 0 and err == ""  # once per file
 
 
 # --- --json ------------------------------------------------------------------------------------

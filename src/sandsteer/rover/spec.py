@@ -8,6 +8,7 @@ overridden from a TOML file (units in the key names) when the real numbers are k
 
 import json
 import math
+import sys
 from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
@@ -192,7 +193,30 @@ def rover_from_dict(data, where="rover"):
         raise InputError(f"{where}: {exc}") from None
 
 
+def defaulted_keys(data):
+    """The keys a rover mapping (as read from TOML) leaves out, which come from the default
+    rover: top-level fields, ``wheel`` and ``motor`` when their tables are missing, and
+    ``motor.KEY`` for a [motor] table's missing keys. Not listed: ``yaw_inertia_kg_m2``,
+    computed when absent, a motor's ``source``, and the fields of a given [wheel] table (the
+    wheel type's own defaults)."""
+    missing = [f.name for f in fields(RoverSpec) if f.name not in data and f.name != "yaw_inertia_kg_m2"]
+    if isinstance(data.get("motor"), dict):
+        missing += [f"motor.{f.name}" for f in fields(MotorSpec) if f.name not in data["motor"] and f.name != "source"]
+    return missing
+
+
+_WARNED = set()
+
+
 def load_rover(path):
-    """A rover from a TOML file (validated)."""
+    """A rover from a TOML file (validated). Keys it leaves out come from the default rover;
+    which, is said once per file on stderr (a plain line: it is no error and no Python warning)."""
     data = read_toml(path, "rover file")
-    return rover_from_dict(data, where=f"rover file {path}")
+    rover = rover_from_dict(data, where=f"rover file {path}")
+    missing = defaulted_keys(data)
+    if missing and str(path) not in _WARNED:
+        _WARNED.add(str(path))
+        what = "it is empty" if not data else ", ".join(missing) + (" are" if len(missing) > 1 else " is") + " not given"
+        print(f"sandsteer: warning: rover file {path}: {what}; taken from the default rover "
+              "(sandsteer simulate --print-rover shows it)", file=sys.stderr)
+    return rover
