@@ -18,6 +18,9 @@ MAX_STEER_DEG = 90.0
 #: Arc radii [m]: a 0.3 m rover cannot follow a tighter arc, and to the metrics a wider one is a
 #: straight line (the study drove 0.45-0.9 m).
 RADIUS_RANGE_M = (0.05, 20.0)
+#: Longest simulated run [s] (T_max, given or default): 1.8 million steps of 2 ms; the study's
+#: default T_max is 50 s (a --duration of 1e12 s asked for 22 PiB of trajectory).
+MAX_DURATION_S = 3600.0
 #: Largest wheel-centre speed component [m/s] of ``sandsteer force`` (velocity mode).
 MAX_SPEED_M_S = 10.0
 #: Longitudinal slip s = 1 - v_x / (omega R) of ``force`` and ``sinkage``: from a wheel pushed

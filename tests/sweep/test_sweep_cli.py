@@ -62,6 +62,9 @@ def test_select_with_no_feasible_run_exits_3_and_writes_a_null_best(sweep, capsy
     (["--workers", "0"], "--workers must be at least 1"),
     (["--medium", "nonsense"], "unknown medium"),
     (["--range", "steer_xx", "0", "1"], "unknown parameter"),
+    # the design's fastest wheel, 1.5 x 500 RPM, is beyond what a command may ask (600 RPM)
+    (["--ref-rpm", "500"], "wheel speed FR 750 RPM outside -600-600 RPM"),
+    (["--duration", "1e12"], "--duration 1e+12 s: outside (0, 3600] s"),
 ])
 def test_bad_input_is_refused_and_dir_is_unchanged(sweep, capsys, flags, match):
     before = _snapshot(sweep)

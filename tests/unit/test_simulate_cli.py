@@ -333,6 +333,7 @@ BAD_INPUT = {
     "steering beyond 90 deg even when allowed": (["--steer-deg", "700", "0", "--allow-out-of-range"],
                                                  "steering FL 700 deg"),
     "radius far too large": (["--radius", "1e300"], "radius"),
+    "duration beyond an hour": (["--duration", "1e12"], "--duration 1e+12 s: outside (0, 3600] s"),
     "radius far too small": (["--radius", "0.001"], "0.05-20 m"),
 }
 
@@ -346,6 +347,13 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, rover_file, bad
     assert_one_line_error(code, out, err)
     assert fragment in err
     assert not out_dir.exists()
+
+
+def test_a_default_duration_beyond_an_hour_asks_for_duration(capsys, rover_file, tmp_path):
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, "--rpm", "0.01", "6", "6", "6",
+                         "--out", tmp_path / "o")
+    assert_one_line_error(code, out, err)
+    assert "above 3600 s: give --duration" in err and not (tmp_path / "o").exists()
 
 
 def test_out_is_an_existing_file(capsys, rover_file, tmp_path):

@@ -17,7 +17,7 @@ from ..errors import InputError
 from ..force import PreparedWheel
 from ..kernels import rover as kr
 from ..kernels.wrench import new_wrench_buffer, wheel_wrench
-from ..limits import MAX_STEER_DEG, MAX_WHEEL_RPM
+from ..limits import MAX_DURATION_S, MAX_STEER_DEG, MAX_WHEEL_RPM
 from ..task import arc_metrics
 from ..terrain.media import MODELS
 from .spec import RoverSpec
@@ -123,6 +123,8 @@ class SimulationSettings:
             raise InputError(f"--dt {self.dt_s:g} s: must lie in (0, 0.01] s (larger steps are unstable on sand)")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
             raise InputError(f"--duration must be positive, got {self.duration_s}")
+        if self.duration_s is not None and not self.duration_s <= MAX_DURATION_S:
+            raise InputError(f"--duration {self.duration_s:g} s: outside (0, {MAX_DURATION_S:g}] s")
         if not (math.isfinite(self.contact_filter_s) and self.contact_filter_s >= 0):
             raise InputError("contact filter time constant must not be negative")
         if not (math.isfinite(self.prune_eps_m) and self.prune_eps_m >= 0):
@@ -285,7 +287,11 @@ def default_duration_s(task, command, wheel_radius_m):
     rim = abs(command.wheel_rpm[0]) * RPM * wheel_radius_m
     if rim <= 0:
         raise InputError("the front-left wheel speed is zero: give --duration")
-    return 2.0 * task.radius_m * task.sector_rad / rim
+    duration = 2.0 * task.radius_m * task.sector_rad / rim
+    if not duration <= MAX_DURATION_S:
+        raise InputError(f"the default T_max, {duration:.4g} s at {abs(command.wheel_rpm[0]):g} RPM on R = "
+                         f"{task.radius_m:g} m, is above {MAX_DURATION_S:g} s: give --duration")
+    return duration
 
 
 def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels=None, equilibrium=None,

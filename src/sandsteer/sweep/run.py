@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError, SweepError
-from ..rover.simulate import Command, SimulationSettings, prepare_wheels, simulate
+from ..rover.simulate import Command, SimulationSettings, default_duration_s, prepare_wheels, simulate
 from ..rover.spec import RoverSpec, rover_from_dict
 from ..task import ArcTask
 from ..terrain.media import MODELS, PRESETS, Medium, medium_from_dict
@@ -72,6 +72,8 @@ class SweepConfig:
         for end in (0, 1):
             steer = (r["steer_fl_deg"][end], r["steer_fr_deg"][end]) if self.space.strategy == "fs" else (0.0, 0.0)
             Command.from_ratios(steer, ratios, self.ref_rpm).check(self.rover, self.space.allow_out_of_range)
+        if self.duration_s is None:  # the default T_max, the same for every run (the FL wheel runs at ref_rpm)
+            default_duration_s(self.task(), Command(wheel_rpm=(self.ref_rpm,) * 4), self.rover.wheel_radius_m)
 
     def settings(self):
         return SimulationSettings(dt_s=self.dt_s, duration_s=self.duration_s, model=self.model,
