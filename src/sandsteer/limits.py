@@ -1,4 +1,5 @@
-"""The ranges and caps on what users give sandsteer, in one place (README: "Limits").
+"""The ranges and caps on what users give sandsteer, in one place (README lists them where
+each applies: Commands, Simulating the rover, Optimising, Experiments).
 
 Each range keeps a result finite and a run meaningful; each cap keeps a typo from eating the
 machine (a 0.01 mm mesh segment asked for 150 million triangles and grew to 3.7 GB before it
