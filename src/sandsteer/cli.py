@@ -272,15 +272,18 @@ def _medium(args):
 def _check_wheel_state(args, mesh):
     """Refuse a wheel state of ``force`` or ``sinkage`` whose force would not be finite or
     mean anything, naming the flag and the range it accepts (sandsteer.limits)."""
+    import numpy as np
+
     from .limits import MAX_SPEED_M_S, MAX_WHEEL_RPM, SLIP_RANGE
 
     if not abs(args.rpm) <= MAX_WHEEL_RPM:
         raise InputError(f"--rpm {args.rpm:g}: outside -{MAX_WHEEL_RPM:g}-{MAX_WHEEL_RPM:g} RPM")
     if args.slip is not None and not SLIP_RANGE[0] <= args.slip <= SLIP_RANGE[1]:
         raise InputError(f"--slip {args.slip:g}: outside {SLIP_RANGE[0]:g} to {SLIP_RANGE[1]:g}")
-    height_mm = 1e3 * float(mesh.vertices[:, 2].max() - mesh.vertices[:, 2].min())
-    if getattr(args, "sinkage_mm", None) is not None and not args.sinkage_mm <= height_mm:
-        raise InputError(f"--sinkage-mm {args.sinkage_mm:g}: outside 0-{height_mm:.4g} mm (the wheel's height)")
+    # a body buried deeper than it is large asks no wheel question (1e308 mm gave Infinity)
+    size_mm = 1e3 * float(np.ptp(mesh.vertices, axis=0).max())
+    if getattr(args, "sinkage_mm", None) is not None and not args.sinkage_mm <= size_mm:
+        raise InputError(f"--sinkage-mm {args.sinkage_mm:g}: outside 0-{size_mm:.4g} mm (the mesh's largest extent)")
     for axis in "xyz":
         value = getattr(args, f"v{axis}_mm_s", None)
         if value is not None and not abs(value) <= 1e3 * MAX_SPEED_M_S:

@@ -108,7 +108,7 @@ BAD_INPUT = {
     "sinkage beyond the wheel": (["force", "--wheel", "smooth", "--sinkage-mm", "1e308", "--json"],
                                  "--sinkage-mm 1e+308: outside 0-120 mm"),
     "rpm beyond 600": (["force", "--wheel", "smooth", "--rpm", "1e308", "--json"], "--rpm"),
-    "slip beyond 10": (["force", "--wheel", "smooth", "--slip", "1e300", "--json"], "--slip"),
+    "slip beyond 1": (["force", "--wheel", "smooth", "--slip", "1e300", "--json"], "--slip"),
     "speed beyond 10 m/s": (["force", "--wheel", "smooth", "--vx-mm-s", "1e308", "--json"], "--vx-mm-s"),
     "scale beyond 1e9": (["force", "--wheel", "smooth", "--scale", "1e300", "--json"], "--scale"),
     "sinkage rpm beyond 600": (["sinkage", "--wheel", "smooth", "--rpm", "1e308", "--json"], "--rpm"),
