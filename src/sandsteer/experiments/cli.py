@@ -62,14 +62,15 @@ def _rover(args):
     return load_rover(args.rover) if args.rover else RoverSpec()
 
 
-def _model(args, rover):
+def _medium(args):
+    """The medium, after the model and the time step are checked."""
     from ..terrain.media import MODELS, load_medium
 
     if args.model not in MODELS:
         raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
     if not 0 < args.dt <= 0.01:
         raise InputError(f"--dt {args.dt:g} s: must lie in (0, 0.01] s")
-    return rover, load_medium(args.medium)
+    return load_medium(args.medium)
 
 
 def _single_command(args, rover):
@@ -116,8 +117,7 @@ def cmd_evaluate(args):
         evaluated, _ = read_trials([trial], args.align_start)
     simulate = None
     if args.simulate:
-        rover, medium = _model(args, rover)
-        simulate = (rover, medium, args.model, args.dt)
+        simulate = (rover, _medium(args), args.model, args.dt)
     if args.out:
         from .outputs import check_out_dir
 
@@ -168,7 +168,7 @@ def cmd_calibrate(args):
     fit_scale, motor_fields = parse_fit(args.fit)
     if args.scale_from and not fit_scale:
         raise InputError("--scale-from applies only when --fit includes scale")
-    rover, medium = _model(args, _rover(args))
+    rover, medium = _rover(args), _medium(args)
     trials = load_trials(args.trials, rover, args.allow_out_of_range)
     evaluated, air = read_trials(trials, args.align_start, args.time_units, args.length_units)
     if fit_scale:
