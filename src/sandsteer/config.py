@@ -15,10 +15,12 @@ def read_toml(path, label):
         raise InputError(f"{label} {path}: is a folder, not a file")
     check_file_size(path, "toml", label)
     try:
-        return tomllib.loads(Path(path).read_text(encoding="utf-8"))  # TOML is UTF-8 by definition
+        text = Path(path).read_text(encoding="utf-8")  # TOML is UTF-8 by definition
     except FileNotFoundError:
         raise InputError(f"{label} {path}: no such file") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError) as exc:  # ValueError: a NUL in the path
         raise InputError(f"{label} {path}: cannot be read ({exc})") from None
+    try:
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InputError(f"{label} {path}: not valid TOML ({exc})") from None

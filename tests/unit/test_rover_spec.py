@@ -282,3 +282,9 @@ def test_file_wheel_that_does_not_exist_is_refused_on_use(tmp_path):
     wheel = FileWheel(str(tmp_path / "missing.stl"))
     with pytest.raises(InputError, match="no such file"):
         wheel.mesh()
+
+
+def test_a_nul_in_a_toml_path_is_an_input_error():
+    """A path with a NUL (from a sweep file's rover = "...") raised a bare ValueError."""
+    with pytest.raises(InputError, match="rover file .*cannot be read"):
+        load_rover("r\x00.toml")
