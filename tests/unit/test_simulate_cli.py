@@ -9,12 +9,14 @@ bad input ends in one stderr line, exit 2, nothing on stdout and no files writte
 
 import json
 import math
+import tomllib
 
 import numpy as np
 import pandas as pd
 import pytest
 
 from sandsteer.cli import main
+from sandsteer.geometry.wheels import SpiralWheel
 from sandsteer.rover.spec import RoverSpec, load_rover
 from tests.unit.cli_checks import assert_one_line_error
 
@@ -29,8 +31,12 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def rover_file(tmp_path_factory):
+    """The default rover with a coarse wheel, for speed, every key written (so no key is
+    defaulted, and nothing is said on stderr)."""
     path = tmp_path_factory.mktemp("rover") / "coarse_rover.toml"
-    path.write_text("# the default rover with a coarse wheel, for speed\n" + COARSE_WHEEL, encoding="utf-8")
+    wheel = tomllib.loads(COARSE_WHEEL)["wheel"]
+    coarse = RoverSpec(wheel=SpiralWheel(**{k: v for k, v in wheel.items() if k != "type"}))
+    path.write_text(coarse.to_toml(), encoding="utf-8")
     return path
 
 
@@ -85,6 +91,30 @@ def test_print_default_rover(capsys, tmp_path):
     printed = tmp_path / "default.toml"
     printed.write_text(out, encoding="utf-8")
     assert load_rover(printed) == RoverSpec()
+
+
+def test_print_rover_says_where_missing_keys_come_from(capsys):
+    code, out, err = run(capsys, "simulate", "--print-rover")
+    assert code == 0
+    assert out.splitlines()[0] == "# keys a rover file leaves out come from the default rover (sandsteer simulate --print-rover)"
+
+
+@pytest.mark.parametrize("text, said", [
+    ("chassis_length_m = 0.3\n", "name, mass_kg, chassis_width_m"),
+    ("", "it is empty"),
+    ('mass_kg = 3.0\n[motor]\nbase_load_W = 3.0\n', "motor.gear_ratio"),
+], ids=["without mass_kg", "empty", "a partial [motor]"])
+def test_a_rover_file_that_leaves_keys_out_says_which_once(capsys, tmp_path, text, said):
+    """A rover TOML without mass_kg, or empty, silently took the defaults."""
+    path = tmp_path / "partial.toml"
+    path.write_text(text, encoding="utf-8")
+    code, out, err = run(capsys, "simulate", "--rover", path, "--print-rover")
+    assert code == 0
+    assert err.startswith(f"sandsteer: warning: rover file {path}: ") and said in err
+    assert err.rstrip().endswith("taken from the default rover (sandsteer simulate --print-rover shows it)")
+    assert len(err.splitlines()) == 1
+    code, out, err = run(capsys, "simulate", "--rover", path, "--print-rover")
+    assert code == 0 and err == ""  # once per file
 
 
 # --- --json ------------------------------------------------------------------------------------
@@ -298,6 +328,14 @@ BAD_INPUT = {
     "unknown medium": (["--medium", "quicksand"], "unknown medium"),
     "unknown model": (["--model", "rft2d"], "unknown force model"),
     "unknown flag": (["--bogus"], "--bogus"),
+    # plausible ranges (README): wheel speeds within 600 RPM, steering within 90 deg, R in 0.05-20 m
+    "wheel speed beyond 600 RPM": (["--rpm", "6e9", "6", "6", "6"], "wheel speed FL 6e+09 RPM"),
+    "ratio times ref-rpm beyond 600 RPM": (["--ratios", "1e9", "1", "1"], "wheel speed FR"),
+    "steering beyond 90 deg even when allowed": (["--steer-deg", "700", "0", "--allow-out-of-range"],
+                                                 "steering FL 700 deg"),
+    "radius far too large": (["--radius", "1e300"], "radius"),
+    "duration beyond an hour": (["--duration", "1e12"], "--duration 1e+12 s: outside (0, 3600] s"),
+    "radius far too small": (["--radius", "0.001"], "0.05-20 m"),
 }
 
 
@@ -312,6 +350,13 @@ def test_bad_input_is_one_line_exit_2_and_writes_nothing(capsys, rover_file, bad
     assert not out_dir.exists()
 
 
+def test_a_default_duration_beyond_an_hour_asks_for_duration(capsys, rover_file, tmp_path):
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, "--rpm", "0.01", "6", "6", "6",
+                         "--out", tmp_path / "o")
+    assert_one_line_error(code, out, err)
+    assert "above 3600 s: give --duration" in err and not (tmp_path / "o").exists()
+
+
 def test_out_is_an_existing_file(capsys, rover_file, tmp_path):
     target = tmp_path / "taken"
     target.write_text("keep me\n", encoding="utf-8")
@@ -320,6 +365,31 @@ def test_out_is_an_existing_file(capsys, rover_file, tmp_path):
     assert "--out" in err
     assert target.read_text(encoding="utf-8") == "keep me\n"
     assert list(tmp_path.iterdir()) == [target]
+
+
+@pytest.mark.parametrize("folder", ["other", "/"], ids=["a folder of other files", "the filesystem root"])
+def test_out_that_holds_other_files_is_refused_and_left_alone(capsys, rover_file, tmp_path, folder):
+    """--out wrote into any existing folder, the root included, overwriting its files."""
+    target = tmp_path / folder if folder == "other" else folder
+    if folder == "other":
+        target.mkdir()
+        (target / "summary.json").write_text('{"mine": true}\n', encoding="utf-8")
+        (target / "notes.txt").write_text("keep me\n", encoding="utf-8")
+    code, out, err = run(capsys, "simulate", "--rover", rover_file, *SHORT, "--out", target)
+    assert_one_line_error(code, out, err)
+    assert "holds files that are not a simulate output" in err
+    if folder == "other":
+        assert sorted(p.name for p in target.iterdir()) == ["notes.txt", "summary.json"]
+        assert (target / "summary.json").read_text(encoding="utf-8") == '{"mine": true}\n'
+
+
+def test_out_that_holds_an_earlier_run_or_nothing_is_written(capsys, rover_file, tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for _ in range(2):  # an empty folder, then the same folder holding that run
+        code, _, err = run(capsys, "simulate", "--rover", rover_file, "--duration", "0.2", "--out", empty, "--json")
+        assert code == 0, err
+        assert (empty / "summary.json").is_file()
 
 
 def test_wheel_flag_with_a_mesh_file_equals_the_built_in_wheel(tmp_path, capsys):
