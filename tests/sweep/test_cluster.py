@@ -267,7 +267,7 @@ def test_a_run_that_raises_on_a_worker_is_recorded_with_its_reason(local_small, 
         return real(rover, medium, command, *args, **kwargs)
 
     monkeypatch.setattr(sweep_run, "simulate", flaky)  # workers are threads of this process here
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster, \
             Client(cluster, set_as_default=False) as client:
         store = run_sweep(SMALL, tmp_path / "s", executor=DaskExecutor(client), progress=False)
     frame = _frame(store).set_index("run_id")
@@ -290,7 +290,7 @@ def test_a_run_that_kills_every_worker_it_meets_is_found_and_recorded_as_failed(
     deadly = 10
     steer = float(config.design().loc[deadly, "steer_fl_deg"])
     with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
-            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster, set_as_default=False) as client:
         client.register_plugin(dying_worker.DeadlyRunPlugin(steer), name="deadly-run")
         store = run_sweep(config, tmp_path / "s", executor=DaskExecutor(client), progress=False)
@@ -310,7 +310,7 @@ def test_the_slurm_example_runs_the_sweep_on_the_cluster_it_asks_for(local_small
         "class SLURMCluster(LocalCluster):\n"
         "    def __init__(self, **kwargs):\n"
         "        self.asked = kwargs\n"
-        "        super().__init__(n_workers=0, threads_per_worker=1, processes=False, protocol='tcp://', dashboard_address=None)\n"
+        "        super().__init__(n_workers=0, threads_per_worker=1, processes=False, protocol='tcp://', dashboard_address=":0")\n"
         "    def scale(self, n=None, jobs=None, **kwargs):\n"
         "        if jobs is None:\n"
         "            return super().scale(n, **kwargs)\n"
@@ -351,7 +351,7 @@ def test_workers_never_read_the_mesh_file_and_each_task_carries_only_its_runs(tm
     pending = [(int(i), tuple(values[i])) for i in design["run_id"]]
     expected = pd.DataFrame(context.run_batch(pending)).drop(columns=["wall_time_s"])  # here, in this process
     submitted = []
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
             Client(cluster, set_as_default=False) as client:
         real_submit = client.submit
 

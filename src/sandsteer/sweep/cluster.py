@@ -84,8 +84,10 @@ class DaskExecutor:
         """A LocalCluster of ``workers`` processes of one thread each on this machine."""
         from distributed import Client, LocalCluster
 
+        # ":0": a free port for the HTTP server, which distributed opens on 8787 even with the
+        # dashboard off (and then fails, or warns, when another cluster or test holds 8787)
         cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=logging.ERROR)
+                               dashboard_address=":0", silence_logs=logging.ERROR)
         try:
             return cls(Client(cluster, set_as_default=False), cluster)
         except BaseException:
