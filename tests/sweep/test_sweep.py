@@ -201,3 +201,42 @@ def test_ctrl_c_in_one_process_keeps_the_runs_already_done(tmp_path, monkeypatch
     with pytest.raises(KeyboardInterrupt):
         run_sweep(config, tmp_path / "c", workers=1, progress=False)
     assert SweepStore.open(tmp_path / "c").done_ids() == {0, 1, 2, 3, 4}
+
+
+def _session_processes(sid):
+    """Pids of the live (not zombie) processes in session ``sid``, from /proc."""
+    pids = []
+    for entry in os.listdir("/proc"):
+        if not entry.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry}/stat") as file:
+                fields = file.read().rsplit(")", 1)[1].split()
+        except OSError:
+            continue  # gone meanwhile
+        if fields[0] != "Z" and int(fields[3]) == sid:
+            pids.append(int(entry))
+    return pids
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_killed_in_their_start_up_leave_with_their_parent(tmp_path):
+    """A parent killed outright (SIGKILL) while its spawned workers still import sandsteer
+    leaves no worker behind: each notices the dead parent, however far its start-up got."""
+    out = tmp_path / "orphans"
+    cmd = [sys.executable, "-m", "sandsteer", "optimize", *CLI_SMALL, "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline and len(_session_processes(proc.pid)) < 3:
+            time.sleep(0.01)  # the parent and its first spawned processes (they import for seconds)
+        assert len(_session_processes(proc.pid)) >= 3, "no worker started"
+        proc.kill()
+        proc.wait()
+        deadline = time.time() + 10
+        while time.time() < deadline and _session_processes(proc.pid):
+            time.sleep(0.1)
+        assert _session_processes(proc.pid) == [], "workers outlived their killed parent"
+    finally:
+        for pid in _session_processes(proc.pid):
+            os.kill(pid, signal.SIGKILL)

@@ -12,9 +12,7 @@ import concurrent.futures as cf
 import math
 import multiprocessing
 import os
-import signal
 import sys
-import threading
 import time
 import tomllib
 from dataclasses import dataclass, field
@@ -26,6 +24,7 @@ from ..rover.simulate import Command, SimulationSettings, prepare_wheels, simula
 from ..rover.spec import RoverSpec, rover_from_dict
 from ..task import ArcTask
 from ..terrain.media import MODELS, PRESETS, Medium, medium_from_dict
+from . import lifeline
 from .space import PARAMETERS, ParameterSpace, sobol_design
 from .store import SweepStore
 
@@ -163,18 +162,8 @@ _CONTEXT = None
 
 
 def _worker_init(identity):
+    """A worker's set-up, run by :func:`.lifeline.start` once the worker is tied to its parent."""
     global _CONTEXT
-    # Ctrl-C is the parent's to handle (it stops the workers); a worker never prints a traceback
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
-
-    def leave_with_the_parent():
-        # a parent killed outright (SIGKILL) cannot stop its workers: they stop themselves
-        while os.getppid() == parent:
-            time.sleep(1.0)
-        os._exit(1)
-
-    threading.Thread(target=leave_with_the_parent, daemon=True).start()
     _CONTEXT = RunContext(SweepConfig.from_identity(identity))
 
 
@@ -344,11 +333,17 @@ def _run_pool(config, store, batches, workers, bar, batch_fn=None, init_fn=None)
     init_fn = init_fn or _worker_init
     identity = config.identity()
     context = multiprocessing.get_context("spawn")  # no fork of a process that may hold threads
+    # a spawned worker unpickles its initializer before it runs it: the initializer is the
+    # lightweight lifeline.start, which ties the worker to this process first and only then
+    # imports the real one (named, not pickled, so that unpickling imports nothing heavy).
+    # The workers are spawned by the thread that submits, which outlives the pool (Linux's
+    # parent-death signal follows the spawning thread).
+    initargs = (os.getpid(), f"{init_fn.__module__}:{init_fn.__qualname__}", identity)
     queue = collections.deque(batches)
     suspects = collections.deque()
     started = False
     while queue or suspects:
-        pool = cf.ProcessPoolExecutor(workers, mp_context=context, initializer=init_fn, initargs=(identity,))
+        pool = cf.ProcessPoolExecutor(workers, mp_context=context, initializer=lifeline.start, initargs=initargs)
         in_flight = {}
         try:
             while queue or suspects or in_flight:
