@@ -26,11 +26,34 @@ class _UsageError(Exception):
     pass
 
 
+class _Exit(Exception):
+    """--help or --version has been answered: the command ends with this status."""
+
+    def __init__(self, status):
+        self.status = status
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse that raises instead of printing usage and exiting."""
 
     def error(self, message):
         raise _UsageError(f"{self.prog}: {message}")
+
+    def exit(self, status=0, message=None):
+        if message:
+            sys.stderr.write(message)
+        raise _Exit(status)
+
+
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("sandsteer")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        from . import __version__
+
+        return __version__
 
 
 def _finite(text):
@@ -76,6 +99,7 @@ def _add_medium_flags(p):
 
 def _parser():
     parser = _Parser(prog="sandsteer", allow_abbrev=False, description="Wheel-sand forces on rover wheel meshes (DRFM, 3D-RFT).")
+    parser.add_argument("--version", action="version", version=f"sandsteer {_version()}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     force = sub.add_parser("force", allow_abbrev=False, help="force and moment of the sand on a wheel in one state")
@@ -394,7 +418,17 @@ def _cmd_sinkage(args):
 
 
 def _cmd_simulate(args):
-    from .rover.simulate import GROUPS, Command, SimulationSettings, simulate
+    from .rover.groups import GROUPS
+
+    # what the flags alone decide is refused before the simulator (Numba, SciPy) is imported
+    if args.group is not None:
+        if args.group.upper() not in GROUPS:
+            raise InputError(f"unknown group {args.group!r} (choose from {', '.join(GROUPS)})")
+        if args.steer_deg or args.rpm or args.ratios:
+            raise InputError("--group sets steering and speeds: leave out --steer-deg, --rpm and --ratios")
+    elif args.rpm and args.ratios:
+        raise InputError("give wheel speeds as --rpm or as --ratios, not both")
+    from .rover.simulate import Command, SimulationSettings, simulate
     from .rover.spec import RoverSpec, load_rover
     from .task import ArcTask
     from .terrain.media import MODELS, load_medium
@@ -414,16 +448,10 @@ def _cmd_simulate(args):
         raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
     medium = load_medium(args.medium)
     if args.group is not None:
-        if args.group.upper() not in GROUPS:
-            raise InputError(f"unknown group {args.group!r} (choose from {', '.join(GROUPS)})")
-        if args.steer_deg or args.rpm or args.ratios:
-            raise InputError("--group sets steering and speeds: leave out --steer-deg, --rpm and --ratios")
         radius, steer, rpm = GROUPS[args.group.upper()]
         command = Command(steer, rpm)
         radius = args.radius or radius
     else:
-        if args.rpm and args.ratios:
-            raise InputError("give wheel speeds as --rpm or as --ratios, not both")
         steer = tuple(args.steer_deg) if args.steer_deg else (0.0, 0.0)
         if args.ratios:
             command = Command.from_ratios(steer, args.ratios, args.ref_rpm)
@@ -651,6 +679,9 @@ COMMANDS.update(evaluate=_cmd_experiments, calibrate=_cmd_experiments)
 
 
 def _cmd_report(args):
+    from .report.sources import check_folders
+
+    check_folders(args.dirs)  # before the figures' libraries are imported
     from .report.page import build_report
 
     record = build_report(args.dirs, args.out)
@@ -691,6 +722,8 @@ def _main(argv):
             warnings.simplefilter("ignore")  # one line or nothing: library warnings stay off the terminal
             args = _parser().parse_args(argv)
             return COMMANDS[args.command](args)
+    except _Exit as exc:
+        return exc.status
     except _UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE

@@ -368,3 +368,40 @@ def test_a_reader_that_leaves_early_ends_the_command_quietly(args):
         err = proc.stderr.read()
     assert proc.wait(timeout=120) == 141  # 128 + SIGPIPE, as a shell tool ends
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
+
+
+# --- start-up --------------------------------------------------------------------------------
+
+HEAVY = ("numba", "pandas", "matplotlib", "trimesh", "distributed", "scipy")
+
+
+def _modules_after(argv):
+    """(exit status, stderr, heavy packages imported) of ``main(argv)`` in a fresh interpreter."""
+    code = ("import json, sys; from sandsteer.cli import main; status = main(sys.argv[1:]); "
+            f"print(json.dumps([status, [m for m in {HEAVY!r} if m in sys.modules]]), file=sys.stdout)")
+    proc = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, timeout=120)
+    status, heavy = json.loads(proc.stdout.splitlines()[-1])
+    return status, proc.stderr, heavy
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["simulate", "--group", "G9"], "unknown group 'G9'"),
+    (["simulate", "--group", "G3", "--rpm", "6", "6", "6", "6"], "--group sets steering and speeds"),
+    (["simulate", "--ratios", "1", "1", "1", "--rpm", "6", "6", "6", "6"], "--rpm or as --ratios"),
+    (["report", "no/such/folder", "--out", "no/such/report"], "no such folder"),
+], ids=["unknown group", "group and speeds", "rpm and ratios", "missing report folder"])
+def test_flags_are_refused_before_the_heavy_imports(argv, fragment):
+    status, err, heavy = _modules_after(argv)
+    assert status == 2 and len(err.splitlines()) == 1 and fragment in err, err
+    assert heavy == []
+
+
+def test_version_is_the_installed_one_and_imports_nothing_heavy():
+    from importlib.metadata import version
+
+    proc = subprocess.run([sys.executable, "-m", "sandsteer", "--version"], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0 and proc.stderr == ""
+    assert proc.stdout == f"sandsteer {version('sandsteer')}\n"
+    status, err, heavy = _modules_after(["--version"])
+    assert status == 0 and err == "" and heavy == []

@@ -19,7 +19,6 @@ from string import Template
 
 from .. import __version__
 from ..errors import InputError
-from .figures import build_figures
 from .sources import check_folders, read_sources
 from .tables import build_tables
 
@@ -74,6 +73,8 @@ def build_report(paths, out_dir):
     out = Path(out_dir)
     check_folders(paths)
     _check_out(out, paths)
+    from .figures import build_figures  # Matplotlib and pandas: once the inputs are known good
+
     sources = read_sources(paths)
     tables = build_tables(sources)
     figures = build_figures(sources)

@@ -19,6 +19,7 @@ from ..kernels import rover as kr
 from ..kernels.wrench import new_wrench_buffer, wheel_wrench
 from ..task import arc_metrics
 from ..terrain.media import MODELS
+from .groups import GROUPS  # noqa: F401 - the study's configurations, here as before
 from .spec import RoverSpec
 
 RPM = 2.0 * math.pi / 60.0
@@ -40,16 +41,6 @@ STATUS_TEXT = {
 #: Slack on the pruning bound: the distance to the continuous arc and the distance to the
 #: nearest sampled arc point are computed by different round-offs (about 1e-16 relative).
 PRUNE_SLACK = 1e-9
-
-#: The study's configurations (SPEC §7): radius [m], steering FL/FR [deg], speeds FL FR RL RR [RPM].
-GROUPS = {
-    "G1": (0.45, (7.0, 12.0), (6.0, 7.2, 5.4, 7.2)),
-    "G2": (0.45, (0.0, 0.0), (6.0, 7.8, 4.8, 7.2)),
-    "G3": (0.60, (7.0, 12.0), (6.0, 7.2, 4.8, 7.2)),
-    "G4": (0.60, (0.0, 0.0), (6.0, 7.2, 3.6, 6.6)),
-    "G5": (0.90, (4.0, 13.0), (6.0, 6.0, 3.6, 7.2)),
-    "G6": (0.90, (0.0, 0.0), (6.0, 7.2, 3.0, 6.6)),
-}
 
 
 @dataclass(frozen=True)
