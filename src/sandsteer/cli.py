@@ -45,6 +45,17 @@ class _Parser(argparse.ArgumentParser):
         raise _Exit(status)
 
 
+class _VersionAction(argparse.Action):
+    """--version: the installed version (looked up only when asked: importlib.metadata is slow)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, help="print the version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"sandsteer {_version()}")
+        parser.exit()
+
+
 def _version():
     from importlib.metadata import PackageNotFoundError, version
 
@@ -99,7 +110,7 @@ def _add_medium_flags(p):
 
 def _parser():
     parser = _Parser(prog="sandsteer", allow_abbrev=False, description="Wheel-sand forces on rover wheel meshes (DRFM, 3D-RFT).")
-    parser.add_argument("--version", action="version", version=f"sandsteer {_version()}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
 
     force = sub.add_parser("force", allow_abbrev=False, help="force and moment of the sand on a wheel in one state")

@@ -372,7 +372,7 @@ def test_a_reader_that_leaves_early_ends_the_command_quietly(args):
 
 # --- start-up --------------------------------------------------------------------------------
 
-HEAVY = ("numba", "pandas", "matplotlib", "trimesh", "distributed", "scipy")
+HEAVY = ("numpy", "numba", "pandas", "matplotlib", "trimesh", "distributed", "scipy")
 
 
 def _modules_after(argv):

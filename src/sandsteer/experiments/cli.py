@@ -7,7 +7,7 @@ import math
 import sys
 
 from ..errors import InputError
-from .logs import LENGTH_UNITS, TIME_UNITS
+from .units import LENGTH_UNITS, TIME_UNITS
 
 
 def add_parsers(sub, finite, positive):

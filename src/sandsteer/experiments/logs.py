@@ -21,9 +21,8 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from .units import LENGTH_UNITS, TIME_UNITS
 
-TIME_UNITS = {"s": 1.0, "ms": 1e-3}
-LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 CURRENT_UNITS = {"a": 1.0, "ma": 1e-3}
 
