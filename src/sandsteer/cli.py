@@ -7,6 +7,7 @@ of any kind ends in exactly one line on stderr and exit status 2.
 
 import argparse
 import dataclasses
+import errno
 import json
 import math
 import os
@@ -484,9 +485,9 @@ def _cmd_simulate(args):
 
         default_duration_s(task, command, rover.wheel_radius_m)
     if args.out:
-        from .rover.outputs import prepare_out_dir
+        from .rover.outputs import check_out_dir
 
-        prepare_out_dir(args.out)
+        check_out_dir(args.out)  # created only when its files are written
     wheels = equilibrium = None
     if args.initial_sinkage_mm:
         from .rover.simulate import equilibrium_from_sinkage, prepare_wheels
@@ -722,9 +723,48 @@ def main(argv=None):
         # stdout goes to /dev/null so that the interpreter's last flush cannot fail again
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + signal.SIGPIPE
+    except OSError as exc:
+        if exc.errno not in _CANNOT_WRITE:
+            raise
+        print(f"sandsteer: error: {_cannot_write(exc)}", file=sys.stderr)
+        try:
+            sys.stdout.flush()
+        except OSError:  # stdout itself is on the full disk: its last flush must not fail again
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_CANNOT_WRITE
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
+
+
+EXIT_CANNOT_WRITE = 1
+#: Errors of a file system that refuses a write, each ending a command in one line: what every
+#: command writes is written complete or not at all (files.atomic_write), so nothing is lost.
+_CANNOT_WRITE = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quota exceeded",
+                 errno.EROFS: "read-only file system", errno.EACCES: "permission denied",
+                 errno.EPERM: "permission denied"}
+
+
+def _cannot_write(exc):
+    """The one line for an OSError of :data:`_CANNOT_WRITE`: the file, and for a full disk or
+    quota how much space is left where it was to go."""
+    reason = _CANNOT_WRITE[exc.errno]
+    if exc.filename is None:
+        return f"{reason} (writing the output)"
+    if exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+        return f"{exc.filename}: {reason}"
+    import shutil
+
+    folder = Path(os.path.abspath(exc.filename)).parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        free = shutil.disk_usage(folder).free
+        size, unit = next((s, u) for s, u in ((1e9, "GB"), (1e6, "MB"), (1e3, "kB"), (1, "bytes")) if free >= s or s == 1)
+        free = f"{free / size:.3g} {unit} free there"
+    except OSError:
+        free = "free space unknown"
+    return f"{reason} to write {exc.filename} ({free}); make room and run the command again"
 
 
 def _main(argv):

@@ -653,3 +653,23 @@ def test_tables_fit_an_a4_page_width_even_with_long_folder_names(built, tmp_path
     seen = json.loads(html.unescape(found.group(1)))
     assert len(seen["tables"]) == 5 and max(seen["tables"]) <= seen["body"] + 1, seen
     assert "@media print" in (out / "index.html").read_text(encoding="utf-8")
+
+
+def test_a_full_disk_is_one_line_exit_1_and_writes_no_report(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import matplotlib.figure
+
+    run = tmp_path / "g3"
+    assert main(["simulate", "--group", "G3", "--wheel", "smooth", "--duration", "1", "--out", str(run)]) == 0
+    capsys.readouterr()
+
+    def full_disk(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full_disk)
+    code = main(["report", str(run), "--out", str(tmp_path / "report")])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == "" and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert err.startswith(f"sandsteer: error: no space left on the device to write {tmp_path / 'report'} ("), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g3"]  # no report, no temporary folder

@@ -236,3 +236,29 @@ def test_compare_refuses_a_mismatched_folder_before_running_anything(tmp_path, c
 def _write(path, text):
     path.write_text(text, encoding="utf-8")
     return str(path)
+
+
+def test_a_full_disk_at_the_selection_is_one_line_exit_1_and_keeps_the_store(tmp_path, capsys, monkeypatch):
+    """The runs are stored, then the disk fills up at the selection's figures: one line with
+    the file and the free space, status 1, the store whole (a rerun resumes with nothing to
+    redo) and no temporary file."""
+    import errno
+    import os
+
+    import matplotlib.figure
+
+    from sandsteer.sweep.store import SweepStore
+
+    def full_disk(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    out = tmp_path / "sweep"
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full_disk)
+    code = main(["optimize", *SMALL, "--allow-incomplete", "--out", str(out)])
+    stdout, err = capsys.readouterr()
+    assert code == 1 and stdout == "", err
+    assert "Traceback" not in err and "Error" not in err, err  # progress lines, then the one error line
+    last = err.splitlines()[-1]
+    assert last.startswith(f"sandsteer: error: no space left on the device to write {out / 'scatter.png'} ("), err
+    assert sorted(SweepStore.open(out).done_ids()) == [0, 1, 2, 3]
+    assert not list(tmp_path.rglob("*.tmp"))

@@ -8,6 +8,7 @@ import (units, axle, centre) and the static sinkage fed back into ``force``.
 
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -405,3 +406,14 @@ def test_version_is_the_installed_one_and_imports_nothing_heavy():
     assert proc.stdout == f"sandsteer {version('sandsteer')}\n"
     status, err, heavy = _modules_after(["--version"])
     assert status == 0 and err == "" and heavy == []
+
+
+def test_stdout_on_a_full_disk_is_one_line_and_exit_1():
+    """/dev/full refuses every write with ENOSPC, as a full disk does."""
+    if not os.path.exists("/dev/full"):
+        pytest.skip("no /dev/full")
+    with open("/dev/full", "w") as full:
+        proc = subprocess.run([sys.executable, "-m", "sandsteer", "simulate", "--print-rover"], stdout=full,
+                              stderr=subprocess.PIPE, text=True, timeout=120)
+    assert proc.returncode == 1
+    assert proc.stderr == "sandsteer: error: no space left on the device (writing the output)\n"

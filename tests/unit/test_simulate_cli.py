@@ -7,8 +7,10 @@ commands, duration, sampling, model, raw contact), the JSON and the output files
 bad input ends in one stderr line, exit 2, nothing on stdout and no files written.
 """
 
+import errno
 import json
 import math
+import os
 
 import numpy as np
 import pandas as pd
@@ -353,3 +355,32 @@ def test_summary_records_the_rover_medium_model_and_code_version(capsys, rover_f
     assert (summary["model"], summary["code_version"]) == ("rft3d", __version__)
     assert rover_from_dict(tomllib.loads(summary["rover_toml"]), where="summary") == load_rover(rover_file)
     assert medium_from_dict(tomllib.loads(summary["medium_toml"]), where="summary") == load_medium("quartz_sand")
+
+
+def _full_disk(*args, **kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+@pytest.mark.parametrize("existing", [False, True], ids=["new folder", "folder of an earlier run"])
+def test_a_full_disk_is_one_line_exit_1_and_leaves_no_half_written_run(capsys, rover_file, tmp_path, monkeypatch,
+                                                                         existing):
+    """The disk fills up when the figures are written, after trajectory.parquet and
+    summary.json: one line naming the file and the free space, status 1, and the folder as it
+    was before (none, or the earlier run's four files), with no temporary file left."""
+    import matplotlib.figure
+
+    out = tmp_path / "run"
+    if existing:
+        assert run(capsys, "simulate", "--rover", rover_file, *SHORT, "--out", out)[0] == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()} if existing else None
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", _full_disk)
+    code, stdout, err = run(capsys, "simulate", "--rover", rover_file, "--duration", "1", "--out", out)
+    assert code == 1 and stdout == "" and len(err.splitlines()) == 1, err
+    assert err.startswith(f"sandsteer: error: no space left on the device to write {out / 'forces.png'}"), err
+    assert " free there" in err and "Traceback" not in err
+    if existing:
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    else:
+        assert not out.exists()
+    assert not list(tmp_path.rglob("*.tmp"))
+

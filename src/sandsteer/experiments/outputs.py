@@ -19,28 +19,11 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..files import atomic_write
-from ..rover.outputs import prepare_out_dir
+from ..rover.outputs import check_out_dir, prepare_out_dir  # noqa: F401 - check_out_dir used from here
 
 EVALUATE_FILES = ("trials.csv", "trials.parquet", "groups.csv", "groups.md", "savings.csv", "errors.parquet",
                   "bands.parquet", "paths.parquet", "summary.json")
 CALIBRATE_FILES = ("medium.toml", "rover.toml", "fit.json")
-
-
-def check_out_dir(out_dir):
-    """Refuse an ``--out`` that cannot become a folder of results, before any work and without
-    creating it: the folder is made only when its files are written, so a run that fails leaves
-    no empty folder behind (and an existing one as it was)."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out {out}: exists and is not a folder")
-    parent = out
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir():
-        raise InputError(f"--out {out}: cannot be created ({parent} is not a folder)")
-    if not os.access(parent, os.W_OK | os.X_OK):
-        raise InputError(f"--out {out}: cannot be written ({parent} is not writable)")
-    return out
 
 
 def _json_safe(value):

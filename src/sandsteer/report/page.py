@@ -84,8 +84,10 @@ def build_report(paths, out_dir):
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; a report is for reading
         record = _write(tmp, sources, tables, figures)
         _swap_in(tmp, out)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError) and (exc.filename is None or str(tmp) in str(exc.filename)):
+            exc.filename = str(out)  # a full disk: the one-line message names the report, not its draft
         raise
     finally:
         import matplotlib.pyplot as plt
