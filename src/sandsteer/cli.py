@@ -14,6 +14,7 @@ import os
 import signal
 import sys
 import threading
+import time
 import warnings
 from pathlib import Path
 
@@ -496,7 +497,7 @@ def _cmd_simulate(args):
         equilibrium = equilibrium_from_sinkage(rover, wheels, medium, [v * 1e-3 for v in args.initial_sinkage_mm],
                                                settings.model, tuple(math.radians(a) for a in command.steer_deg))
     result = simulate(rover, medium, command, task, settings, wheels=wheels, equilibrium=equilibrium,
-                      allow_out_of_range=args.allow_out_of_range)
+                      allow_out_of_range=args.allow_out_of_range, progress=_RunProgress())
     from .rover.outputs import provenance
 
     recorded = provenance(rover, medium, settings.model)  # in summary.json and --json alike
@@ -523,10 +524,33 @@ def _cmd_simulate(args):
     print(f"energy        {num(s['e_dist_elec_J_per_m'])} J/m electrical, "
           f"{num(s['e_dist_mech_J_per_m'], 1.0, '.2f')} J/m mechanical")
     print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
-          f"compile {s['compile_time_s']:.1f} s")
+          f"compile {s['compile_time_s']:.1f} s, whole command {time.perf_counter() - args.started_s:.1f} s")
     if args.out:
         print(f"written       {args.out}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
     return 0
+
+
+#: A simulation that has run this long [s] shows a progress line on a terminal.
+PROGRESS_AFTER_S = 3.0
+
+
+class _RunProgress:
+    """simulate's progress callback: one updating line on stderr when it is a terminal, once the
+    run has taken PROGRESS_AFTER_S, ended by a newline when the run is over."""
+
+    def __init__(self):
+        self.stream = sys.stderr
+        self.start = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, sim_time_s, duration_s, done):
+        elapsed = time.perf_counter() - self.start
+        if not self.stream.isatty() or not (self.shown or (not done and elapsed >= PROGRESS_AFTER_S)):
+            return
+        self.shown = True
+        self.stream.write(f"\rsimulate: {sim_time_s:6.1f} of {duration_s:g} s simulated "
+                          f"({100 * sim_time_s / duration_s:3.0f} %), {elapsed:4.0f} s wall" + ("\n" if done else ""))
+        self.stream.flush()
 
 
 EXIT_NO_FEASIBLE = 3
@@ -768,10 +792,12 @@ def _cannot_write(exc):
 
 
 def _main(argv):
+    started = time.perf_counter()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # one line or nothing: library warnings stay off the terminal
             args = _parser().parse_args(argv)
+            args.started_s = started  # for commands that report their whole time
             return COMMANDS[args.command](args)
     except _Exit as exc:
         return exc.status

@@ -8,9 +8,12 @@ bad input ends in one stderr line, exit 2, nothing on stdout and no files writte
 """
 
 import errno
+import io
 import json
 import math
 import os
+import re
+import sys
 
 import numpy as np
 import pandas as pd
@@ -384,3 +387,34 @@ def test_a_full_disk_is_one_line_exit_1_and_leaves_no_half_written_run(capsys, r
         assert not out.exists()
     assert not list(tmp_path.rglob("*.tmp"))
 
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_a_terminal_sees_progress_and_the_whole_command_time(capsys, rover_file, monkeypatch):
+    """On a terminal, a long run shows a progress line on stderr, made while the compiled loop
+    runs (it releases the GIL), and the speed line gives the whole command's time beside the
+    loop's; the run's numbers are those of a run without progress."""
+    from sandsteer import cli
+    from sandsteer.rover import simulate
+
+    reference = simulate_json(capsys, rover_file, *SHORT)
+    monkeypatch.setattr(cli, "PROGRESS_AFTER_S", 0.0)  # "long" from the start
+    monkeypatch.setattr(simulate, "PROGRESS_EVERY_S", 0.005)
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    code, out, _ = run(capsys, "simulate", "--rover", rover_file, *SHORT, "--json")
+    err = terminal.getvalue()
+    assert code == 0, err
+    assert without_timings(json.loads(out)) == without_timings(reference)
+    lines = err.split("\r")
+    assert lines[0] == "" and err.endswith("\n") and err.count("\n") == 1, err
+    shown = [float(re.match(r"simulate: +([0-9.]+) of 2 s simulated", line).group(1)) for line in lines[1:]]
+    assert len(shown) >= 3 and shown == sorted(shown), err
+    assert 0.0 < shown[1] < 2.0 and shown[-1] == pytest.approx(reference["sim_time_s"], abs=0.05)
+    code, out, _ = run(capsys, "simulate", "--rover", rover_file, *SHORT)
+    speed = next(line for line in out.splitlines() if line.startswith("speed"))
+    wall, whole = map(float, re.match(r"speed +([0-9.]+) s wall .*, whole command ([0-9.]+) s$", speed).groups())
+    assert whole >= wall

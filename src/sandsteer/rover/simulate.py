@@ -6,7 +6,9 @@ arc metrics with :mod:`sandsteer.task`. A failed run is a result with a status, 
 exception; bad inputs raise :class:`InputError` before anything runs.
 """
 
+import contextlib
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -271,9 +273,40 @@ def default_duration_s(task, command, wheel_radius_m):
     return 2.0 * task.radius_m * task.sector_rad / rim
 
 
+#: How often a ``progress`` callback of :func:`simulate` is called while the time loop runs [s].
+PROGRESS_EVERY_S = 0.5
+
+
+@contextlib.contextmanager
+def _watching(samples, duration, progress):
+    """While the block runs the time loop, call ``progress`` every PROGRESS_EVERY_S with the
+    time of the latest trajectory sample. The compiled loop releases the GIL (nogil) and writes
+    the samples in order, time first, so a thread can read how far it has got without the
+    kernel knowing: the loop stays one call and its numbers stay bit for bit the same."""
+    if progress is None:
+        yield
+        return
+    done = threading.Event()
+
+    def watch():
+        while not done.wait(PROGRESS_EVERY_S):
+            progress(float(samples[:, 0].max()), duration, False)
+
+    watcher = threading.Thread(target=watch, daemon=True, name="sandsteer-progress")
+    watcher.start()
+    try:
+        yield
+    finally:
+        done.set()
+        watcher.join()
+
+
 def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels=None, equilibrium=None,
-             allow_out_of_range=False):
-    """Run one simulation (SPEC §5–§7) and return its :class:`SimulationResult`."""
+             allow_out_of_range=False, progress=None):
+    """Run one simulation (SPEC §5–§7) and return its :class:`SimulationResult`. ``progress``,
+    if given, is called as ``progress(sim_time_s, duration_s, done)`` every
+    :data:`PROGRESS_EVERY_S` while the time loop runs, from another thread, and once more with
+    ``done`` True when it has ended; it changes nothing in the run."""
     if not isinstance(rover, RoverSpec):
         raise TypeError("rover must be a RoverSpec")
     command.check(rover, allow_out_of_range)
@@ -322,8 +355,11 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         kr.run_rover(*args[:7], short, *args[8:], np.zeros((4, kr.N_SAMPLE_COLUMNS)), np.zeros(kr.RESULT_SIZE))
     compile_time = time.perf_counter() - compile_start if not compiled else 0.0
     start = time.perf_counter()
-    kr.run_rover(*args, samples, result)
+    with _watching(samples, duration, progress):
+        kr.run_rover(*args, samples, result)
     wall = time.perf_counter() - start
+    if progress is not None:
+        progress(float(result[kr.RESULT_TIME]), duration, True)
     n = int(result[kr.RESULT_SAMPLES])
     traj = {name: samples[:n, j].copy() for j, name in enumerate(kr.SAMPLE_COLUMNS)}
     traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
