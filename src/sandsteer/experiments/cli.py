@@ -108,7 +108,7 @@ def cmd_evaluate(args):
         rover, medium = _model(args)
         simulate = (rover, medium, args.model, args.dt)
     if args.out:
-        from .outputs import check_out_dir
+        from ..rover.outputs import check_out_dir
 
         check_out_dir(args.out)
     report = evaluate_trials(evaluated, simulate)
@@ -166,7 +166,7 @@ def cmd_calibrate(args):
         scale_sources(trials, evaluated, args.scale_from)  # refused here, before anything runs
     if motor_fields and not any(ev.joined.current_A is not None for ev in evaluated) and not air:
         raise InputError("--fit motor: no trial has a current log")
-    from .outputs import check_out_dir
+    from ..rover.outputs import check_out_dir
 
     check_out_dir(args.out)
     report = calibrate_trials(trials, evaluated, air, rover, medium, args.model, fit_scale, motor_fields,

@@ -14,12 +14,10 @@ calibrate: ``medium.toml``, ``rover.toml``, ``fit.json`` and ``currents.png`` (m
 
 import json
 import math
-import os
 from pathlib import Path
 
-from ..errors import InputError
 from ..files import atomic_write
-from ..rover.outputs import check_out_dir, prepare_out_dir  # noqa: F401 - check_out_dir used from here
+from ..rover.outputs import prepare_out_dir
 
 EVALUATE_FILES = ("trials.csv", "trials.parquet", "groups.csv", "groups.md", "savings.csv", "errors.parquet",
                   "bands.parquet", "paths.parquet", "summary.json")
