@@ -2,7 +2,10 @@
 calibrate | report``.
 
 Each command parses and checks its flags, calls one library function and prints. Bad input
-of any kind ends in exactly one line on stderr and exit status 2.
+of any kind ends in exactly one line on stderr and exit status 2; a disk that refuses a write
+(full, over quota, read-only) in one line and exit status 1. The heavy libraries (Numba, SciPy,
+pandas, Matplotlib, trimesh, Dask) are imported inside the commands that need them, after the
+checks that the flags alone decide.
 """
 
 import argparse
