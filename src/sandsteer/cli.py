@@ -444,10 +444,7 @@ def _cmd_simulate(args):
             raise InputError("--group sets steering and speeds: leave out --steer-deg, --rpm and --ratios")
     elif args.rpm and args.ratios:
         raise InputError("give wheel speeds as --rpm or as --ratios, not both")
-    from .rover.simulate import Command, SimulationSettings, simulate
     from .rover.spec import RoverSpec, load_rover
-    from .task import ArcTask
-    from .terrain.media import MODELS, load_medium
 
     rover = load_rover(args.rover) if args.rover else RoverSpec()
     if args.wheel is not None:
@@ -460,6 +457,10 @@ def _cmd_simulate(args):
     if args.print_rover:
         print(rover.to_toml(), end="")
         return 0
+    from .rover.simulate import Command, SimulationSettings, simulate
+    from .task import ArcTask
+    from .terrain.media import MODELS, load_medium
+
     if args.model not in MODELS:
         raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
     medium = load_medium(args.medium)

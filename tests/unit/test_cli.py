@@ -417,3 +417,9 @@ def test_stdout_on_a_full_disk_is_one_line_and_exit_1():
                               stderr=subprocess.PIPE, text=True, timeout=120)
     assert proc.returncode == 1
     assert proc.stderr == "sandsteer: error: no space left on the device (writing the output)\n"
+
+
+def test_print_rover_needs_no_simulator():
+    status, err, heavy = _modules_after(["simulate", "--print-rover"])
+    assert status == 0 and err == ""
+    assert heavy == ["numpy"]  # the rover record's arrays; no mesh is built, read or checked

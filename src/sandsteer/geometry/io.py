@@ -9,7 +9,6 @@ from functools import cached_property
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from ..errors import InputError, MeshError
 from .mesh import TriMesh, check_mesh
@@ -48,6 +47,8 @@ def load_mesh(path, mesh_units="m", axle="y", centre_mm=None):
         raise InputError(f"mesh file {path}: no such file")
     if path.suffix.lower() not in MESH_SUFFIXES:
         raise InputError(f"mesh file {path}: unsupported type (use {', '.join(MESH_SUFFIXES)})")
+    import trimesh  # imported when a mesh is read or written, not by every command
+
     try:
         # unprocessed: trimesh's processing silently drops triangles with NaN or infinite corners
         loaded = trimesh.load(path, force="mesh", process=False)
@@ -80,6 +81,8 @@ def export_stl(mesh, path):
         raise InputError(f"export file {path}: must end in .stl")
     if not path.parent.exists():
         raise InputError(f"export file {path}: folder {path.parent} does not exist")
+    import trimesh
+
     data = trimesh.exchange.stl.export_stl(mesh.to_trimesh())
     try:
         fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")

@@ -9,7 +9,6 @@ from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
-import trimesh
 
 from ..errors import MeshError
 
@@ -121,6 +120,8 @@ class TriMesh:
         return TriMesh(vertices, self.faces[:, ::-1], name or f"{self.name} (mirrored)")
 
     def to_trimesh(self):
+        import trimesh  # imported when a mesh is read or written, not by every command
+
         return trimesh.Trimesh(self.vertices, self.faces, process=False)
 
 
