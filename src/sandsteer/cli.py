@@ -2,16 +2,21 @@
 calibrate | report``.
 
 Each command parses and checks its flags, calls one library function and prints. Bad input
-of any kind ends in exactly one line on stderr and exit status 2.
+of any kind ends in exactly one line on stderr and exit status 2; a disk that refuses a write
+(full, over quota, read-only) in one line and exit status 1. The heavy libraries (Numba, SciPy,
+pandas, Matplotlib, trimesh, Dask) are imported inside the commands that need them, after the
+checks that the flags alone decide.
 """
 
 import argparse
 import dataclasses
+import errno
 import math
 import os
 import signal
 import sys
 import threading
+import time
 import warnings
 from pathlib import Path
 
@@ -26,11 +31,45 @@ class _UsageError(Exception):
     pass
 
 
+class _Exit(Exception):
+    """--help or --version has been answered: the command ends with this status."""
+
+    def __init__(self, status):
+        self.status = status
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse that raises instead of printing usage and exiting."""
 
     def error(self, message):
         raise _UsageError(f"{self.prog}: {message}")
+
+    def exit(self, status=0, message=None):
+        if message:
+            sys.stderr.write(message)
+        raise _Exit(status)
+
+
+class _VersionAction(argparse.Action):
+    """--version: the installed version (looked up only when asked: importlib.metadata is slow)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, help="print the version and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"sandsteer {_version()}")
+        parser.exit()
+
+
+def _version():
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("sandsteer")
+    except PackageNotFoundError:  # run from a source tree that is not installed
+        from . import __version__
+
+        return __version__
 
 
 def _finite(text):
@@ -76,6 +115,7 @@ def _add_medium_flags(p):
 
 def _parser():
     parser = _Parser(prog="sandsteer", allow_abbrev=False, description="Wheel-sand forces on rover wheel meshes (DRFM, 3D-RFT).")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True)
 
     force = sub.add_parser("force", allow_abbrev=False, help="force and moment of the sand on a wheel in one state")
@@ -435,10 +475,17 @@ def _cmd_sinkage(args):
 
 
 def _cmd_simulate(args):
-    from .rover.simulate import GROUPS, Command, SimulationSettings, simulate
+    from .rover.groups import GROUPS
+
+    # what the flags alone decide is refused before the simulator (Numba, SciPy) is imported
+    if args.group is not None:
+        if args.group.upper() not in GROUPS:
+            raise InputError(f"unknown group {args.group!r} (choose from {', '.join(GROUPS)})")
+        if args.steer_deg or args.rpm or args.ratios:
+            raise InputError("--group sets steering and speeds: leave out --steer-deg, --rpm and --ratios")
+    elif args.rpm and args.ratios:
+        raise InputError("give wheel speeds as --rpm or as --ratios, not both")
     from .rover.spec import RoverSpec, load_rover
-    from .task import ArcTask
-    from .terrain.media import MODELS, load_medium
 
     rover = load_rover(args.rover) if args.rover else RoverSpec()
     if args.wheel is not None:
@@ -452,20 +499,18 @@ def _cmd_simulate(args):
         print("# keys a rover file leaves out come from the default rover (sandsteer simulate --print-rover)")
         print(rover.to_toml(), end="")
         return 0
+    from .rover.simulate import Command, SimulationSettings, simulate
+    from .task import ArcTask
+    from .terrain.media import MODELS, load_medium
+
     if args.model not in MODELS:
         raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
     medium = load_medium(args.medium)
     if args.group is not None:
-        if args.group.upper() not in GROUPS:
-            raise InputError(f"unknown group {args.group!r} (choose from {', '.join(GROUPS)})")
-        if args.steer_deg or args.rpm or args.ratios:
-            raise InputError("--group sets steering and speeds: leave out --steer-deg, --rpm and --ratios")
         radius, steer, rpm = GROUPS[args.group.upper()]
         command = Command(steer, rpm)
         radius = args.radius or radius
     else:
-        if args.rpm and args.ratios:
-            raise InputError("give wheel speeds as --rpm or as --ratios, not both")
         steer = tuple(args.steer_deg) if args.steer_deg else (0.0, 0.0)
         if args.ratios:
             command = Command.from_ratios(steer, args.ratios, args.ref_rpm)
@@ -487,10 +532,9 @@ def _cmd_simulate(args):
 
         default_duration_s(task, command, rover.wheel_radius_m)
     if args.out:
-        from .rover.outputs import check_run_out_dir, prepare_out_dir
+        from .rover.outputs import check_run_out_dir
 
-        check_run_out_dir(args.out)
-        prepare_out_dir(args.out)
+        check_run_out_dir(args.out)  # created only when its files are written
     wheels = equilibrium = None
     if args.initial_sinkage_mm:
         from .rover.simulate import equilibrium_from_sinkage, prepare_wheels
@@ -499,7 +543,7 @@ def _cmd_simulate(args):
         equilibrium = equilibrium_from_sinkage(rover, wheels, medium, [v * 1e-3 for v in args.initial_sinkage_mm],
                                                settings.model, tuple(math.radians(a) for a in command.steer_deg))
     result = simulate(rover, medium, command, task, settings, wheels=wheels, equilibrium=equilibrium,
-                      allow_out_of_range=args.allow_out_of_range)
+                      allow_out_of_range=args.allow_out_of_range, progress=_RunProgress())
     from .rover.outputs import provenance
 
     recorded = provenance(rover, medium, settings.model)  # in summary.json and --json alike
@@ -526,10 +570,33 @@ def _cmd_simulate(args):
     print(f"energy        {num(s['e_dist_elec_J_per_m'])} J/m electrical, "
           f"{num(s['e_dist_mech_J_per_m'], 1.0, '.2f')} J/m mechanical")
     print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
-          f"compile {s['compile_time_s']:.1f} s")
+          f"compile {s['compile_time_s']:.1f} s, whole command {time.perf_counter() - args.started_s:.1f} s")
     if args.out:
         print(f"written       {Path(args.out)}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
     return 0
+
+
+#: A simulation that has run this long [s] shows a progress line on a terminal.
+PROGRESS_AFTER_S = 3.0
+
+
+class _RunProgress:
+    """simulate's progress callback: one updating line on stderr when it is a terminal, once the
+    run has taken PROGRESS_AFTER_S, ended by a newline when the run is over."""
+
+    def __init__(self):
+        self.stream = sys.stderr
+        self.start = time.perf_counter()
+        self.shown = False
+
+    def __call__(self, sim_time_s, duration_s, done):
+        elapsed = time.perf_counter() - self.start
+        if not self.stream.isatty() or not (self.shown or (not done and elapsed >= PROGRESS_AFTER_S)):
+            return
+        self.shown = True
+        self.stream.write(f"\rsimulate: {sim_time_s:6.1f} of {duration_s:g} s simulated "
+                          f"({100 * sim_time_s / duration_s:3.0f} %), {elapsed:4.0f} s wall" + ("\n" if done else ""))
+        self.stream.flush()
 
 
 EXIT_NO_FEASIBLE = 3
@@ -697,6 +764,9 @@ COMMANDS.update(evaluate=_cmd_experiments, calibrate=_cmd_experiments)
 
 
 def _cmd_report(args):
+    from .report.sources import check_folders
+
+    check_folders(args.dirs)  # before the figures' libraries are imported
     from .report.page import build_report
 
     record = build_report(args.dirs, args.out)
@@ -726,17 +796,60 @@ def main(argv=None):
         # stdout goes to /dev/null so that the interpreter's last flush cannot fail again
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 128 + signal.SIGPIPE
+    except OSError as exc:
+        if exc.errno not in _CANNOT_WRITE:
+            raise
+        print(f"sandsteer: error: {_cannot_write(exc)}", file=sys.stderr)
+        try:
+            sys.stdout.flush()
+        except OSError:  # stdout itself is on the full disk: its last flush must not fail again
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_CANNOT_WRITE
     finally:
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
 
 
+EXIT_CANNOT_WRITE = 1
+#: Errors of a file system that refuses a write, each ending a command in one line: what every
+#: command writes is written complete or not at all (files.atomic_write), so nothing is lost.
+_CANNOT_WRITE = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quota exceeded",
+                 errno.EROFS: "read-only file system", errno.EACCES: "permission denied",
+                 errno.EPERM: "permission denied"}
+
+
+def _cannot_write(exc):
+    """The one line for an OSError of :data:`_CANNOT_WRITE`: the file, and for a full disk or
+    quota how much space is left where it was to go."""
+    reason = _CANNOT_WRITE[exc.errno]
+    if exc.filename is None:
+        return f"{reason} (writing the output)"
+    if exc.errno in (errno.EROFS, errno.EACCES, errno.EPERM):
+        return f"{exc.filename}: {reason}"
+    import shutil
+
+    folder = Path(os.path.abspath(exc.filename)).parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        free = shutil.disk_usage(folder).free
+        size, unit = next((s, u) for s, u in ((1e9, "GB"), (1e6, "MB"), (1e3, "kB"), (1, "bytes")) if free >= s or s == 1)
+        free = f"{free / size:.3g} {unit} free there"
+    except OSError:
+        free = "free space unknown"
+    return f"{reason} to write {exc.filename} ({free}); make room and run the command again"
+
+
 def _main(argv):
+    started = time.perf_counter()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # one line or nothing: library warnings stay off the terminal
             args = _parser().parse_args(argv)
+            args.started_s = started  # for commands that report their whole time
             return COMMANDS[args.command](args)
+    except _Exit as exc:
+        return exc.status
     except _UsageError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return EXIT_USAGE

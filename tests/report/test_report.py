@@ -697,3 +697,23 @@ def test_a_trial_group_evaluated_without_simulate_shows_the_settings_of_its_tria
     table = pd.read_csv(tmp_path / "report" / "tables" / "settings.csv")
     (row,) = table.to_dict("records")
     assert [row[c] for c in table.columns[-6:]] == [7.0, 12.0, 6.0, 7.2, 4.8, 7.2]
+
+
+def test_a_full_disk_is_one_line_exit_1_and_writes_no_report(tmp_path, capsys, monkeypatch):
+    import errno
+
+    import matplotlib.figure
+
+    run = tmp_path / "g3"
+    assert main(["simulate", "--group", "G3", "--wheel", "smooth", "--duration", "1", "--out", str(run)]) == 0
+    capsys.readouterr()
+
+    def full_disk(*args, **kwargs):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", full_disk)
+    code = main(["report", str(run), "--out", str(tmp_path / "report")])
+    out, err = capsys.readouterr()
+    assert code == 1 and out == "" and len(err.splitlines()) == 1 and "Traceback" not in err, err
+    assert err.startswith(f"sandsteer: error: no space left on the device to write {tmp_path / 'report'} ("), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["g3"]  # no report, no temporary folder

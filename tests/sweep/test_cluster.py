@@ -310,7 +310,7 @@ def test_the_slurm_example_runs_the_sweep_on_the_cluster_it_asks_for(local_small
         "class SLURMCluster(LocalCluster):\n"
         "    def __init__(self, **kwargs):\n"
         "        self.asked = kwargs\n"
-        "        super().__init__(n_workers=0, threads_per_worker=1, processes=False, protocol='tcp://', dashboard_address=":0")\n"
+        "        super().__init__(n_workers=0, threads_per_worker=1, processes=False, protocol='tcp://', dashboard_address=':0')\n"
         "    def scale(self, n=None, jobs=None, **kwargs):\n"
         "        if jobs is None:\n"
         "            return super().scale(n, **kwargs)\n"

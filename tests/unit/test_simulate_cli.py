@@ -7,8 +7,13 @@ commands, duration, sampling, model, raw contact), the JSON and the output files
 bad input ends in one stderr line, exit 2, nothing on stdout and no files written.
 """
 
+import errno
+import io
 import json
 import math
+import os
+import re
+import sys
 import tomllib
 
 import numpy as np
@@ -424,3 +429,63 @@ def test_summary_records_the_rover_medium_model_and_code_version(capsys, rover_f
     assert (summary["model"], summary["code_version"]) == ("rft3d", __version__)
     assert rover_from_dict(tomllib.loads(summary["rover_toml"]), where="summary") == load_rover(rover_file)
     assert medium_from_dict(tomllib.loads(summary["medium_toml"]), where="summary") == load_medium("quartz_sand")
+
+
+def _full_disk(*args, **kwargs):
+    raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+
+
+@pytest.mark.parametrize("existing", [False, True], ids=["new folder", "folder of an earlier run"])
+def test_a_full_disk_is_one_line_exit_1_and_leaves_no_half_written_run(capsys, rover_file, tmp_path, monkeypatch,
+                                                                         existing):
+    """The disk fills up when the figures are written, after trajectory.parquet and
+    summary.json: one line naming the file and the free space, status 1, and the folder as it
+    was before (none, or the earlier run's four files), with no temporary file left."""
+    import matplotlib.figure
+
+    out = tmp_path / "run"
+    if existing:
+        assert run(capsys, "simulate", "--rover", rover_file, *SHORT, "--out", out)[0] == 0
+    before = {p.name: p.read_bytes() for p in out.iterdir()} if existing else None
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", _full_disk)
+    code, stdout, err = run(capsys, "simulate", "--rover", rover_file, "--duration", "1", "--out", out)
+    assert code == 1 and stdout == "" and len(err.splitlines()) == 1, err
+    assert err.startswith(f"sandsteer: error: no space left on the device to write {out / 'forces.png'}"), err
+    assert " free there" in err and "Traceback" not in err
+    if existing:
+        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+    else:
+        assert not out.exists()
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+class _Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_a_terminal_sees_progress_and_the_whole_command_time(capsys, rover_file, monkeypatch):
+    """On a terminal, a long run shows a progress line on stderr, made while the compiled loop
+    runs (it releases the GIL), and the speed line gives the whole command's time beside the
+    loop's; the run's numbers are those of a run without progress."""
+    from sandsteer import cli
+    from sandsteer.rover import simulate
+
+    reference = simulate_json(capsys, rover_file, *SHORT)
+    monkeypatch.setattr(cli, "PROGRESS_AFTER_S", 0.0)  # "long" from the start
+    monkeypatch.setattr(simulate, "PROGRESS_EVERY_S", 0.005)
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    code, out, _ = run(capsys, "simulate", "--rover", rover_file, *SHORT, "--json")
+    err = terminal.getvalue()
+    assert code == 0, err
+    assert without_timings(json.loads(out)) == without_timings(reference)
+    lines = err.split("\r")
+    assert lines[0] == "" and err.endswith("\n") and err.count("\n") == 1, err
+    shown = [float(re.match(r"simulate: +([0-9.]+) of 2 s simulated", line).group(1)) for line in lines[1:]]
+    assert len(shown) >= 3 and shown == sorted(shown), err
+    assert 0.0 < shown[1] < 2.0 and shown[-1] == pytest.approx(reference["sim_time_s"], abs=0.05)
+    code, out, _ = run(capsys, "simulate", "--rover", rover_file, *SHORT)
+    speed = next(line for line in out.splitlines() if line.startswith("speed"))
+    wall, whole = map(float, re.match(r"speed +([0-9.]+) s wall .*, whole command ([0-9.]+) s$", speed).groups())
+    assert whole >= wall

@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .logs import LENGTH_UNITS, TIME_UNITS
+from .units import LENGTH_UNITS, TIME_UNITS
 
 
 def add_parsers(sub, finite, positive):
@@ -120,7 +120,7 @@ def cmd_evaluate(args):
     if args.simulate:
         simulate = (rover, _medium(args), args.model, args.dt)
     if args.out:
-        from .outputs import check_out_dir
+        from ..rover.outputs import check_out_dir
 
         check_out_dir(args.out)
     report = evaluate_trials(evaluated, simulate)
@@ -178,7 +178,7 @@ def cmd_calibrate(args):
         scale_sources(trials, evaluated, args.scale_from)  # refused here, before anything runs
     if motor_fields and not any(ev.joined.current_A is not None for ev in evaluated) and not air:
         raise InputError("--fit motor: no trial has a current log")
-    from .outputs import check_out_dir
+    from ..rover.outputs import check_out_dir
 
     check_out_dir(args.out)
     report = calibrate_trials(trials, evaluated, air, rover, medium, args.model, fit_scale, motor_fields,

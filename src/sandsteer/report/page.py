@@ -20,7 +20,6 @@ from string import Template
 from .. import __version__
 from ..errors import InputError
 from ..jsonout import dumps
-from .figures import build_figures
 from .sources import check_folders, read_sources
 from .tables import build_tables
 
@@ -75,6 +74,8 @@ def build_report(paths, out_dir):
     out = Path(out_dir)
     check_folders(paths)
     _check_out(out, paths)
+    from .figures import build_figures  # Matplotlib and pandas: once the inputs are known good
+
     sources = read_sources(paths)
     tables = build_tables(sources)
     figures = build_figures(sources)
@@ -84,8 +85,10 @@ def build_report(paths, out_dir):
         os.chmod(tmp, 0o755)  # mkdtemp makes it private; a report is for reading
         record = _write(tmp, sources, tables, figures)
         _swap_in(tmp, out)
-    except BaseException:
+    except BaseException as exc:
         shutil.rmtree(tmp, ignore_errors=True)
+        if isinstance(exc, OSError) and (exc.filename is None or str(tmp) in str(exc.filename)):
+            exc.filename = str(out)  # a full disk: the one-line message names the report, not its draft
         raise
     finally:
         import matplotlib.pyplot as plt

@@ -6,7 +6,9 @@ arc metrics with :mod:`sandsteer.task`. A failed run is a result with a status, 
 exception; bad inputs raise :class:`InputError` before anything runs.
 """
 
+import contextlib
 import math
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -20,6 +22,7 @@ from ..kernels.wrench import new_wrench_buffer, wheel_wrench
 from ..limits import MAX_DURATION_S, MAX_STEER_DEG, MAX_WHEEL_RPM
 from ..task import arc_metrics
 from ..terrain.media import MODELS
+from .groups import GROUPS  # noqa: F401 - the study's configurations, here as before
 from .spec import RoverSpec
 
 RPM = 2.0 * math.pi / 60.0
@@ -41,16 +44,6 @@ STATUS_TEXT = {
 #: Slack on the pruning bound: the distance to the continuous arc and the distance to the
 #: nearest sampled arc point are computed by different round-offs (about 1e-16 relative).
 PRUNE_SLACK = 1e-9
-
-#: The study's configurations (SPEC §7): radius [m], steering FL/FR [deg], speeds FL FR RL RR [RPM].
-GROUPS = {
-    "G1": (0.45, (7.0, 12.0), (6.0, 7.2, 5.4, 7.2)),
-    "G2": (0.45, (0.0, 0.0), (6.0, 7.8, 4.8, 7.2)),
-    "G3": (0.60, (7.0, 12.0), (6.0, 7.2, 4.8, 7.2)),
-    "G4": (0.60, (0.0, 0.0), (6.0, 7.2, 3.6, 6.6)),
-    "G5": (0.90, (4.0, 13.0), (6.0, 6.0, 3.6, 7.2)),
-    "G6": (0.90, (0.0, 0.0), (6.0, 7.2, 3.0, 6.6)),
-}
 
 
 @dataclass(frozen=True)
@@ -368,9 +361,40 @@ def default_duration_s(task, command, wheel_radius_m):
     return duration
 
 
+#: How often a ``progress`` callback of :func:`simulate` is called while the time loop runs [s].
+PROGRESS_EVERY_S = 0.5
+
+
+@contextlib.contextmanager
+def _watching(samples, duration, progress):
+    """While the block runs the time loop, call ``progress`` every PROGRESS_EVERY_S with the
+    time of the latest trajectory sample. The compiled loop releases the GIL (nogil) and writes
+    the samples in order, time first, so a thread can read how far it has got without the
+    kernel knowing: the loop stays one call and its numbers stay bit for bit the same."""
+    if progress is None:
+        yield
+        return
+    done = threading.Event()
+
+    def watch():
+        while not done.wait(PROGRESS_EVERY_S):
+            progress(float(samples[:, 0].max()), duration, False)
+
+    watcher = threading.Thread(target=watch, daemon=True, name="sandsteer-progress")
+    watcher.start()
+    try:
+        yield
+    finally:
+        done.set()
+        watcher.join()
+
+
 def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels=None, equilibrium=None,
-             allow_out_of_range=False):
-    """Run one simulation (SPEC §5–§7) and return its :class:`SimulationResult`."""
+             allow_out_of_range=False, progress=None):
+    """Run one simulation (SPEC §5–§7) and return its :class:`SimulationResult`. ``progress``,
+    if given, is called as ``progress(sim_time_s, duration_s, done)`` every
+    :data:`PROGRESS_EVERY_S` while the time loop runs, from another thread, and once more with
+    ``done`` True when it has ended; it changes nothing in the run."""
     if not isinstance(rover, RoverSpec):
         raise TypeError("rover must be a RoverSpec")
     command.check(rover, allow_out_of_range)
@@ -419,8 +443,11 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         kr.run_rover(*args[:7], short, *args[8:], np.zeros((4, kr.N_SAMPLE_COLUMNS)), np.zeros(kr.RESULT_SIZE))
     compile_time = time.perf_counter() - compile_start if not compiled else 0.0
     start = time.perf_counter()
-    kr.run_rover(*args, samples, result)
+    with _watching(samples, duration, progress):
+        kr.run_rover(*args, samples, result)
     wall = time.perf_counter() - start
+    if progress is not None:
+        progress(float(result[kr.RESULT_TIME]), duration, True)
     n = int(result[kr.RESULT_SAMPLES])
     traj = {name: samples[:n, j].copy() for j, name in enumerate(kr.SAMPLE_COLUMNS)}
     traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
