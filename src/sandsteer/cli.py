@@ -148,7 +148,7 @@ def _parser():
                               help="Sobol sweep of steering strategies on one arc, then selection (SPEC §7)")
     optimize.add_argument("--out", required=True, metavar="DIR", help="sweep folder (resumed when it holds this sweep)")
     _add_sweep_flags(optimize)
-    optimize.add_argument("--fresh", action="store_true", help="clear DIR's results and start over")
+    optimize.add_argument("--fresh", action="store_true", help="remove what a sweep wrote in DIR and start over")
     _add_selection_flags(optimize)
 
     select = sub.add_parser("select", allow_abbrev=False, help="select again on a sweep folder (no sweep runs; the optimum is simulated again for its trajectory)")
@@ -544,7 +544,7 @@ def _executor(opts):
 def _cmd_optimize(args):
     from .sweep import options as so
     from .sweep.run import SweepConfig, run_sweep
-    from .sweep.store import read_manifest
+    from .sweep.store import read_manifest, sweep_folder
 
     opts = so.options_from(args)
     manifest = None if args.fresh else read_manifest(args.out) if os.path.isdir(args.out) else None
@@ -552,28 +552,30 @@ def _cmd_optimize(args):
     config = so.sweep_config(opts, base)
     eps = so.selection_eps_m(opts, config)
     choice = _selection_options(opts)
-    with _executor(opts) as executor:
-        store = run_sweep(config, args.out, fresh=args.fresh, executor=executor)
-    if config.samples < 8000 and base is None:
-        print(f"sandsteer: {config.samples} Sobol samples (the study used 8,000)", file=sys.stderr)
-    _warn_if_pruned_tighter(config, eps)
-    return _report_selection(store, eps, choice, args.json)
+    with sweep_folder(args.out, args.fresh):  # held by this process (the client) to the end
+        with _executor(opts) as executor:
+            store = run_sweep(config, args.out, fresh=args.fresh, executor=executor)
+        if config.samples < 8000 and base is None:
+            print(f"sandsteer: {config.samples} Sobol samples (the study used 8,000)", file=sys.stderr)
+        _warn_if_pruned_tighter(config, eps)
+        return _report_selection(store, eps, choice, args.json)
 
 
 def _cmd_select(args):
     from .sweep import options as so
     from .sweep.run import SweepConfig
-    from .sweep.store import SweepStore
+    from .sweep.store import SweepStore, folder_lock
 
     opts = so.options_from(args)
     store = SweepStore.open(args.dir)
-    if not store.parts():
-        raise InputError(f"{args.dir}: no run has finished yet (0 of {store.manifest['runs']}); "
-                         f"sandsteer optimize --out {args.dir} resumes the sweep")
-    config = SweepConfig.from_identity(store.identity)
-    eps = so.selection_eps_m(opts, config)
-    _warn_if_pruned_tighter(config, eps)
-    return _report_selection(store, eps, _selection_options(opts), args.json)
+    with folder_lock(args.dir):
+        if not store.parts():
+            raise InputError(f"{args.dir}: no run has finished yet (0 of {store.manifest['runs']}); "
+                             f"sandsteer optimize --out {args.dir} resumes the sweep")
+        config = SweepConfig.from_identity(store.identity)
+        eps = so.selection_eps_m(opts, config)
+        _warn_if_pruned_tighter(config, eps)
+        return _report_selection(store, eps, _selection_options(opts), args.json)
 
 
 def _warn_if_pruned_tighter(config, eps):
@@ -583,12 +585,9 @@ def _warn_if_pruned_tighter(config, eps):
 
 
 def _cmd_compare(args):
-    from . import select as sel
-    from .files import atomic_write
     from .sweep import options as so
-    from .sweep.outputs import write_selection
-    from .sweep.run import SweepConfig, check_workers, run_sweep
-    from .sweep.store import config_hash, first_difference, read_manifest
+    from .sweep.run import SweepConfig, check_workers
+    from .sweep.store import config_hash, first_difference, folder_lock, read_manifest
 
     opts = so.options_from(args)
     radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]
@@ -607,12 +606,24 @@ def _cmd_compare(args):
                 raise InputError(f"--out {out}: {folder.name} holds a different sweep ({key} differs); "
                                  "use another --out")
             plans.append((radius, strategy, folder, config, so.selection_eps_m(opts, config)))
+    with folder_lock(out, create=True):  # the study folder for the whole command
+        return _compare(args, opts, choice, radii, out, plans)
+
+
+def _compare(args, opts, choice, radii, out, plans):
+    from . import select as sel
+    from .files import atomic_write
+    from .sweep.outputs import write_selection
+    from .sweep.run import run_sweep
+    from .sweep.store import sweep_folder
+
     records = {}
     with _executor(opts) as executor:
         for radius, strategy, folder, config, eps in plans:
             print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
-            store = run_sweep(config, folder, executor=executor)
-            record, _, message = write_selection(store, eps, **choice)
+            with sweep_folder(folder):
+                store = run_sweep(config, folder, executor=executor)
+                record, _, message = write_selection(store, eps, **choice)
             if message:
                 print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {message}", file=sys.stderr)
             records[radius, strategy] = record

@@ -12,7 +12,9 @@ SMALL = ["--radius", "0.6", "--samples", "4", "--wheel", "smooth", "--duration",
 
 
 def _snapshot(folder):
-    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    """Every file's bytes, but the lock's (it names the last command that held the folder)."""
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+            and p.name != ".lock"}
 
 
 @pytest.fixture(scope="module")
@@ -202,6 +204,11 @@ def test_damaged_folders_give_one_line(sweep, tmp_path, capsys):
     shutil.copytree(sweep, broken)
     part = sorted((broken / "results").glob("*.parquet"))[0]
     part.write_bytes(b"")
+    code = main(["select", str(broken)])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert f"{part.name}: damaged" in err  # its SHA-256 is not the index's
+    (broken / "results.sha256").unlink()  # a store older than the index: parts are not checked
     code = main(["select", str(broken)])
     out, err = capsys.readouterr()
     assert_one_line_error(code, out, err)

@@ -27,7 +27,7 @@ from ..rover.spec import RoverSpec, rover_from_dict
 from ..task import ArcTask
 from ..terrain.media import MODELS, PRESETS, Medium, medium_from_dict
 from .space import PARAMETERS, ParameterSpace, sobol_design
-from .store import SweepStore
+from .store import SweepStore, sweep_folder
 
 #: Columns of a result row (the contract of DIR/results/), after the five parameters.
 RESULT_COLUMNS = ("status", "completed", "eps_rms_m", "eps_rms_rel", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m",
@@ -244,7 +244,7 @@ def run_sweep(config, out_dir, workers=None, fresh=False, progress=True, schedul
     :class:`~sandsteer.sweep.cluster.DaskExecutor`, left open for the caller to reuse), else
     the Dask cluster whose scheduler is at ``scheduler`` (``workers`` is then ignored: every
     thread of the cluster works), else ``workers`` processes on this machine (default: every
-    core)."""
+    core). The folder is locked meanwhile: a second sweep into it is refused (SweepError)."""
     if executor is not None:
         return _sweep(config, out_dir, fresh, progress, executor)
     with open_executor(workers, scheduler) as chosen:
@@ -281,6 +281,12 @@ def check_workers(workers):
 
 def _sweep(config, out_dir, fresh, progress, executor):
     design = config.design()
+    # one command at a time: two sweeps in one folder would each run the other's pending runs
+    with sweep_folder(out_dir, fresh):
+        return _sweep_locked(config, out_dir, fresh, progress, executor, design)
+
+
+def _sweep_locked(config, out_dir, fresh, progress, executor, design):
     store = SweepStore.create_or_resume(out_dir, config.identity(), design, fresh=fresh)
     done = store.done_ids()
     values = design[list(PARAMETERS)].to_numpy()
