@@ -151,7 +151,7 @@ def _parser():
     optimize.add_argument("--fresh", action="store_true", help="remove what a sweep wrote in DIR and start over")
     _add_selection_flags(optimize)
 
-    select = sub.add_parser("select", allow_abbrev=False, help="select again on a sweep folder (no sweep runs; the optimum is simulated again for its trajectory)")
+    select = sub.add_parser("select", allow_abbrev=False, help="select again on a sweep folder (no sweep runs; the optimum is simulated again only when another run is chosen)")
     select.add_argument("dir", metavar="DIR", help="sweep folder written by optimize")
     _add_selection_flags(select)
 
@@ -505,17 +505,20 @@ def _selection_options(opts):
 
 
 def _report_selection(store, eps, choice, as_json):
-    from .sweep.outputs import summary_lines, write_selection
+    from .sweep.outputs import previous_selection, summary_lines, write_selection
 
     record, refined, message = write_selection(store, eps, **choice)
     if as_json:
         print(json.dumps(record))
     else:
         print("\n".join(summary_lines(record, refined)))
-        print(f"written       {store.dir}/ (best.json, table.md, pareto.csv"
-              + (", scatter.png, parameters.png" if choice["figures"] else "")
-              + (", optimum/" if record["run_id"] is not None else "")
-              + (", refined.json" if refined else "") + ")")
+        if record["run_id"] is None and previous_selection(store.dir) is not None:
+            print(f"written       nothing: {store.dir}/ keeps its previous selection")
+        else:
+            print(f"written       {store.dir}/ (best.json, table.md, pareto.csv"
+                  + (", scatter.png, parameters.png" if choice["figures"] else "")
+                  + (", optimum/" if record["run_id"] is not None else "")
+                  + (", refined.json" if refined else "") + ")")
     if message:
         print(f"sandsteer: {message}", file=sys.stderr)
         return EXIT_NO_FEASIBLE

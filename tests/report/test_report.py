@@ -37,6 +37,7 @@ def built(tmp_path_factory):
     assert main(["optimize", "--radius", "0.6", "--samples", "8", *FAST, "--allow-incomplete",
                  "--out", str(run["sweep"])]) == 0
     shutil.copytree(run["sweep"], run["nofeas"])  # selected again requiring completion: 2 s runs never complete
+    (run["nofeas"] / "best.json").unlink()  # else the failed selection keeps this good one
     assert main(["select", str(run["nofeas"])]) == 3
     assert main(["compare", "--radii", "0.6", "--samples", "4", *FAST, "--allow-incomplete", "--no-figures",
                  "--out", str(run["study"])]) == 0

@@ -1,5 +1,6 @@
 """What a sweep folder keeps safe: --fresh clears only what a sweep wrote, one command at a time
-holds a folder, and every results part is checked against its SHA-256."""
+holds a folder, a failed selection keeps the last good one, every results part is checked
+against its SHA-256, and selecting again reuses an optimum/ made from the same run."""
 
 import json
 import os
@@ -133,6 +134,31 @@ def test_compare_refuses_a_sweep_folder_in_use(tmp_path, capsys):
     capsys.readouterr()
 
 
+# --- item 3: a failed selection keeps the last good one ----------------------------------------
+
+
+def test_a_select_with_no_feasible_run_keeps_the_previous_selection(copy, capsys):
+    kept = {name: (copy / name).read_bytes() for name in ("best.json", "table.md", "pareto.csv")}
+    optimum = _snapshot(copy / "optimum")
+    code = main(["select", str(copy), "--eps-acc-rel", "0.01", "--json"])  # and completion required
+    out, err = capsys.readouterr()
+    assert code == 3
+    assert json.loads(out)["run_id"] is None  # the selection just made
+    assert len(err.splitlines()) == 1 and "no feasible run" in err
+    previous = json.loads(kept["best.json"])
+    assert f"kept the previous selection (run {previous['run_id']}" in err
+    assert {name: (copy / name).read_bytes() for name in kept} == kept
+    assert _snapshot(copy / "optimum") == optimum
+
+
+def test_a_first_selection_with_no_feasible_run_writes_a_null_best(tmp_path, capsys):
+    out = tmp_path / "n"
+    code = main(["optimize", *TINY, "--no-figures", "--out", str(out), "--json"])
+    printed = json.loads(capsys.readouterr()[0])
+    assert code == 3 and printed["run_id"] is None
+    assert json.loads((out / "best.json").read_text()) == printed and not (out / "optimum").exists()
+
+
 # --- item 7: checksums of the results parts ----------------------------------------------------
 
 
@@ -195,3 +221,31 @@ def test_an_old_store_without_an_index_is_read_and_indexed_on_the_next_write(cop
     assert main(["optimize", "--out", str(copy), "--allow-incomplete", "--no-figures"]) == 0
     capsys.readouterr()
     assert len((copy / "results.sha256").read_text().splitlines()) == len(list((copy / "results").glob("*.parquet")))
+
+
+# --- item 18: selecting again reuses the optimum -----------------------------------------------
+
+
+def test_select_reuses_an_optimum_made_from_the_same_run_of_the_same_sweep(copy, capsys, monkeypatch):
+    from sandsteer.sweep import outputs
+
+    made = json.loads((copy / "optimum" / "source.json").read_text())
+    manifest = json.loads((copy / "manifest.json").read_text())
+    best = json.loads((copy / "best.json").read_text())
+    assert made["run_id"] == best["run_id"] and made["config_hash"] == manifest["config_hash"]
+    before = _snapshot(copy / "optimum")
+
+    def no_simulation(*args, **kwargs):
+        raise AssertionError("the optimum was simulated again")
+
+    monkeypatch.setattr(outputs, "_write_optimum", no_simulation)
+    # a looser threshold selects the same run
+    assert main(["select", str(copy), "--allow-incomplete", "--no-figures", "--eps-acc-rel", "0.5"]) == 0
+    assert _snapshot(copy / "optimum") == before
+    monkeypatch.undo()
+    # an optimum/ with a file missing is made again
+    (copy / "optimum" / "forces.png").unlink()
+    assert main(["select", str(copy), "--allow-incomplete", "--no-figures"]) == 0
+    capsys.readouterr()
+    assert (copy / "optimum" / "forces.png").exists()
+    assert json.loads((copy / "optimum" / "source.json").read_text()) == made

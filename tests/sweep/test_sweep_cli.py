@@ -39,15 +39,16 @@ def test_optimize_json_is_best_json_and_resume_redoes_nothing(sweep, capsys):
     assert (sweep / "optimum" / "trajectory.parquet").exists()
 
 
-def test_select_with_no_feasible_run_exits_3_and_writes_a_null_best(sweep, capsys):
+def test_select_with_no_feasible_run_exits_3_and_keeps_the_previous_best(sweep, capsys):
+    before = (sweep / "best.json").read_bytes()
     code = main(["select", str(sweep), "--json"])  # completion required: 2 s runs never finish the arc
     out, err = capsys.readouterr()
     assert code == 3
     record = json.loads(out)
     assert record["run_id"] is None and record["feasible_runs"] == 0
-    assert len(err.splitlines()) == 1 and "most accurate has eps_RMS" in err
-    assert json.loads((sweep / "best.json").read_text()) == record
-    assert not (sweep / "optimum").exists()
+    assert len(err.splitlines()) == 1 and "most accurate has eps_RMS" in err and "kept the previous selection" in err
+    assert (sweep / "best.json").read_bytes() == before
+    assert (sweep / "optimum" / "trajectory.parquet").exists()
 
 
 @pytest.mark.parametrize(("flags", "match"), [

@@ -6,26 +6,43 @@
     scatter.png     eps_RMS vs E_dist: feasible set, threshold, optimum, Pareto front
     parameters.png  each parameter against eps_RMS and E_dist
     optimum/        the optimum simulated again with its full trajectory (summary.json,
-                    trajectory.parquet, trajectory.png against the arc, forces.png)
+                    trajectory.parquet, trajectory.png against the arc, forces.png) and
+                    source.json: the run_id, sweep hash and code version it was made from
     refined.json    with --refine: the local search's result (never in results/)
 
-Every file is written atomically; nothing under results/ is touched.
+Every file is written atomically, under the folder's lock; nothing under results/ is touched.
+A selection with no feasible run leaves a previous selection that had one as it was (a
+threshold tried costs nothing); an optimum/ made from the same run of the same sweep by the same
+code is kept, not simulated again.
 """
 
+import json
+import os
 import shutil
 from pathlib import Path
 
+from .. import __version__
 from .. import select as sel
 from ..files import atomic_write
 from .run import RunContext, SweepConfig
 from .space import PARAMETERS
+from .store import OPTIMUM, OPTIMUM_FILES, STAGING, folder_lock, remove_optimum
 
 
 def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, figures=True, optimum=True,
                     refine_budget=0, refine_starts=3):
     """Select on the finished runs and write the files above; returns (best record, refined
-    report or None, the one-line message when no run is feasible, else None). ``refine_budget`` > 0 runs the local search with that many extra
+    report or None, the one-line message when no run is feasible, else None). With no feasible
+    run and a previous selection that had one, nothing is written and the message says the
+    previous one is kept. ``refine_budget`` > 0 runs the local search with that many extra
     simulations from the best ``refine_starts`` feasible points."""
+    with folder_lock(store.dir):
+        return _write_selection(store, eps_acc_m, objective, allow_incomplete, figures, optimum, refine_budget,
+                                refine_starts)
+
+
+def _write_selection(store, eps_acc_m, objective, allow_incomplete, figures, optimum, refine_budget,
+                     refine_starts):
     config = SweepConfig.from_identity(store.identity)
     results = store.results()
     selection = sel.select(results, eps_acc_m, objective, allow_incomplete)
@@ -34,7 +51,21 @@ def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, 
     record["design_runs"] = int(store.manifest["runs"])
     record["pruned_runs"] = int((results["status"] == "pruned").sum()) if len(results) else 0
     record["prune_eps_m"] = config.prune_eps_m or None
-    store.write_json("best.json", record)
+    if selection.best is None:
+        message = sel.no_feasible_message(selection)
+        previous = previous_selection(store.dir)
+        if previous is not None:
+            return record, None, (f"{message}; kept the previous selection (run {previous['run_id']} at eps_acc "
+                                  f"{1e3 * previous['eps_acc_m']:.1f} mm) in {store.dir}")
+    context = None
+    staged = None
+    if optimum and selection.best is not None and not _optimum_is_of(store, selection.best["run_id"]):
+        # simulated before any file changes: an interrupted simulation leaves the old selection whole
+        context = RunContext(config)
+        staged = store.dir / STAGING
+        shutil.rmtree(staged, ignore_errors=True)
+        _write_optimum(context, selection.best, staged)
+        _write_source(store, selection.best["run_id"], staged)
     label = f"{config.space.strategy.upper()} optimum, R = {config.radius_m:g} m"
     table = sel.study_table([{**record, "label": label}], config.ref_rpm, config.radius_m)
     atomic_write(store.dir / "table.md", lambda p: Path(p).write_text(table + "\n", encoding="utf-8"))
@@ -48,12 +79,11 @@ def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, 
         _save(fig, store.dir / "scatter.png")
         fig = plots.parameter_panels(results, objective)
         _save(fig, store.dir / "parameters.png")
-    context = None
     if selection.best is None or not optimum:
-        shutil.rmtree(store.dir / "optimum", ignore_errors=True)  # no stale optimum beside a new selection
-    if optimum and selection.best is not None:
-        context = RunContext(config)
-        _write_optimum(context, selection.best, store.dir / "optimum")
+        remove_optimum(store.dir)  # no stale optimum beside a new selection
+    elif staged is not None:
+        _replace_optimum(staged, store.dir / OPTIMUM)
+    store.write_json("best.json", record)
     refined = None
     (store.dir / "refined.json").unlink(missing_ok=True)
     if refine_budget > 0 and selection.best is not None:
@@ -64,6 +94,49 @@ def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, 
         store.write_json("refined.json", refined)
     message = sel.no_feasible_message(selection) if selection.best is None else None
     return record, refined, message
+
+
+def previous_selection(out_dir):
+    """best.json of ``out_dir`` where it names an optimum, else None."""
+    try:
+        record = json.loads((Path(out_dir) / "best.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return None
+    if isinstance(record, dict) and record.get("run_id") is not None and record.get("eps_acc_m") is not None:
+        return record
+    return None
+
+
+def _source(store, run_id):
+    return {"run_id": int(run_id), "config_hash": store.manifest["config_hash"], "code_version": __version__}
+
+
+def _optimum_is_of(store, run_id):
+    """True when optimum/ holds every file of a simulation of ``run_id`` of this sweep by this
+    code version (its source.json says so)."""
+    folder = store.dir / OPTIMUM
+    try:
+        made = json.loads((folder / "source.json").read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return False
+    return made == _source(store, run_id) and all((folder / name).is_file() for name in OPTIMUM_FILES)
+
+
+def _write_source(store, run_id, folder):
+    text = json.dumps(_source(store, run_id), indent=2) + "\n"
+    atomic_write(Path(folder) / "source.json", lambda p: Path(p).write_text(text, encoding="utf-8"))
+
+
+def _replace_optimum(staged, folder):
+    """Move the staged files into optimum/ (files of the user's there stay); source.json goes
+    first and comes back last, so a kill midway leaves an optimum/ that is made again."""
+    folder.mkdir(exist_ok=True)
+    (folder / "source.json").unlink(missing_ok=True)
+    for name in OPTIMUM_FILES:
+        if name != "source.json":
+            os.replace(staged / name, folder / name)
+    os.replace(staged / "source.json", folder / "source.json")
+    shutil.rmtree(staged, ignore_errors=True)
 
 
 def _write_optimum(context, best, out_dir):
