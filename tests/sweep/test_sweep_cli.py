@@ -12,7 +12,9 @@ SMALL = ["--radius", "0.6", "--samples", "4", "--wheel", "smooth", "--duration",
 
 
 def _snapshot(folder):
-    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+    """Every file's bytes, but the lock's (it names the last command that held the folder)."""
+    return {p.relative_to(folder): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()
+            and p.name != ".lock"}
 
 
 @pytest.fixture(scope="module")
@@ -37,15 +39,16 @@ def test_optimize_json_is_best_json_and_resume_redoes_nothing(sweep, capsys):
     assert (sweep / "optimum" / "trajectory.parquet").exists()
 
 
-def test_select_with_no_feasible_run_exits_3_and_writes_a_null_best(sweep, capsys):
+def test_select_with_no_feasible_run_exits_3_and_keeps_the_previous_best(sweep, capsys):
+    before = (sweep / "best.json").read_bytes()
     code = main(["select", str(sweep), "--json"])  # completion required: 2 s runs never finish the arc
     out, err = capsys.readouterr()
     assert code == 3
     record = json.loads(out)
     assert record["run_id"] is None and record["feasible_runs"] == 0
-    assert len(err.splitlines()) == 1 and "most accurate has eps_RMS" in err
-    assert json.loads((sweep / "best.json").read_text()) == record
-    assert not (sweep / "optimum").exists()
+    assert len(err.splitlines()) == 1 and "most accurate has eps_RMS" in err and "kept the previous selection" in err
+    assert (sweep / "best.json").read_bytes() == before
+    assert (sweep / "optimum" / "trajectory.parquet").exists()
 
 
 @pytest.mark.parametrize(("flags", "match"), [
@@ -219,6 +222,11 @@ def test_damaged_folders_give_one_line(sweep, tmp_path, capsys):
     shutil.copytree(sweep, broken)
     part = sorted((broken / "results").glob("*.parquet"))[0]
     part.write_bytes(b"")
+    code = main(["select", str(broken)])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert f"{part.name}: damaged" in err  # its SHA-256 is not the index's
+    (broken / "results.sha256").unlink()  # a store older than the index: parts are not checked
     code = main(["select", str(broken)])
     out, err = capsys.readouterr()
     assert_one_line_error(code, out, err)
