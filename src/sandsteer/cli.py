@@ -72,6 +72,16 @@ def _add_medium_flags(p):
     p.add_argument("--scale", type=_positive, metavar="N_PER_M3",
                    help="media scale [N/m^3]: zeta for drfm, xi_n for rft3d (overrides the medium)")
     p.add_argument("--no-dynamic", action="store_true", help="switch off the dynamic term (SPEC §4.3)")
+    _add_ramp_flag(p)
+
+
+def _add_ramp_flag(p, default=None, quadrature_default="centroid"):
+    p.add_argument("--leading-ramp-deg", type=_non_negative, default=default, metavar="DEG",
+                   help="theta_0 of the leading ramp, SPEC §4 step 3 [deg]; overrides the medium's "
+                        "(0: the sharp rule of the published models)")
+    p.add_argument("--quadrature", choices=("centroid", "clipped"), default=quadrature_default,
+                   help="per-triangle rule, SPEC §4 step 3: centroid (default) or clipped (each triangle cut at "
+                        "the surface and at n.v = 0)")
 
 
 def _parser():
@@ -129,6 +139,7 @@ def _parser():
     simulate.add_argument("--print-rover", action="store_true", help="print the resolved rover TOML and exit")
     simulate.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
     simulate.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
+    _add_ramp_flag(simulate)
     simulate.add_argument("--initial-sinkage-mm", nargs=4, type=_non_negative, metavar=("FL", "FR", "RL", "RR"),
                           help="measured static sinkage of each wheel, instead of solving the equilibrium")
     simulate.add_argument("--duration", type=_positive, help="T_max [s] (default twice the no-slip arc time)")
@@ -194,6 +205,7 @@ def _add_sweep_flags(p, radius=True, strategy=True):
     p.add_argument("--axle", choices=("x", "y", "z"), help="axle axis of a mesh file (default y)")
     p.add_argument("--centre-mm", nargs=3, type=_finite, metavar=("X", "Y", "Z"), help="axle centre of a mesh file [mm]")
     p.add_argument("--medium", metavar="NAME|FILE.toml", help="medium preset or TOML file (default quartz_sand)")
+    _add_ramp_flag(p, quadrature_default=None)
     p.add_argument("--model", help="force model: drfm (default) or rft3d")
     p.add_argument("--duration", type=_positive, help="T_max [s] (default twice the no-slip arc time)")
     p.add_argument("--dt", type=_positive, help="time step [s] (default 0.002)")
@@ -261,6 +273,8 @@ def _medium(args):
     medium = load_medium(args.medium)
     if args.scale is not None:
         medium = medium.with_scale(args.model, args.scale)
+    if args.leading_ramp_deg is not None:
+        medium = medium.with_overrides(leading_ramp_deg=args.leading_ramp_deg)
     return medium
 
 
@@ -290,7 +304,7 @@ def _cmd_force(args):
     else:
         slip = 0.2 if args.slip is None else args.slip
         state = WheelState.rolling(wheel, sinkage_m, args.rpm, slip, spin)
-    wrench = evaluate_wrench(wheel, state, medium, args.model, dynamic=not args.no_dynamic)
+    wrench = evaluate_wrench(wheel, state, medium, args.model, dynamic=not args.no_dynamic, quadrature=args.quadrature)
     result = {
         "force_N": list(wrench.force_N),
         "moment_Nm": list(wrench.moment_Nm),
@@ -301,6 +315,8 @@ def _cmd_force(args):
         "medium": medium.name,
         "scale_N_per_m3": medium.scale(args.model),
         "dynamic": not args.no_dynamic,
+        "leading_ramp_deg": medium.leading_ramp_deg,
+        "quadrature": args.quadrature,
         "sinkage_mm": args.sinkage_mm,
         "spin_deg": args.spin_deg,
         "rpm": args.rpm,
@@ -313,7 +329,8 @@ def _cmd_force(args):
         return 0
     print(f"wheel     {mesh.name}: {wrench.triangles} triangles, {wrench.buried_triangles} buried")
     print(f"model     {args.model}, medium {medium.name} (scale {medium.scale(args.model):.4g} N/m^3), "
-          f"dynamic term {'off' if args.no_dynamic else 'on'}")
+          f"dynamic term {'off' if args.no_dynamic else 'on'}, leading ramp {medium.leading_ramp_deg:g} deg, "
+          f"{args.quadrature} quadrature")
     motion = f"slip {slip:g}" if slip is not None else "velocity mode"
     print(f"state     sinkage {args.sinkage_mm:g} mm, spin {args.spin_deg:g} deg, {args.rpm:g} RPM, {motion}, "
           f"centre velocity {_vec(result['velocity_mm_s'], 4)} mm/s")
@@ -381,7 +398,7 @@ def _cmd_sinkage(args):
     mesh, _ = _mesh(args)
     wheel = PreparedWheel.from_mesh(mesh)
     sinkage = static_sinkage(wheel, args.load_n, medium, args.model, args.rpm, args.slip,
-                             math.radians(args.spin_deg), dynamic=not args.no_dynamic)
+                             math.radians(args.spin_deg), dynamic=not args.no_dynamic, quadrature=args.quadrature)
     result = {"sinkage_mm": sinkage * 1e3, "load_N": args.load_n, "model": args.model, "medium": medium.name,
               "rpm": args.rpm, "triangles": mesh.triangle_count}
     if args.json:
@@ -413,6 +430,8 @@ def _cmd_simulate(args):
     if args.model not in MODELS:
         raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
     medium = load_medium(args.medium)
+    if args.leading_ramp_deg is not None:
+        medium = medium.with_overrides(leading_ramp_deg=args.leading_ramp_deg)
     if args.group is not None:
         if args.group.upper() not in GROUPS:
             raise InputError(f"unknown group {args.group!r} (choose from {', '.join(GROUPS)})")
@@ -434,7 +453,7 @@ def _cmd_simulate(args):
         dt_s=args.dt, duration_s=args.duration, stop_at_sector=not args.no_stop_at_sector,
         contact_filter_s=0.0 if args.raw_contact else SimulationSettings.contact_filter_s,
         rest_hold_m_s=0.0 if args.no_rest_hold else SimulationSettings.rest_hold_m_s,
-        sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic)
+        sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic, quadrature=args.quadrature)
     task = ArcTask(radius)
     # everything that can be refused is checked before the output folder is created
     command.check(rover, args.allow_out_of_range)
@@ -454,7 +473,8 @@ def _cmd_simulate(args):
 
         wheels = prepare_wheels(rover)
         equilibrium = equilibrium_from_sinkage(rover, wheels, medium, [v * 1e-3 for v in args.initial_sinkage_mm],
-                                               settings.model, tuple(math.radians(a) for a in command.steer_deg))
+                                               settings.model, tuple(math.radians(a) for a in command.steer_deg),
+                                               settings.quadrature)
     result = simulate(rover, medium, command, task, settings, wheels=wheels, equilibrium=equilibrium,
                       allow_out_of_range=args.allow_out_of_range)
     from .rover.outputs import provenance

@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from .errors import InputError
 from .geometry.mesh import TriMesh
-from .kernels.wrench import new_wrench_buffer, wheel_wrench
+from .kernels.wrench import QUADRATURE_CENTROID, QUADRATURE_CLIPPED, new_wrench_buffer, wheel_wrench
 from .terrain.media import MODELS, Medium
 from .terrain.surface import FlatSurface
 
@@ -23,6 +23,21 @@ from .terrain.surface import FlatSurface
 #: the partly buried edge sectors small; radius bands separate hub from tread.
 PSI_BINS = 64
 RHO_BAND_EDGES = (0.0, 0.6, 0.8, 0.9)
+
+#: Quadratures of the per-triangle stress (SPEC §4 step 3, "Quadrature"): ``centroid`` counts a
+#: triangle whole at its centroid's depth and motion (the reference rule, today's numbers);
+#: ``clipped`` cuts each flat triangle at the surface and at n.v = 0 and takes the stress at the
+#: depth-weighted centroid of what remains (exact for the depth, no switch inside a triangle).
+QUADRATURES = {"centroid": QUADRATURE_CENTROID, "clipped": QUADRATURE_CLIPPED}
+DEFAULT_QUADRATURE = "centroid"
+
+
+def quadrature_id(name):
+    """The kernel's id of a quadrature name; InputError for an unknown one."""
+    try:
+        return QUADRATURES[name]
+    except (KeyError, TypeError):
+        raise InputError(f"unknown quadrature {name!r} (choose from {', '.join(QUADRATURES)})") from None
 
 
 @dataclass(frozen=True, eq=False)
@@ -34,6 +49,8 @@ class PreparedWheel:
     centroids_b: np.ndarray
     normals_b: np.ndarray
     areas: np.ndarray
+    vertices_b: np.ndarray
+    reach_b: np.ndarray
     order: np.ndarray
     bin_start: np.ndarray
     bin_bounds: np.ndarray
@@ -42,6 +59,7 @@ class PreparedWheel:
     n_rho: int
     rho_max: float
     y_abs_max: float
+    reach_max: float
 
     @classmethod
     def from_mesh(cls, mesh, n_psi=PSI_BINS, rho_band_edges=RHO_BAND_EDGES):
@@ -69,11 +87,15 @@ class PreparedWheel:
             bounds[k] = (math.cos(lo), math.sin(lo), math.cos(hi), math.sin(hi), lo, hi,
                          rho_s[a:b].min(), rho_s[a:b].max())
             bin_y[k] = (y_s[a:b].min(), y_s[a:b].max())
+        corners = np.ascontiguousarray(mesh.vertices[mesh.faces][order])
+        reach = np.ascontiguousarray(np.linalg.norm(corners - c[order][:, None, :], axis=2).max(axis=1))
         return cls(
             mesh=mesh,
             centroids_b=np.ascontiguousarray(c[order]),
             normals_b=np.ascontiguousarray(mesh.normals[order]),
             areas=np.ascontiguousarray(mesh.areas[order]),
+            vertices_b=corners,
+            reach_b=reach,
             order=order,
             bin_start=bin_start,
             bin_bounds=bounds,
@@ -82,12 +104,17 @@ class PreparedWheel:
             n_rho=int(n_rho),
             rho_max=rho_max,
             y_abs_max=float(np.abs(c[:, 1]).max()),
+            reach_max=float(reach.max()),
         )
 
-    def kernel_mesh_args(self):
-        """The leading arguments of :func:`kernels.wrench.wheel_wrench`."""
-        return (self.centroids_b, self.normals_b, self.areas, self.bin_start, self.bin_bounds,
-                self.bin_y, self.n_psi, self.n_rho, self.rho_max, self.y_abs_max)
+    def kernel_mesh_args(self, quadrature=DEFAULT_QUADRATURE):
+        """The leading arguments of :func:`kernels.wrench.wheel_wrench`, for a quadrature by name:
+        the mesh tuple carries it, so that the rover loop passes it on unchanged."""
+        qid = quadrature_id(quadrature)
+        # the centroid rule's cull is not lowered by the triangles' reach
+        reach_max = self.reach_max if qid == QUADRATURE_CLIPPED else 0.0
+        return (self.centroids_b, self.normals_b, self.areas, self.vertices_b, self.reach_b, self.bin_start,
+                self.bin_bounds, self.bin_y, self.n_psi, self.n_rho, self.rho_max, self.y_abs_max, reach_max, qid)
 
     @property
     def triangle_count(self):
@@ -159,11 +186,13 @@ def _model_id(model):
         raise InputError(f"unknown force model {model!r} (choose from {', '.join(MODELS)})") from None
 
 
-def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=None, cull=True):
+def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=None, cull=True,
+                    quadrature=DEFAULT_QUADRATURE):
     """The wrench of the sand on ``wheel`` in ``state`` (SPEC §4).
 
     wheel a :class:`PreparedWheel`; medium a :class:`Medium`; model 'drfm' or 'rft3d';
-    dynamic switches the dynamic term of §4.3; cull=False scans every triangle (same sum).
+    dynamic switches the dynamic term of §4.3; cull=False scans every triangle (same sum);
+    quadrature one of :data:`QUADRATURES`.
     """
     if not isinstance(medium, Medium):
         raise TypeError("medium must be a Medium")
@@ -176,24 +205,27 @@ def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=No
     velocity = np.array(state.velocity_m_s, dtype=float)
     omega = np.array([0.0, state.spin_rate_rad_s, 0.0])
     out = new_wrench_buffer()
-    buried = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, surface.height_m, model_id,
+    buried = wheel_wrench(*wheel.kernel_mesh_args(quadrature), rot, centre, velocity, omega, surface.height_m, model_id,
                           params, dyn, out, cull)
     return Wrench(tuple(out[:3].tolist()), tuple(out[3:6].tolist()), int(buried), wheel.triangle_count)
 
 
-def lug_period_average(wheel, state_at, medium, model="drfm", dynamic=True, period_rad=2.0 * math.pi, phases=8):
+def lug_period_average(wheel, state_at, medium, model="drfm", dynamic=True, period_rad=2.0 * math.pi, phases=8,
+                       quadrature=DEFAULT_QUADRATURE):
     """Force and moment averaged over ``phases`` spin angles evenly spread over one period
     (one lug pitch for a lugged wheel, SPEC §3). ``state_at(spin_rad)`` gives the state."""
     force = np.zeros(3)
     moment = np.zeros(3)
     for i in range(phases):
-        w = evaluate_wrench(wheel, state_at(period_rad * i / phases), medium, model, dynamic)
+        w = evaluate_wrench(wheel, state_at(period_rad * i / phases), medium, model, dynamic,
+                            quadrature=quadrature)
         force += w.force_N
         moment += w.moment_Nm
     return force / phases, moment / phases
 
 
-def static_sinkage(wheel, load_N, medium, model="drfm", rpm=0.0, slip=0.2, spin_rad=0.0, dynamic=True):
+def static_sinkage(wheel, load_N, medium, model="drfm", rpm=0.0, slip=0.2, spin_rad=0.0, dynamic=True,
+                   quadrature=DEFAULT_QUADRATURE):
     """Depth of the wheel's lowest point [m] at which the sand carries a vertical load [N].
 
     Not spinning (rpm = 0) the wheel presses straight down (SPEC §4's rest rule); with rpm it
@@ -204,7 +236,7 @@ def static_sinkage(wheel, load_N, medium, model="drfm", rpm=0.0, slip=0.2, spin_
 
     def excess(sinkage_m):
         state = WheelState.rolling(wheel, sinkage_m, rpm, slip, spin_rad)
-        return evaluate_wrench(wheel, state, medium, model, dynamic).force_N[2] - load_N
+        return evaluate_wrench(wheel, state, medium, model, dynamic, quadrature=quadrature).force_N[2] - load_N
 
     deepest = wheel.outer_radius_m
     if excess(deepest) < 0:

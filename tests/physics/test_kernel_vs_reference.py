@@ -1,6 +1,7 @@
 """The Numba kernels against the slow NumPy reference (tests/reference/numpy_model.py), on
 SPEC §4's worked values, on thousands of random element states and on whole wheels."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -167,10 +168,11 @@ def _random_state(rng, radius):
     return rot, centre, velocity, omega
 
 
+@pytest.mark.parametrize("ramp_deg", [0.0, 5.0])
 @pytest.mark.parametrize("model", ["drfm", "rft3d"])
-def test_whole_wheel_kernel_matches_reference(wheel, model):
+def test_whole_wheel_kernel_matches_reference(wheel, model, ramp_deg):
     rng = np.random.default_rng(11)
-    medium = PRESETS["quartz_sand"]
+    medium = dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=ramp_deg)
     params = medium.model_params(model)
     dyn = medium.dynamic_coefficient()
     out = new_wrench_buffer()
@@ -181,7 +183,7 @@ def test_whole_wheel_kernel_matches_reference(wheel, model):
                               0 if model == "drfm" else 1, params, dyn, out)
         force, moment, n_buried = ref.wheel_wrench(
             wheel.centroids_b, wheel.normals_b, wheel.areas, rot, centre, velocity, omega, 0.0, model,
-            medium.scale(model), mu_surf=medium.mu_surface, dyn_coef=dyn)
+            medium.scale(model), mu_surf=medium.mu_surface, dyn_coef=dyn, leading_ramp_deg=ramp_deg)
         assert buried == n_buried
         scale = np.linalg.norm(force) + 1e-30
         assert np.max(np.abs(out[:3] - force)) <= 1e-9 * scale

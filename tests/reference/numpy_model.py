@@ -343,13 +343,16 @@ def wheel_wrench(
     coeffs=None,
     lateral=None,
     dyn_coef=0.0,
+    leading_ramp_deg=0.0,
 ):
     """Force and moment of the sand on one wheel, summed over its triangles (SPEC 4 steps 1-5, 4.3).
 
       1. p_j = c + R p_b,j;  n_j = R n_b,j.
       2. v_j = v_c + Omega x (p_j - c); v_hat = v/|v|, or -Z if |v| < 1e-6 m/s.
-      3. d_j = surface_z - p_j,z; contributes if d_j > 0 and n_j.v_hat > 1e-9.
-      4. F_j = sigma_j d_j A_j + F_dyn,j,
+      3. d_j = surface_z - p_j,z; contributes if d_j > 0 and n_j.v_hat > 1e-9, with the
+         weight w_j = clip(n_j.v_hat / sin(theta_0), 0, 1) of the leading ramp (w_j = 1
+         for theta_0 = 0, the sharp rule).
+      4. F_j = w_j sigma_j d_j A_j + F_dyn,j,
          F_dyn,j = -dyn_coef |v_j|^2 (n_j.v_hat) A_j v_hat (SPEC 4.3, no depth factor;
          |v_j| the true speed).
       5. F = sum F_j, M = sum (p_j - c) x F_j.
@@ -370,6 +373,7 @@ def wheel_wrench(
     coeffs : model coefficients; None -> GENERIC_LI ('drfm') or RFT3D_COEFFS ('rft3d')
     lateral : 'drfm' lateral drag coefficient (see ``drfm_stress``)
     dyn_coef : lambda * rho_c of the dynamic term [kg/m^3]; 0 disables it
+    leading_ramp_deg : theta_0 of the leading ramp [deg]; 0 is the sharp rule
 
     Returns
     -------
@@ -425,7 +429,11 @@ def wheel_wrench(
         sigma = rft3d_stress(n_a, v_a, zeta_or_xi, mu_surf, coeffs=c)
     else:
         raise ValueError(f"unknown model {model!r}; expected 'drfm' or 'rft3d'")
-    forces = sigma * (d_a * A_a)[:, None]
+    if leading_ramp_deg == 0.0:
+        weight = np.ones(len(d_a))
+    else:
+        weight = np.clip(n_dot_v[active] / np.sin(np.radians(leading_ramp_deg)), 0.0, 1.0)
+    forces = sigma * (weight * d_a * A_a)[:, None]
     # step 4, dynamic part (SPEC 4.3)
     forces = forces - (dyn_coef * speed[active] ** 2 * n_dot_v[active] * A_a)[:, None] * v_a
 
@@ -433,3 +441,105 @@ def wheel_wrench(
     force_w = forces.sum(axis=0)
     moment_w = np.cross(r_a, forces).sum(axis=0)
     return force_w, moment_w, n_buried
+
+
+# ---------------------------------------------------------------------------
+# SPEC 4 step 3, "Quadrature": the clipped rule
+# ---------------------------------------------------------------------------
+
+
+def _clip_polygon(points, values):
+    """Sutherland-Hodgman: the part of a convex polygon where an affine function is positive.
+
+    points : list of (3,) corners [m]; values : the function at each corner (affine along
+    the edges). Returns the clipped polygon's corners and their function values.
+    """
+    out_p, out_f = [], []
+    count = len(points)
+    for i in range(count):
+        p, q = points[i], points[(i + 1) % count]
+        fp, fq = values[i], values[(i + 1) % count]
+        if fp > 0.0:
+            out_p.append(p)
+            out_f.append(fp)
+        if (fp > 0.0) != (fq > 0.0):
+            t = fp / (fp - fq)
+            out_p.append(p + t * (q - p))
+            out_f.append(0.0)
+    return out_p, out_f
+
+
+def clipped_part(corners_w, surface_z, lead_at):
+    """Area and depth moments of the buried (depth > 0), leading (lead_at(p) > 0) part of one
+    flat triangle, by clipping it at both lines and integrating a fan of triangles.
+
+    corners_w : (3,3) world corners [m]; lead_at : function of a point, affine over the
+    triangle (n.v of a rigid wheel). Returns (area [m^2], int d dA [m^3], int d p dA [m^4]).
+    """
+    points = [np.asarray(c, dtype=float) for c in corners_w]
+    points, _ = _clip_polygon(points, [surface_z - p[2] for p in points])
+    if len(points) >= 3:
+        points, _ = _clip_polygon(points, [lead_at(p) for p in points])
+    area, moment, first = 0.0, 0.0, np.zeros(3)
+    for i in range(1, len(points) - 1):
+        tri = [points[0], points[i], points[i + 1]]
+        a = 0.5 * np.linalg.norm(np.cross(tri[1] - tri[0], tri[2] - tri[0]))
+        d = np.array([surface_z - p[2] for p in tri])
+        area += a
+        moment += a * d.sum() / 3.0
+        # the integral of a product of two affine functions over a triangle
+        first += a / 12.0 * (d.sum() * sum(tri) + sum(di * p for di, p in zip(d, tri)))
+    return area, moment, first
+
+
+def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega_w, surface_z, model, zeta_or_xi,
+                         mu_surf=0.4, dyn_coef=0.0, leading_ramp_deg=0.0):
+    """``wheel_wrench`` with the clipped quadrature (SPEC 4 step 3): each flat triangle is cut
+    at the surface and at n.v = 0 (v = v_c + Omega x r, affine over it), and its buried,
+    leading part counts with the stress, the ramp weight and the velocity taken at that part's
+    depth-weighted centroid r*, the depth integral int d dA exactly, the area of the part in the
+    dynamic term. A wheel none of whose corners moves as fast as 1e-6 m/s presses straight down
+    (n.v replaced by -n_z).
+
+    corners_b : (N,3,3) triangle corners, wheel body frame [m]; the rest as ``wheel_wrench``.
+    Returns force_w (3,), moment_w (3,) [N, N m] and the number of triangles with a buried part.
+    """
+    corners_b = np.asarray(corners_b, dtype=float)
+    R_wb = np.asarray(R_wb, dtype=float)
+    centre_w = np.asarray(centre_w, dtype=float)
+    v_centre_w = np.asarray(v_centre_w, dtype=float)
+    omega_w = np.asarray(omega_w, dtype=float)
+    r_corners = corners_b @ R_wb.T  # (N,3,3) corners - c, world frame
+    n_w = np.asarray(normals_b, dtype=float) @ R_wb.T
+    speeds = np.linalg.norm(v_centre_w + np.cross(omega_w, r_corners.reshape(-1, 3)), axis=1)
+    at_rest = speeds.max() < _REST_SPEED
+    lowest = (centre_w[2] + r_corners[:, :, 2]).min(axis=1)
+    force_w, moment_w, touched = np.zeros(3), np.zeros(3), 0
+    for j in np.flatnonzero(lowest < surface_z):
+        n = n_w[j]
+        if at_rest:
+            def lead_at(p, n=n):
+                return -n[2]
+        else:
+            def lead_at(p, n=n):
+                return float(n @ (v_centre_w + np.cross(omega_w, p - centre_w)))
+        area, moment, first = clipped_part(centre_w + r_corners[j], surface_z, lead_at)
+        touched += 1
+        if not (area > 0.0 and moment > 0.0):
+            continue
+        r = first / moment - centre_w
+        vel = v_centre_w + np.cross(omega_w, r)
+        speed = np.linalg.norm(vel)
+        v_hat = vel / speed if speed >= _REST_SPEED else -_Z_HAT
+        n_dot_v = float(n @ v_hat)
+        if not n_dot_v > _LEADING_EPS:
+            continue
+        if model == "drfm":
+            sigma = drfm_stress(n[None], v_hat[None], zeta_or_xi)[0]
+        else:
+            sigma = rft3d_stress(n[None], v_hat[None], zeta_or_xi, mu_surf)[0]
+        weight = 1.0 if leading_ramp_deg == 0.0 else min(max(n_dot_v / np.sin(np.radians(leading_ramp_deg)), 0.0), 1.0)
+        f = weight * sigma * moment - dyn_coef * (speed if speed >= _REST_SPEED else 0.0) ** 2 * n_dot_v * area * v_hat
+        force_w += f
+        moment_w += np.cross(r, f)
+    return force_w, moment_w, touched

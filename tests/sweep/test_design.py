@@ -74,3 +74,30 @@ def test_out_of_range_steering_can_be_allowed():
 def test_samples_must_be_a_positive_whole_number(samples):
     with pytest.raises(InputError, match="--samples"):
         sobol_design(ParameterSpace(), samples)
+
+
+def test_manifest_records_the_leading_ramp_and_quadrature():
+    """A sweep records theta_0 through its medium's TOML and a non-default quadrature by name;
+    the sharp rule and the centroid rule are absent keys, as in manifests made before either was
+    a choice, so those keep their hash and read back as what they ran."""
+    import dataclasses
+
+    from sandsteer.sweep.options import sweep_config
+    from sandsteer.sweep.run import SweepConfig
+    from sandsteer.sweep.store import config_hash
+    from sandsteer.terrain.media import PRESETS
+
+    sharp = SweepConfig(0.6, medium=dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0))
+    identity = sharp.identity()
+    assert "quadrature" not in identity and "leading_ramp_deg" not in identity["medium_toml"]
+    back = SweepConfig.from_identity(identity)
+    assert back.medium.leading_ramp_deg == 0.0 and back.quadrature == "centroid"
+    assert config_hash(back.identity()) == config_hash(identity)
+    ramped = sweep_config({"radius": 0.6, "leading_ramp_deg": 2.5, "quadrature": "clipped"})
+    identity = ramped.identity()
+    assert identity["quadrature"] == "clipped" and "leading_ramp_deg = 2.5" in identity["medium_toml"]
+    back = SweepConfig.from_identity(identity)
+    assert (back.medium.leading_ramp_deg, back.quadrature) == (2.5, "clipped")
+    assert back.settings().quadrature == "clipped"
+    with pytest.raises(InputError, match="unknown quadrature"):
+        sweep_config({"radius": 0.6, "quadrature": "simpson"})

@@ -84,17 +84,25 @@ def test_model_params_carry_the_medium():
     drfm = quartz.model_params("drfm")
     assert drfm[stress.DRFM_PARAM_ZETA] == 1e6
     assert drfm[stress.DRFM_PARAM_LATERAL] == pytest.approx(0.136, abs=1e-12)
-    assert tuple(drfm[stress.DRFM_PARAM_LI:]) == LI_GENERIC
+    assert tuple(drfm[stress.DRFM_PARAM_LI:stress.DRFM_PARAM_RAMP]) == LI_GENERIC
     rft3d = quartz.model_params("rft3d")
     assert rft3d[stress.RFT3D_PARAM_XI] == quartz.xi_n
     assert rft3d[stress.RFT3D_PARAM_MU_SURF] == 0.4
+    assert len(drfm) == stress.DRFM_PARAM_SIZE and len(rft3d) == stress.RFT3D_PARAM_SIZE
+    # the leading ramp travels as 1/sin(theta_0) in the last slot of both; 0 is the sharp rule
+    for params, slot in ((drfm, stress.DRFM_PARAM_RAMP), (rft3d, stress.RFT3D_PARAM_RAMP)):
+        assert params[slot] == quartz.leading_ramp_inverse
+    sharp = dataclasses.replace(quartz, leading_ramp_deg=0.0)
+    assert sharp.model_params("drfm")[stress.DRFM_PARAM_RAMP] == 0.0
+    ramp = dataclasses.replace(quartz, leading_ramp_deg=30.0)
+    assert ramp.model_params("rft3d")[stress.RFT3D_PARAM_RAMP] == pytest.approx(2.0, rel=1e-15)
     with pytest.raises(InputError, match="unknown force model"):
         quartz.model_params("rft2d")
 
 
 CUSTOM = dataclasses.replace(
     PRESETS["glass_beads"], name="custom", source='a "quoted" source \\ with\na second line\tand § in it',
-    li_lateral=0.12, xi_n_N_per_m3=2.5e5,
+    li_lateral=0.12, xi_n_N_per_m3=2.5e5, leading_ramp_deg=3.25,
 )
 
 
@@ -139,6 +147,9 @@ def test_overrides_are_validated():
     ({"lambda_dynamic": True}, "finite number"),
     ({"xi_n_N_per_m3": 0.0}, "must be positive"),
     ({"li_lateral": -0.1}, "must not be negative"),
+    ({"leading_ramp_deg": -1.0}, "must not be negative"),
+    ({"leading_ramp_deg": 90.0}, r"leading_ramp_deg must lie in \[0, 90\)"),
+    ({"leading_ramp_deg": math.nan}, "finite"),
     ({"li_coefficients": (0.1,) * 8}, "li_coefficients"),
     ({"li_coefficients": ("0.1",) * 9}, "li_coefficients"),
     ({"li_coefficients": (math.inf,) + (0.1,) * 8}, "li_coefficients"),
@@ -155,6 +166,7 @@ def test_invalid_fields_are_input_errors(values, message):
     ({"li_coefficients": {"A00": 0.2}}, r"\[li_coefficients\] must give exactly"),
     ({"li_coefficients": dict.fromkeys(LI_NAMES, "x")}, "li_coefficients"),
     ({"zeta_N_per_m3": -2.0}, "must be positive"),
+    ({"leading_ramp_deg": 95.0}, "leading_ramp_deg"),
 ])
 def test_bad_medium_mappings_are_input_errors(data, message):
     with pytest.raises(InputError, match=message):

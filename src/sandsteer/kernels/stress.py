@@ -6,7 +6,10 @@ vectors in the world frame I (z up). A stress here is the force per unit area pe
 d [m] and the area A [m^2].
 
 Model parameters travel in one float64 array whose layout is fixed by the ``*_PARAM_*``
-indices below, so that a kernel takes only arrays and floats.
+indices below, so that a kernel takes only arrays and floats. Its last slot, in both models,
+is the leading ramp of SPEC §4 step 3 as 1/sin(theta_0) (0: the sharp rule), read by
+:func:`leading_ramp_inverse`; carrying it there, with the medium's other numbers, lets it reach
+the per-wheel kernel through every caller (the rover loop included) without a new argument.
 
 The functions have no branches (cases are selects) and call no libm function (the weights'
 exp and log are evaluated in arithmetic), so that the element loop of ``wrench`` that inlines
@@ -22,20 +25,26 @@ from .jit import jit_inline
 MODEL_DRFM = 0
 MODEL_RFT3D = 1
 
-# drfm parameter layout: [zeta, lateral, A00, A10, B11, B01, B-11, C11, C01, C-11, D10]
+# drfm parameter layout: [zeta, lateral, A00, A10, B11, B01, B-11, C11, C01, C-11, D10, 1/sin theta_0]
 DRFM_PARAM_ZETA = 0
 DRFM_PARAM_LATERAL = 1
 DRFM_PARAM_LI = 2
-DRFM_PARAM_SIZE = 11
+DRFM_PARAM_RAMP = 11
+DRFM_PARAM_SIZE = 12
 
-# rft3d parameter layout: [xi_n, mu_surf, c_1k (20), c_2k (20), c_3k (20)]
+# rft3d parameter layout: [xi_n, mu_surf, c_1k (20), c_2k (20), c_3k (20), 1/sin theta_0]
 RFT3D_PARAM_XI = 0
 RFT3D_PARAM_MU_SURF = 1
 RFT3D_PARAM_C = 2
-RFT3D_PARAM_SIZE = 62
+RFT3D_PARAM_RAMP = 62
+RFT3D_PARAM_SIZE = 63
 # where the coefficients of f2 and f3 start
 _RFT3D_C2 = RFT3D_PARAM_C + 20
 _RFT3D_C3 = RFT3D_PARAM_C + 40
+_RFT3D_END = RFT3D_PARAM_C + 60
+
+#: An element leads when n.v_hat exceeds this (SPEC §4 step 3, the sharp rule).
+LEADING_THRESHOLD = 1e-9
 
 #: Below this |n_z| deficit the element's vertical plane is taken from the motion (SPEC §4.2a.1).
 _HORIZONTAL_FACE = 1.0 - 1e-3
@@ -243,7 +252,7 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     sin_2b = -2.0 * n_e2 * nz * inv_r2
     cos_gamma = v_e2 * inv_v23 if in_plane else 1.0
     sin_gamma = -vz * inv_v23 if in_plane else 0.0
-    alpha_x, alpha_z = li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params[DRFM_PARAM_LI:DRFM_PARAM_SIZE])
+    alpha_x, alpha_z = li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params[DRFM_PARAM_LI:DRFM_PARAM_RAMP])
     alpha_x *= zeta
     alpha_z *= zeta
     alpha_y = zeta * params[DRFM_PARAM_LATERAL]
@@ -319,7 +328,7 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
     t = _rft3d_basis(x1, x2, x3)
     f1 = _rft3d_fit(params[RFT3D_PARAM_C:_RFT3D_C2], t)
     f2 = _rft3d_fit(params[_RFT3D_C2:_RFT3D_C3], t)
-    f3 = _rft3d_fit(params[_RFT3D_C3:RFT3D_PARAM_SIZE], t)
+    f3 = _rft3d_fit(params[_RFT3D_C3:_RFT3D_END], t)
     gx = f1 * dx + f2 * vx
     gy = f1 * dy + f2 * vy
     gz = f1 * dz + f2 * vz - f3
@@ -340,6 +349,29 @@ def rft3d_stress(nx, ny, nz, vx, vy, vz, params):
         xi_n * (s_n * ny + cap * ty),
         xi_n * (s_n * nz + cap * tz),
     )
+
+
+@jit_inline
+def leading_ramp_inverse(model, params):
+    """1/sin(theta_0) [-] of the leading ramp (SPEC §4 step 3) in ``params``; 0 is the sharp rule."""
+    if model == MODEL_DRFM:
+        return params[DRFM_PARAM_RAMP]
+    return params[RFT3D_PARAM_RAMP]
+
+
+@jit_inline
+def leading_weight(n_dot_u, ramp_inverse):
+    """Weight w of an element's quasi-static stress, SPEC §4 step 3 ("Leading ramp").
+
+    n_dot_u = n.v_hat [-]; ramp_inverse = 1/sin(theta_0). With theta_0 > 0, w = clamp(n.v_hat
+    / sin theta_0, 0, 1): a face leading by less than theta_0 counts in proportion, one parallel
+    to its motion counts nothing, and the wrench is continuous in the direction of motion. With
+    ramp_inverse = 0 it is the sharp rule of Treers and Agarwal, w = 1 if n.v_hat > 1e-9 else 0,
+    and w = 1.0 leaves the stress bit for bit as it was.
+    """
+    sharp = 1.0 if n_dot_u > LEADING_THRESHOLD else 0.0
+    ramp = min(max(n_dot_u * ramp_inverse, 0.0), 1.0)
+    return sharp if ramp_inverse == 0.0 else ramp
 
 
 @jit_inline

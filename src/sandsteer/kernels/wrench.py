@@ -10,6 +10,8 @@ Array conventions (all float64, SI; the mesh arrays C-contiguous):
     centroids_b (N, 3)  triangle centroids in the wheel body frame, about the wheel centre [m]
     normals_b   (N, 3)  outward unit normals in the wheel body frame [-]
     areas       (N,)    triangle areas [m^2]
+    vertices_b  (N, 3, 3) the corners of each triangle, body frame [m] (the clipped rule's)
+    reach_b     (N,)    distance of each triangle's farthest corner from its centroid [m]
     bin_start   (K+1,)  int64 offsets: the triangles of bin k are bin_start[k]:bin_start[k+1]
     bin_bounds  (K, 8)  per bin: cos psi_lo, sin psi_lo, cos psi_hi, sin psi_hi, psi_lo,
                         psi_hi [rad], rho_min, rho_max [m]; and bin_y (K, 2) y_min, y_max [m]
@@ -21,12 +23,11 @@ import math
 import numpy as np
 
 from .jit import jit, jit_inline
-from .stress import MODEL_DRFM, MODEL_RFT3D, element_stress
+from .stress import (LEADING_THRESHOLD, MODEL_DRFM, MODEL_RFT3D, element_stress, leading_ramp_inverse,
+                     leading_weight)
 
 #: Below this speed an element counts as at rest and presses straight down (SPEC §4 step 2).
 REST_SPEED_M_S = 1e-6
-#: An element leads when n.v_hat exceeds this (SPEC §4 step 3).
-LEADING_THRESHOLD = 1e-9
 # Bounds are compared with this slack [m] so that round-off in the per-triangle depth can
 # never make the cull drop a triangle that the full scan would count.
 _CULL_SLACK_M = 1e-9
@@ -72,20 +73,31 @@ _SCAN = 24
 # n.v_hat of each gathered triangle (pass 3): it leads when this exceeds LEADING_THRESHOLD
 _N_DOT_U = 25
 _ROWS = 26
+# the clipped rule's pass 1b borrows rows that are free until passes 2 and 3 fill them: the
+# body-frame corners (9 rows from _RX), their depths and leading function (from _FX)
+_CORNERS = _RX
+_CORNER_DEPTH = _FX
+_CORNER_LEAD = _FX + 3
+
+#: Quadratures (SPEC §4 step 3): the centroid rule, and the exact clipping of each flat triangle
+#: at the surface and at n.v = 0 with the stress at the depth-weighted centroid of what remains.
+QUADRATURE_CENTROID = 0
+QUADRATURE_CLIPPED = 1
 
 
 @jit
-def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w, omega_w,
-                  model, params, dyn_coef, out):
-    """Add to out[0:6] the force and moment of the ``count`` buried triangles ``index[:count]``
-    (their depths in the depth row of ``work``), summed in the order given.
+def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, vertices_b, quadrature, limit, at_rest,
+                  rot_wb, v_centre_w, omega_w, model, params, dyn_coef, out):
+    """Add to out[0:6] the force and moment of the ``count`` gathered triangles ``index[:count]``
+    (their centroid depths in the depth row of ``work``), summed in the order given.
 
-    Pass 1 gathers each triangle's data into contiguous rows; passes 2 and 3 are SPEC §4
-    steps 1-2 and 4 and §4.3 (see :func:`wheel_wrench`) for every triangle, written as
-    selects so that LLVM vectorises them; pass 4 sums in order the triangles that lead
-    (step 3), so the result does not depend on how the triangles were split into chunks. A
-    triangle that does not lead adds exactly 0 (the sums start at +0.0 and never become -0.0,
-    so adding zeros leaves them as they are, bit for bit).
+    Pass 1 gathers each triangle's data into contiguous rows (for the clipped rule, pass 1b
+    replaces its centroid, depth and area by those of its buried leading part, see
+    :func:`_chunk_clip`); passes 2 and 3 are SPEC §4 steps 1-2 and 4 and §4.3 (see
+    :func:`wheel_wrench`) for every triangle, written as selects so that LLVM vectorises them;
+    pass 4 sums in order the triangles that lead (step 3), so the result does not depend on how
+    the triangles were split into chunks. A triangle that does not lead adds exactly 0 (the sums
+    start at +0.0 and never become -0.0, so adding zeros leaves them as they are, bit for bit).
     """
     for i in range(count):
         j = index[i]
@@ -96,13 +108,16 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, rot_wb, v_c
         work[_AY * CHUNK + i] = normals_b[j, 1]
         work[_AZ * CHUNK + i] = normals_b[j, 2]
         work[_AREA * CHUNK + i] = areas[j]
+    if quadrature == QUADRATURE_CLIPPED:
+        _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre_w, omega_w)
     # kinematics and forces in two loops: fused into one they measured 15 % slower
     _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w)
     # one loop per model, each free of the model test
+    ramp_inverse = leading_ramp_inverse(model, params)
     if model == MODEL_DRFM:
-        _chunk_forces(count, work, MODEL_DRFM, params, dyn_coef)
+        _chunk_forces(count, work, MODEL_DRFM, params, ramp_inverse, dyn_coef)
     else:
-        _chunk_forces(count, work, MODEL_RFT3D, params, dyn_coef)
+        _chunk_forces(count, work, MODEL_RFT3D, params, ramp_inverse, dyn_coef)
     # six running sums side by side (each alone would wait on its own last addition); the
     # leading test is applied here, not in the vectorised loop, where code that runs only
     # for leading elements made LLVM gather the model parameters lane by lane
@@ -116,6 +131,173 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, rot_wb, v_c
         my += work[_MY * CHUNK + i] if leading else 0.0
         mz += work[_MZ * CHUNK + i] if leading else 0.0
     out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, mx, my, mz
+
+
+# --- the clipped rule (SPEC §4 step 3, "Quadrature") ---------------------------------------
+# A vertex of a clipped piece is (u, v, d, l): its barycentric coordinates lambda_1, lambda_2 in
+# the triangle (lambda_0 = 1 - u - v), and the depth d and the leading function l = n.v there,
+# both affine over a flat triangle of a rigid wheel, so that cutting an edge interpolates all four.
+
+
+@jit_inline
+def _cut(a, b, fa, fb):
+    """The point of edge a-b where f (fa at a, fb at b, of opposite signs) vanishes."""
+    t = fa / (fa - fb)
+    return (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]), a[2] + t * (b[2] - a[2]),
+            a[3] + t * (b[3] - a[3]))
+
+
+@jit_inline
+def _split(p, q, r, fp, fq, fr):
+    """Triangle p, q, r cut to where f > 0 (fp, fq, fr at its corners): (count, t1, t2), the part
+    as count = 0, 1 or 2 triangles (corner tuples; unused ones repeat t1)."""
+    inside = (fp > 0.0) + (fq > 0.0) + (fr > 0.0)
+    if inside == 3 or inside == 0:
+        return (1 if inside == 3 else 0), (p, q, r), (p, q, r)
+    # x is the corner alone on its side, y and z follow it in the triangle's order
+    if (fp > 0.0) != (fq > 0.0) and (fp > 0.0) != (fr > 0.0):
+        x, y, z, fx, fy, fz = p, q, r, fp, fq, fr
+    elif (fq > 0.0) != (fp > 0.0) and (fq > 0.0) != (fr > 0.0):
+        x, y, z, fx, fy, fz = q, r, p, fq, fr, fp
+    else:
+        x, y, z, fx, fy, fz = r, p, q, fr, fp, fq
+    a = _cut(x, y, fx, fy)
+    b = _cut(x, z, fx, fz)
+    if inside == 1:
+        return 1, (x, a, b), (x, a, b)
+    return 2, (a, y, z), (a, z, b)
+
+
+@jit_inline
+def _piece_moments(t):
+    """Area and depth moments of piece t over the triangle's area: (|t|/|T|, int d lambda_k dA / |T|
+    for k = 0, 1, 2), exact for d affine: int f g = |t|/12 (sum f sum g + sum f_i g_i) over a
+    triangle with corner values f_i, g_i."""
+    p, q, r = t
+    frac = abs((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]))
+    d_sum = p[2] + q[2] + r[2]
+    u_sum = p[0] + q[0] + r[0]
+    v_sum = p[1] + q[1] + r[1]
+    du = p[2] * p[0] + q[2] * q[0] + r[2] * r[0]
+    dv = p[2] * p[1] + q[2] * q[1] + r[2] * r[1]
+    k = frac / 12.0
+    i1 = k * (d_sum * u_sum + du)
+    i2 = k * (d_sum * v_sum + dv)
+    i0 = k * (d_sum * (3.0 - u_sum - v_sum) + (d_sum - du - dv))
+    return frac, i0, i1, i2
+
+
+@jit_inline
+def clipped_moments(d0, d1, d2, l0, l1, l2):
+    """The part of a flat triangle that is buried (d > 0) and leads (l = n.v > 0), from the depth
+    d_k [m] and the leading function l_k at its corners (both affine over it): its area over the
+    triangle's, and int d lambda_k dA / |T| [m] for the barycentric coordinates lambda_k, whose
+    sum is int d dA / |T| and whose ratios place the depth-weighted centroid. Exact (SPEC §4 step
+    3, "Quadrature"): the triangle is cut at d = 0 into at most two triangles, each of them at
+    l = 0 into at most two, and each piece integrated in closed form."""
+    a = (0.0, 0.0, d0, l0)
+    b = (1.0, 0.0, d1, l1)
+    c = (0.0, 1.0, d2, l2)
+    frac = i0 = i1 = i2 = 0.0
+    n_d, s1, s2 = _split(a, b, c, d0, d1, d2)
+    for m in range(n_d):
+        p, q, r = s1 if m == 0 else s2
+        n_l, t1, t2 = _split(p, q, r, p[3], q[3], r[3])
+        for k in range(n_l):
+            f, j0, j1, j2 = _piece_moments(t1 if k == 0 else t2)
+            frac += f
+            i0 += j0
+            i1 += j1
+            i2 += j2
+    return frac, i0, i1, i2
+
+
+@jit_inline
+def _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre_w, omega_w):
+    """Pass 1b of the clipped rule: for rows 0..count-1, the centroid row becomes the body-frame
+    depth-weighted centroid r* = sum mu_k b_k of the triangle's buried, leading part, the depth
+    row its mean depth and the area row its area, so that depth x area = int d dA exactly and
+    the passes that follow evaluate the stress (and the ramp's weight) at r*.
+
+    The leading function l = n.v is affine over the triangle of a rigid wheel: with n, v_c and
+    Omega turned into the body frame, l(b) = n.v_c + b.(R^T (n x Omega)). A wheel all of whose
+    points move slower than the rest speed (``at_rest``) presses straight down (SPEC §4 step 2):
+    then l = -n_z over the whole triangle. (The rest rule is the wheel's, not the corner's: a
+    corner slower than 1e-6 m/s beside faster ones lies micrometres from the instantaneous axis.) The first loop treats every triangle as wholly buried and leading
+    (mu_k = (S + d_k) / 4S with S the sum of the corner depths) and vectorises; the second
+    clips, in scalar code, only the triangles cut by the surface or by l = 0.
+    """
+    r00, r01, r02 = rot_wb[0, 0], rot_wb[0, 1], rot_wb[0, 2]
+    r10, r11, r12 = rot_wb[1, 0], rot_wb[1, 1], rot_wb[1, 2]
+    r20, r21, r22 = rot_wb[2, 0], rot_wb[2, 1], rot_wb[2, 2]
+    vcx, vcy, vcz = v_centre_w[0], v_centre_w[1], v_centre_w[2]
+    wx, wy, wz = omega_w[0], omega_w[1], omega_w[2]
+    for i in range(count):
+        j = index[i]
+        ax = work[_AX * CHUNK + i]
+        ay = work[_AY * CHUNK + i]
+        az = work[_AZ * CHUNK + i]
+        nx = r00 * ax + r01 * ay + r02 * az
+        ny = r10 * ax + r11 * ay + r12 * az
+        nz = r20 * ax + r21 * ay + r22 * az
+        # m = n x Omega in the world frame, then R^T m
+        mx = ny * wz - nz * wy
+        my = nz * wx - nx * wz
+        mz = nx * wy - ny * wx
+        mbx = r00 * mx + r10 * my + r20 * mz
+        mby = r01 * mx + r11 * my + r21 * mz
+        mbz = r02 * mx + r12 * my + r22 * mz
+        base = nx * vcx + ny * vcy + nz * vcz
+        d_sum = 0.0
+        for k in range(3):
+            bx = vertices_b[j, k, 0]
+            by = vertices_b[j, k, 1]
+            bz = vertices_b[j, k, 2]
+            work[(_CORNERS + 3 * k) * CHUNK + i] = bx
+            work[(_CORNERS + 3 * k + 1) * CHUNK + i] = by
+            work[(_CORNERS + 3 * k + 2) * CHUNK + i] = bz
+            d = limit - (r20 * bx + r21 * by + r22 * bz)
+            lead = -nz if at_rest else base + (bx * mbx + by * mby + bz * mbz)
+            work[(_CORNER_DEPTH + k) * CHUNK + i] = d
+            work[(_CORNER_LEAD + k) * CHUNK + i] = lead
+            d_sum += d
+        work[_DEPTH * CHUNK + i] = 1.0  # area fraction
+        for k in range(3):
+            work[(_BX + k) * CHUNK + i] = (d_sum + work[(_CORNER_DEPTH + k) * CHUNK + i]) * (1.0 / 12.0)
+    for i in range(count):
+        d0 = work[_CORNER_DEPTH * CHUNK + i]
+        d1 = work[(_CORNER_DEPTH + 1) * CHUNK + i]
+        d2 = work[(_CORNER_DEPTH + 2) * CHUNK + i]
+        l0 = work[_CORNER_LEAD * CHUNK + i]
+        l1 = work[(_CORNER_LEAD + 1) * CHUNK + i]
+        l2 = work[(_CORNER_LEAD + 2) * CHUNK + i]
+        if min(d0, d1, d2) > 0.0 and min(l0, l1, l2) > 0.0:
+            continue
+        frac, i0, i1, i2 = clipped_moments(d0, d1, d2, l0, l1, l2)
+        work[_DEPTH * CHUNK + i] = frac
+        work[_BX * CHUNK + i] = i0
+        work[_BY * CHUNK + i] = i1
+        work[_BZ * CHUNK + i] = i2
+    for i in range(count):
+        frac = work[_DEPTH * CHUNK + i]
+        i0 = work[_BX * CHUNK + i]
+        i1 = work[_BY * CHUNK + i]
+        i2 = work[_BZ * CHUNK + i]
+        moment = i0 + i1 + i2
+        # an empty part (nothing buried and leading) keeps the centroid and gets no area, so its
+        # force is exactly 0 and every quotient stays finite
+        empty = not (moment > 0.0 and frac > 0.0)
+        inv = 1.0 / (1.0 if empty else moment)
+        mu0 = 1.0 / 3.0 if empty else i0 * inv
+        mu1 = 1.0 / 3.0 if empty else i1 * inv
+        mu2 = 1.0 / 3.0 if empty else i2 * inv
+        for a in range(3):
+            work[(_BX + a) * CHUNK + i] = (mu0 * work[(_CORNERS + a) * CHUNK + i]
+                                           + mu1 * work[(_CORNERS + 3 + a) * CHUNK + i]
+                                           + mu2 * work[(_CORNERS + 6 + a) * CHUNK + i])
+        area = work[_AREA * CHUNK + i]
+        work[_DEPTH * CHUNK + i] = 0.0 if empty else moment / frac
+        work[_AREA * CHUNK + i] = 0.0 if empty else frac * area
 
 
 @jit_inline
@@ -156,23 +338,26 @@ def _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w):
 
 
 @jit_inline
-def _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed, depth, area, params, dyn_coef):
-    """SPEC §4 step 4 and §4.3 for one buried element as if it led: F = sigma d A - lambda rho
-    |v|^2 (n.v_hat) A v_hat, its moment r x F about the wheel centre, and n.v_hat (the caller
-    keeps F only if that exceeds LEADING_THRESHOLD, step 3). r = p - c [m], n, v_hat [-],
-    speed [m/s], d [m], A [m^2]."""
+def _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed, depth, area, params, ramp_inverse,
+                    dyn_coef):
+    """SPEC §4 step 4 and §4.3 for one buried element as if it led: F = w sigma d A - lambda rho
+    |v|^2 (n.v_hat) A v_hat with w the leading ramp's weight of step 3 (``leading_weight``), its
+    moment r x F about the wheel centre, and n.v_hat (the caller keeps F only if that exceeds
+    LEADING_THRESHOLD, step 3). r = p - c [m], n, v_hat [-], speed [m/s], d [m], A [m^2]. The
+    dynamic term is not weighted: it already vanishes with n.v_hat."""
     n_dot_u = nx * ux + ny * uy + nz * uz
     sx, sy, sz = element_stress(model, nx, ny, nz, ux, uy, uz, params)
     scale = depth * area
+    w = leading_weight(n_dot_u, ramp_inverse)
     dyn = -dyn_coef * speed * speed * n_dot_u * area
-    fx = sx * scale + dyn * ux
-    fy = sy * scale + dyn * uy
-    fz = sz * scale + dyn * uz
+    fx = w * (sx * scale) + dyn * ux
+    fy = w * (sy * scale) + dyn * uy
+    fz = w * (sz * scale) + dyn * uz
     return fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx, n_dot_u
 
 
 @jit_inline
-def _chunk_forces(count, work, model, params, dyn_coef):
+def _chunk_forces(count, work, model, params, ramp_inverse, dyn_coef):
     """:func:`_element_wrench` of rows 0..count-1 of ``work``, into its force, moment and n.v_hat
     rows."""
     for i in range(count):
@@ -180,7 +365,7 @@ def _chunk_forces(count, work, model, params, dyn_coef):
             model, work[_RX * CHUNK + i], work[_RY * CHUNK + i], work[_RZ * CHUNK + i], work[_NX * CHUNK + i],
             work[_NY * CHUNK + i], work[_NZ * CHUNK + i], work[_UX * CHUNK + i], work[_UY * CHUNK + i],
             work[_UZ * CHUNK + i], work[_SPEED * CHUNK + i], work[_DEPTH * CHUNK + i], work[_AREA * CHUNK + i],
-            params, dyn_coef)
+            params, ramp_inverse, dyn_coef)
         work[_FX * CHUNK + i] = fx
         work[_FY * CHUNK + i] = fy
         work[_FZ * CHUNK + i] = fz
@@ -204,39 +389,47 @@ def _run_depths(centroids_flat, first, length, gx, gy, gz, limit, work):
 
 @jit
 def wheel_wrench(
-    centroids_b, normals_b, areas, bin_start, bin_bounds, bin_y, n_psi, n_rho,
-    rho_max, y_abs_max, rot_wb, centre_w, v_centre_w, omega_w, surface_z,
+    centroids_b, normals_b, areas, vertices_b, reach_b, bin_start, bin_bounds, bin_y, n_psi, n_rho,
+    rho_max, y_abs_max, reach_max, quadrature, rot_wb, centre_w, v_centre_w, omega_w, surface_z,
     model, params, dyn_coef, out, cull=True,
 ):
     """Force and moment of the sand on one wheel, visiting only bins that may be buried.
 
-    Inputs: the binned mesh (module docstring), rot_wb (3, 3) rotation body -> world, centre_w
-    (3,) wheel centre [m], v_centre_w (3,) its velocity [m/s], omega_w (3,) wheel angular
-    velocity [rad/s], surface_z the flat sand surface height [m], model id and params (see
-    ``stress``), dyn_coef = lambda rho_c [kg/m^3] (0 switches the dynamic term off); cull=False
-    visits every bin (the full scan the cull must reproduce).
+    Inputs: the binned mesh (module docstring) and its quadrature (``QUADRATURE_*``), rot_wb
+    (3, 3) rotation body -> world, centre_w (3,) wheel centre [m], v_centre_w (3,) its velocity
+    [m/s], omega_w (3,) wheel angular velocity [rad/s], surface_z the flat sand surface height
+    [m], model id and params (see ``stress``), dyn_coef = lambda rho_c [kg/m^3] (0 switches the
+    dynamic term off); cull=False visits every bin (the full scan the cull must reproduce).
     Writes out[0:3] = sum F_j [N] and out[3:6] = sum (p_j - c) x F_j [N m] in the world frame,
-    both overwritten; returns the number of buried triangles.
+    both overwritten; returns the number of triangles whose stress was evaluated (centroid
+    rule: the buried ones; clipped: those that may have a buried corner).
 
     Per triangle, SPEC §4 steps 1-5: p = c + R r_b, n = R n_b, v = v_c + Omega x (p - c);
     buried when d = z_s - p_z > 0 (centroid rule), leading when n.v_hat > 1e-9; below 1e-6 m/s
-    the element presses straight down; F = sigma d A plus the dynamic term of §4.3,
+    the element presses straight down; F = w sigma d A plus the dynamic term of §4.3, w the
+    leading ramp's weight (1 for the sharp rule, the last slot of params, see ``stress``),
     F_v = -lambda rho |v|^2 (n.v_hat) A v_hat. Here the burial test runs over the visited
     bins and collects the buried triangles, in storage order, into chunks that
-    :func:`_chunk_wrench` evaluates and adds up.
+    :func:`_chunk_wrench` evaluates and adds up. The clipped rule takes instead every triangle
+    whose centroid lies less than its reach (the farthest corner from the centroid, reach_b)
+    above the surface, and integrates its buried, leading part (:func:`_chunk_clip`); its cull
+    bounds are lowered by the mesh's largest reach (reach_max; pass 0 for the centroid rule).
     """
     gx = rot_wb[2, 0]
     gy = rot_wb[2, 1]
     gz = rot_wb[2, 2]
     cz = centre_w[2]
     limit = surface_z - cz
+    clipped = quadrature == QUADRATURE_CLIPPED
+    # a corner is buried only if its centroid lies less than reach_max above the surface
+    cull_limit = limit + reach_max
     g_planar = math.sqrt(gx * gx + gz * gz)
     # angular window of bins that can reach below the surface at all
     first = 0
     count = n_psi
     psi_low = math.atan2(-gz, -gx)
     if cull and g_planar > 1e-12:
-        q = (limit + abs(gy) * y_abs_max + _CULL_SLACK_M) / (g_planar * rho_max)
+        q = (cull_limit + abs(gy) * y_abs_max + _CULL_SLACK_M) / (g_planar * rho_max)
         if q <= -1.0:
             count = 0
         elif q < 1.0:
@@ -246,6 +439,12 @@ def wheel_wrench(
             hi = int(math.floor((psi_low + half + math.pi) / width)) + 1
             count = min(n_psi, hi - lo + 1)
             first = lo % n_psi
+    # the rest rule of the clipped rule (see _chunk_clip): no point of the wheel, all of which
+    # lie within |y| + rho + reach of the centre, moves as fast as the rest speed
+    far = math.sqrt((rho_max + reach_max) ** 2 + (y_abs_max + reach_max) ** 2)
+    v_c = math.sqrt(v_centre_w[0] ** 2 + v_centre_w[1] ** 2 + v_centre_w[2] ** 2)
+    spin = math.sqrt(omega_w[0] ** 2 + omega_w[1] ** 2 + omega_w[2] ** 2)
+    at_rest = v_c + spin * far < REST_SPEED_M_S
     for r in range(WRENCH_SIZE):
         out[r] = 0.0
     index = np.empty(CHUNK, dtype=np.int64)
@@ -263,7 +462,7 @@ def wheel_wrench(
             k = i_psi * n_rho + i_rho
             if bin_start[k] == bin_start[k + 1]:
                 continue
-            if cull and not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limit):
+            if cull and not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, cull_limit):
                 continue
             for run in range(bin_start[k], bin_start[k + 1], CHUNK):
                 run_length = min(CHUNK, bin_start[k + 1] - run)
@@ -272,18 +471,21 @@ def wheel_wrench(
                     depth = work[_SCAN * CHUNK + i]
                     # a branch, not a branch-free append: buried triangles come in runs, so it
                     # is well predicted, and it skips the stores for the rest (measured faster)
-                    if not depth > 0.0:
+                    if clipped:
+                        if not depth + reach_b[run + i] > 0.0:
+                            continue
+                    elif not depth > 0.0:
                         continue
                     index[gathered] = run + i
                     work[_DEPTH * CHUNK + gathered] = depth
                     gathered += 1
                     if gathered == CHUNK:
-                        _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w,
-                                      omega_w, model, params, dyn_coef, out)
+                        _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b, quadrature,
+                                      limit, at_rest, rot_wb, v_centre_w, omega_w, model, params, dyn_coef, out)
                         buried += gathered
                         gathered = np.int64(0)
-    _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, rot_wb, v_centre_w, omega_w, model,
-                  params, dyn_coef, out)
+    _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b, quadrature, limit, at_rest,
+                  rot_wb, v_centre_w, omega_w, model, params, dyn_coef, out)
     return buried + gathered
 
 

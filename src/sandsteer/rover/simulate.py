@@ -14,7 +14,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import InputError
-from ..force import PreparedWheel
+from ..force import DEFAULT_QUADRATURE, PreparedWheel, quadrature_id
 from ..kernels import rover as kr
 from ..kernels.wrench import new_wrench_buffer, wheel_wrench
 from ..task import arc_metrics
@@ -95,7 +95,8 @@ class SimulationSettings:
     strength (0: off; see ``kernels.rover.parked``; a turning wheel never triggers it);
     prune_eps_m, when positive, stops a run (status "pruned") as soon as its eps_RMS provably
     exceeds that value: with at most M_max samples, eps_RMS^2 >= sum_{j<=m} d_j^2 / M_max for
-    the distances d_j to the continuous arc, which no sampled arc point undercuts."""
+    the distances d_j to the continuous arc, which no sampled arc point undercuts; quadrature
+    the per-triangle rule of SPEC §4 step 3 (``force.QUADRATURES``), static equilibrium included."""
 
     dt_s: float = 0.002
     duration_s: float | None = None
@@ -109,6 +110,7 @@ class SimulationSettings:
     domain_m: float = 10.0
     rest_hold_m_s: float = 1e-3
     prune_eps_m: float = 0.0
+    quadrature: str = DEFAULT_QUADRATURE
 
     def __post_init__(self):
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
@@ -125,6 +127,7 @@ class SimulationSettings:
             raise InputError(f"--sample-hz must lie in (0, 1/dt], got {self.sample_hz:g}")
         if self.model not in MODELS:
             raise InputError(f"unknown force model {self.model!r} (choose from {', '.join(MODELS)})")
+        quadrature_id(self.quadrature)
 
 
 @dataclass(frozen=True)
@@ -171,7 +174,7 @@ def prepare_wheels(rover):
     return PreparedWheel.from_mesh(mesh), PreparedWheel.from_mesh(mesh.mirrored_y())
 
 
-def _static_loads(rover, wheels, medium, model, steer_rad, pose):
+def _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature=DEFAULT_QUADRATURE):
     """Vertical load on each wheel [N] and the moment of the sand about the CoM [N m] for a
     rover at rest at pose (z, pitch, roll), every element pressing straight down."""
     z, pitch, roll = pose
@@ -184,20 +187,20 @@ def _static_loads(rover, wheels, medium, model, steer_rad, pose):
     forces, moment = [], np.zeros(3)
     for i in range(4):
         r = tilt @ centres_b[i]
-        wheel_wrench(*wheels[i % 2].kernel_mesh_args(), tilt @ steer[i], np.array([0, 0, z]) + r, zero, zero, 0.0,
+        wheel_wrench(*wheels[i % 2].kernel_mesh_args(quadrature), tilt @ steer[i], np.array([0, 0, z]) + r, zero, zero, 0.0,
                      MODELS[model], params, 0.0, out, True)
         forces.append(out[2])
         moment += np.cross(r, out[:3]) + out[3:]
     return np.array(forces), moment
 
 
-def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0)):
+def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0), quadrature=DEFAULT_QUADRATURE):
     """Solve heave, pitch and roll so that the sand carries the weight with no net roll or
     pitch moment about the CoM, all wheels pressing straight down (SPEC §5)."""
     weight = rover.mass_kg * kr.GRAVITY_M_S2
 
     def residual(pose):
-        forces, moment = _static_loads(rover, wheels, medium, model, steer_rad, pose)
+        forces, moment = _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature)
         return [(forces.sum() - weight) / weight, moment[0] / (weight * rover.track_m),
                 moment[1] / (weight * rover.wheelbase_m)]
 
@@ -220,7 +223,7 @@ def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0)
         fit = least_squares(residual, [z0, 0.0, 0.0], jac=_forward_jacobian(residual, steps), x_scale=[0.005, 0.01, 0.01],
                             bounds=(lower, upper), xtol=1e-12, ftol=1e-12)
         pose = tuple(float(v) for v in fit.x)
-    forces, _ = _static_loads(rover, wheels, medium, model, steer_rad, pose)
+    forces, _ = _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature)
     sink = _wheel_sinkages(rover, wheels, pose, steer_rad)
     return Equilibrium(pose[0], pose[1], pose[2], tuple(map(float, sink)), tuple(map(float, forces)),
                        float(np.abs(fit.fun).max()))
@@ -253,7 +256,8 @@ def _wheel_sinkages(rover, wheels, pose, steer_rad):
     return np.array(out)
 
 
-def equilibrium_from_sinkage(rover, wheels, medium, sinkage_m, model="drfm", steer_rad=(0.0, 0.0)):
+def equilibrium_from_sinkage(rover, wheels, medium, sinkage_m, model="drfm", steer_rad=(0.0, 0.0),
+                             quadrature=DEFAULT_QUADRATURE):
     """The pose that best matches measured per-wheel sinkages FL, FR, RL, RR [m] (SPEC §5:
     "or measured sinkage given"), by least squares over heave, pitch and roll; the loads are
     those the sand then carries (they need not add up to the weight)."""
@@ -266,7 +270,7 @@ def equilibrium_from_sinkage(rover, wheels, medium, sinkage_m, model="drfm", ste
     fit = least_squares(lambda p: _wheel_sinkages(rover, wheels, p, steer_rad) - sinkage_m, [z0, 0.0, 0.0],
                         x_scale=[0.005, 0.01, 0.01], diff_step=1e-6, xtol=1e-14, ftol=1e-14)
     pose = tuple(float(v) for v in fit.x)
-    loads = _static_loads(rover, wheels, medium, model, steer_rad, pose)[0]
+    loads = _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature)[0]
     sink = _wheel_sinkages(rover, wheels, pose, steer_rad)
     return Equilibrium(pose[0], pose[1], pose[2], tuple(map(float, sink)), tuple(map(float, loads)),
                        float(np.abs(sink - sinkage_m).max()))
@@ -288,7 +292,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     command.check(rover, allow_out_of_range)
     wheels = wheels or prepare_wheels(rover)
     steer_rad = tuple(math.radians(a) for a in command.steer_deg)
-    eq = equilibrium or static_equilibrium(rover, wheels, medium, settings.model, steer_rad)
+    eq = equilibrium or static_equilibrium(rover, wheels, medium, settings.model, steer_rad, settings.quadrature)
     duration = settings.duration_s or default_duration_s(task, command, rover.wheel_radius_m)
     # a pose the solver could not balance (sand too soft for the rover, the solve stopped at its
     # bound) is no starting point: the run reports it instead of starting from garbage
@@ -317,7 +321,8 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     state0 = np.array([x0, y0, eq.com_z_m, heading0, 0.0, 0.0, 0.0, 0.0])
     samples = np.zeros((n_samples, kr.N_SAMPLE_COLUMNS))
     result = np.zeros(kr.RESULT_SIZE)
-    args = (wheels[0].kernel_mesh_args(), wheels[1].kernel_mesh_args(), rover.wheel_centres_m(steer_rad),
+    args = (wheels[0].kernel_mesh_args(settings.quadrature), wheels[1].kernel_mesh_args(settings.quadrature),
+            rover.wheel_centres_m(steer_rad),
             _steer_rotations(steer_rad + (0.0, 0.0)), np.array(command.wheel_rpm) * RPM,
             _tilt(eq.pitch_rad, eq.roll_rad), state0, sets, MODELS[settings.model],
             medium.model_params(settings.model), np.array(rover.motor.params() + (rover.motor.base_load_W,)))
@@ -370,6 +375,8 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "compile_time_s": compile_time,
         "model": settings.model,
         "medium": medium.name,
+        "leading_ramp_deg": medium.leading_ramp_deg,
+        "quadrature": settings.quadrature,
         "contact_filter_s": settings.contact_filter_s,
         "rest_hold_m_s": settings.rest_hold_m_s,
         "prune_eps_m": settings.prune_eps_m,

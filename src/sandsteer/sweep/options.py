@@ -19,7 +19,8 @@ _NUMBER = (int, float)
 #: Keys a sweep file may hold, with the types they take.
 KEYS = {
     "radius": _NUMBER, "radii": list, "strategy": str, "samples": int, "seed": int, "prune": bool, "workers": int,
-    "rover": str, "wheel": str, "mesh_units": str, "axle": str, "centre_mm": list, "medium": str, "model": str,
+    "rover": str, "wheel": str, "mesh_units": str, "axle": str, "centre_mm": list, "medium": str,
+    "leading_ramp_deg": _NUMBER, "quadrature": str, "model": str,
     "duration": _NUMBER, "dt": _NUMBER, "ref_rpm": _NUMBER, "dynamic": bool, "allow_out_of_range": bool,
     "eps_acc": _NUMBER, "eps_acc_rel": _NUMBER, "objective": str, "allow_incomplete": bool, "refine": bool,
     "refine_budget": int, "figures": bool, "ranges": dict, "scheduler": str, "cluster": str,
@@ -135,8 +136,13 @@ def sweep_config(opts, base=None, radius_m=None, strategy=None):
     values["space"] = ParameterSpace(strategy, ranges, bool(allow))
     if "medium" in opts:
         values["medium"] = load_medium(opts["medium"])
+    if "leading_ramp_deg" in opts:
+        # recorded in the manifest through the medium's TOML, like every other medium number
+        medium = values.get("medium") or (base.medium if base else SweepConfig.medium)
+        values["medium"] = medium.with_overrides(leading_ramp_deg=float(opts["leading_ramp_deg"]))
     for key, field in (("samples", "samples"), ("seed", "seed"), ("model", "model"), ("dt", "dt_s"),
-                       ("duration", "duration_s"), ("ref_rpm", "ref_rpm"), ("dynamic", "dynamic")):
+                       ("duration", "duration_s"), ("ref_rpm", "ref_rpm"), ("dynamic", "dynamic"),
+                       ("quadrature", "quadrature")):
         if key in opts:
             values[field] = opts[key]
     for key in ("dt_s", "duration_s", "ref_rpm"):

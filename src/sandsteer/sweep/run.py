@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError, SweepError
+from ..force import DEFAULT_QUADRATURE
 from ..rover.simulate import Command, SimulationSettings, prepare_wheels, simulate
 from ..rover.spec import RoverSpec, rover_from_dict
 from ..task import ArcTask
@@ -54,6 +55,7 @@ class SweepConfig:
     ref_rpm: float = 6.0
     dynamic: bool = True
     prune_eps_m: float = 0.0
+    quadrature: str = DEFAULT_QUADRATURE
 
     def __post_init__(self):
         ArcTask(self.radius_m)  # validates the radius
@@ -69,20 +71,22 @@ class SweepConfig:
 
     def settings(self):
         return SimulationSettings(dt_s=self.dt_s, duration_s=self.duration_s, model=self.model,
-                                  dynamic=self.dynamic, prune_eps_m=self.prune_eps_m)
+                                  dynamic=self.dynamic, prune_eps_m=self.prune_eps_m, quadrature=self.quadrature)
 
     def task(self):
         return ArcTask(self.radius_m)
 
     def identity(self):
-        """The sweep as plain JSON: what the manifest stores and the config hash covers."""
-        return {
+        """The sweep as plain JSON: what the manifest stores and the config hash covers. The sharp
+        leading rule and the centroid quadrature are written as absent keys, as in manifests made
+        before either was a choice, so that those sweeps keep their hash and resume."""
+        identity = {
             "radius_m": self.radius_m,
             "space": self.space.to_dict(),
             "samples": self.samples,
             "seed": self.seed,
             "rover_toml": self.rover.to_toml(),
-            "medium_toml": self.medium.to_toml(),
+            "medium_toml": _manifest_medium_toml(self.medium),
             "model": self.model,
             "dt_s": self.dt_s,
             "duration_s": self.duration_s,
@@ -92,18 +96,26 @@ class SweepConfig:
             # a mesh file is named by its path in the rover TOML: its content decides the runs
             "wheel_file_sha256": _file_digest(self.rover.wheel.path) if self.rover.wheel.kind == "file" else None,
         }
+        if self.quadrature != DEFAULT_QUADRATURE:
+            identity["quadrature"] = self.quadrature
+        return identity
 
     @classmethod
     def from_identity(cls, identity):
         """The configuration a manifest describes."""
         try:
             rover = rover_from_dict(tomllib.loads(identity["rover_toml"]), where="manifest rover")
-            medium = medium_from_dict(tomllib.loads(identity["medium_toml"]), where="manifest medium")
+            medium_data = tomllib.loads(identity["medium_toml"])
+            # a manifest written before the leading ramp existed ran the sharp rule
+            medium_data.setdefault("leading_ramp_deg", 0.0)
+            medium = medium_from_dict(medium_data, where="manifest medium")
             return cls(radius_m=identity["radius_m"], space=ParameterSpace.from_dict(identity["space"]),
                        samples=identity["samples"], seed=identity["seed"], rover=rover, medium=medium,
                        model=identity["model"], dt_s=identity["dt_s"], duration_s=identity["duration_s"],
                        ref_rpm=identity["ref_rpm"], dynamic=identity["dynamic"],
-                       prune_eps_m=identity["prune_eps_m"])
+                       prune_eps_m=identity["prune_eps_m"],
+                       # a manifest written before the quadrature was a choice used the centroid rule
+                       quadrature=identity.get("quadrature", DEFAULT_QUADRATURE))
         except (KeyError, TypeError, AttributeError, ValueError, tomllib.TOMLDecodeError) as exc:
             raise InputError(f"sweep manifest: incomplete or malformed ({' '.join(str(exc).split())})") from None
 
@@ -114,6 +126,15 @@ class SweepConfig:
         """The command of one design row: params = the five parameters (PARAMETERS order)."""
         steer = (float(params[0]), float(params[1]))
         return Command.from_ratios(steer, tuple(float(p) for p in params[2:]), self.ref_rpm)
+
+
+def _manifest_medium_toml(medium):
+    """The medium's TOML as a manifest stores it: without ``leading_ramp_deg`` when it is 0 (the
+    sharp rule, which :meth:`SweepConfig.from_identity` reads for a missing key)."""
+    text = medium.to_toml()
+    if medium.leading_ramp_deg == 0.0:
+        text = text.replace("leading_ramp_deg = 0.0\n", "")
+    return text
 
 
 def _file_digest(path):

@@ -66,7 +66,10 @@ class Medium:
     drag of a horizontal plate, :func:`li_drag_of_horizontal_plate`); mu_internal sets the
     3D-RFT scale xi_n = rho g (894 mu^3 - 386 mu^2 + 89 mu) unless xi_n_N_per_m3 is given;
     mu_surface caps 3D-RFT's tangential stress; density_kg_per_m3 is the bulk density and
-    lambda_dynamic the coefficient of the dynamic term (SPEC §4.3).
+    lambda_dynamic the coefficient of the dynamic term (SPEC §4.3); leading_ramp_deg is theta_0
+    of the leading ramp, SPEC §4 step 3, in both models: an element's stress is weighted by
+    clamp(n.v_hat / sin theta_0, 0, 1), and 0 is the sharp rule n.v_hat > 1e-9 of the published
+    models (see :data:`DEFAULT_LEADING_RAMP_DEG` for the default and why).
     """
 
     name: str
@@ -79,6 +82,7 @@ class Medium:
     density_kg_per_m3: float = 1650.0
     lambda_dynamic: float = 1.0
     xi_n_N_per_m3: float | None = None
+    leading_ramp_deg: float = 0.0
 
     def __post_init__(self):
         try:
@@ -100,6 +104,17 @@ class Medium:
             _require(self.name, "xi_n_N_per_m3", self.xi_n_N_per_m3, positive=True)
         if self.li_lateral is not None:
             _require(self.name, "li_lateral", self.li_lateral, positive=False)
+        _require(self.name, "leading_ramp_deg", self.leading_ramp_deg, positive=False)
+        if not self.leading_ramp_deg < 90.0:
+            raise InputError(f"medium {self.name}: leading_ramp_deg must lie in [0, 90) deg, "
+                             f"got {self.leading_ramp_deg!r}")
+
+    @property
+    def leading_ramp_inverse(self):
+        """1/sin(theta_0) [-] of the leading ramp as the kernels take it; 0 for the sharp rule."""
+        if self.leading_ramp_deg == 0.0:
+            return 0.0
+        return 1.0 / math.sin(math.radians(self.leading_ramp_deg))
 
     @property
     def lateral(self):
@@ -144,13 +159,15 @@ class Medium:
             params = np.empty(stress.DRFM_PARAM_SIZE)
             params[stress.DRFM_PARAM_ZETA] = self.zeta_N_per_m3
             params[stress.DRFM_PARAM_LATERAL] = self.lateral
-            params[stress.DRFM_PARAM_LI :] = self.li_coefficients
+            params[stress.DRFM_PARAM_LI : stress.DRFM_PARAM_RAMP] = self.li_coefficients
+            params[stress.DRFM_PARAM_RAMP] = self.leading_ramp_inverse
             return params
         if model == "rft3d":
             params = np.empty(stress.RFT3D_PARAM_SIZE)
             params[stress.RFT3D_PARAM_XI] = self.xi_n
             params[stress.RFT3D_PARAM_MU_SURF] = self.mu_surface
-            params[stress.RFT3D_PARAM_C :] = RFT3D_COEFFICIENTS.ravel()
+            params[stress.RFT3D_PARAM_C : stress.RFT3D_PARAM_RAMP] = RFT3D_COEFFICIENTS.ravel()
+            params[stress.RFT3D_PARAM_RAMP] = self.leading_ramp_inverse
             return params
         raise InputError(f"unknown force model {model!r} (choose from {', '.join(MODELS)})")
 
