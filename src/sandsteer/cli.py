@@ -503,7 +503,8 @@ def _cmd_simulate(args):
     print(f"energy        {num(s['e_dist_elec_J_per_m'])} J/m electrical, "
           f"{num(s['e_dist_mech_J_per_m'], 1.0, '.2f')} J/m mechanical")
     print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
-          f"compile {s['compile_time_s']:.1f} s")
+          f"compile {s['compile_time_s']:.1f} s, {s['evaluated_triangles_per_wheel_step']:.0f} of "
+          f"{s['triangles_per_wheel']} triangles evaluated per wheel and step ({s['quadrature']} rule)")
     if args.out:
         print(f"written       {args.out}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
     return 0

@@ -262,6 +262,21 @@ def test_rft3d_differs_from_drfm(capsys, rover_file):
     assert rft3d["distance_m"] != drfm["distance_m"]
 
 
+def test_leading_ramp_and_quadrature_flags(capsys, rover_file):
+    """--leading-ramp-deg overrides the medium's theta_0 (recorded in the summary and in its
+    medium TOML), --quadrature picks the rule; the evaluated-triangle count is in the summary."""
+    base = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "0")
+    ramp = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "4")
+    clipped = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "0", "--quadrature", "clipped")
+    assert (base["leading_ramp_deg"], ramp["leading_ramp_deg"]) == (0.0, 4.0)
+    assert "leading_ramp_deg = 4.0" in ramp["medium_toml"]
+    assert (base["quadrature"], clipped["quadrature"]) == ("centroid", "clipped")
+    assert ramp["e_dist_elec_J_per_m"] != base["e_dist_elec_J_per_m"]
+    assert clipped["e_dist_elec_J_per_m"] != base["e_dist_elec_J_per_m"]
+    n = base["evaluated_triangles_per_wheel_step"]
+    assert 0 < n < base["triangles_per_wheel"] and clipped["evaluated_triangles_per_wheel_step"] > n
+
+
 def test_allow_out_of_range(capsys, rover_file):
     s = simulate_json(capsys, rover_file, *SHORT, "--steer-deg", "20", "0", "--allow-out-of-range")
     assert s["steer_deg"] == [20.0, 0.0]
@@ -296,6 +311,9 @@ BAD_INPUT = {
     "missing rover file": (["--rover", "{tmp}/no_rover.toml"], "no_rover.toml"),
     "unknown medium": (["--medium", "quicksand"], "unknown medium"),
     "unknown model": (["--model", "rft2d"], "unknown force model"),
+    "ramp of 90 deg": (["--leading-ramp-deg", "90"], "leading_ramp_deg"),
+    "negative ramp": (["--leading-ramp-deg", "-1"], "--leading-ramp-deg"),
+    "unknown quadrature": (["--quadrature", "simpson"], "--quadrature"),
     "unknown flag": (["--bogus"], "--bogus"),
 }
 

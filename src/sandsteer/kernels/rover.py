@@ -47,7 +47,8 @@ RESULT_TIME = 2
 RESULT_E_MECH = 3
 RESULT_E_ELEC = 4
 RESULT_SAMPLES = 5
-RESULT_SIZE = 6
+RESULT_EVALUATED = 6  # triangles whose stress was evaluated, summed over wheels and steps
+RESULT_SIZE = 7
 
 # layout of the settings array
 SET_DT = 0
@@ -122,13 +123,15 @@ def sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_
     The mesh of wheel i is turned by R_body R_z(delta_i) R_y(phi_i); its centre moves with
     v_c = v + omega z x r and turns with Omega = phi_dot axle + omega z. Writes each wheel's
     world-frame force into force_w (4, 3) [N] and its drive torque -(M . axle) into drive (4,)
-    [N m]; returns the total sand force (3) [N] and the yaw torque about the CoM [N m]
-    (r x F plus each wheel's own moment about its centre). ``scratch`` is
+    [N m]; returns the total sand force (3) [N], the yaw torque about the CoM [N m]
+    (r x F plus each wheel's own moment about its centre) and the number of triangles whose
+    stress was evaluated on the four wheels. ``scratch`` is
     :func:`new_wheel_scratch`'s buffers, allocated once per run rather than every step.
     """
     R_frame, R_spin, R_wheel, centre, v_centre, w_wheel, out = scratch
     x, y, z, vx, vy, vz, omega = state[0], state[1], state[2], state[4], state[5], state[6], state[7]
     fx_tot = fy_tot = fz_tot = tz_tot = 0.0
+    evaluated = 0
     for i in range(4):
         matmul3(R_body, B_R_steer[i], R_frame)
         rot_y(spin[i], R_spin)
@@ -147,9 +150,11 @@ def sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_
         w_wheel[1] = R_frame[1, 1] * wheel_speed[i]
         w_wheel[2] = R_frame[2, 1] * wheel_speed[i] + omega
         if i % 2 == 0:
-            wheel_wrench(*left, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out, True)
+            evaluated += wheel_wrench(*left, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out,
+                                      True)
         else:
-            wheel_wrench(*right, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out, True)
+            evaluated += wheel_wrench(*right, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out,
+                                      True)
         force_w[i, 0] = out[0]
         force_w[i, 1] = out[1]
         force_w[i, 2] = out[2]
@@ -158,7 +163,7 @@ def sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_
         fz_tot += out[2]
         tz_tot += rx * out[1] - ry * out[0] + out[5]
         drive[i] = -(out[3] * R_frame[0, 1] + out[4] * R_frame[1, 1] + out[5] * R_frame[2, 1])
-    return fx_tot, fy_tot, fz_tot, tz_tot
+    return fx_tot, fy_tot, fz_tot, tz_tot, evaluated
 
 
 @jit_inline
@@ -312,15 +317,18 @@ def run_rover(
     fz_prev = mass * GRAVITY_M_S2
     chatter_ms = 0.0
     n_samples = 0
+    evaluated = 0
     step = 0
     t = 0.0
     while True:
         rot_z(state[3], R_heading)
         matmul3(R_heading, tilt, R_body)
         # 1. the sand on each wheel at the current pose
-        raw[0], raw[1], raw[2], raw[3] = sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer,
-                                                        wheel_speed, spin, settings[SET_SURFACE_Z], model, params,
-                                                        settings[SET_DYN], force_w, drive, scratch)
+        raw[0], raw[1], raw[2], raw[3], n_eval = sand_on_wheels(left, right, state, R_body, B_wheel_centre,
+                                                                B_R_steer, wheel_speed, spin,
+                                                                settings[SET_SURFACE_Z], model, params,
+                                                                settings[SET_DYN], force_w, drive, scratch)
+        evaluated += n_eval
         # 2. what the motors deliver and draw, from the raw (unfiltered) torques
         p_mech, p_elec = motor_powers(drive, wheel_speed, motor, current)
         # 3. is the run over? failures, chatter (SPEC §5: exponentially weighted rms of the
@@ -374,4 +382,5 @@ def run_rover(
     result[RESULT_E_MECH] = e_mech
     result[RESULT_E_ELEC] = e_elec
     result[RESULT_SAMPLES] = n_samples
+    result[RESULT_EVALUATED] = evaluated
     return status

@@ -382,6 +382,9 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "prune_eps_m": settings.prune_eps_m,
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
+        # the wheels are evaluated once per step and once more at the end: steps + 1 times
+        "evaluated_triangles_per_wheel_step": float(result[kr.RESULT_EVALUATED])
+        / (4.0 * (result[kr.RESULT_STEPS] + 1)),
     }
     # JSON has no infinity or NaN: a quantity that does not exist (energy per metre of a rover
     # that did not move) is null
