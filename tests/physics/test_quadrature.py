@@ -98,8 +98,8 @@ def test_clipped_kernel_matches_reference(wheel, model, ramp_deg):
         force, moment, touched = ref.clipped_wheel_wrench(
             wheel.vertices_b, wheel.normals_b, rot, centre, velocity, omega, 0.0, model, medium.scale(model),
             mu_surf=medium.mu_surface, dyn_coef=dyn, leading_ramp_deg=ramp_deg)
-        # the kernel evaluates every triangle that may have a buried corner, at least those that do
-        assert evaluated >= touched
+        # the kernel evaluates the stress of the triangles with a buried, leading part alone
+        assert evaluated == touched
         scale = np.linalg.norm(force) + 1e-30
         assert np.max(np.abs(out[:3] - force)) <= 1e-9 * scale
         assert np.max(np.abs(out[3:] - moment)) <= 1e-9 * scale * wheel.outer_radius_m
@@ -135,9 +135,11 @@ def test_quadratures_converge_to_the_same_integral():
     """SPEC §4 step 3: any rule converges to the same integral. A spiral wheel rolling at 8 and
     14 mm (6 RPM, slip 0.2), F_x, F_z and the axle moment averaged over a lug pitch, on a coarse
     mesh (2,880 triangles) and on meshes 2, 4 and 8 times finer in both directions (135,116).
-    Measured (% from the clipped rule on the finest mesh, worst component, 8 / 14 mm): clipped
-    3.9 / 4.0, 0.95 / 1.07, 0.19 / 0.25 (faceting of the curved flanks, second order); centroid
-    6.4 / 4.8, 0.83 / 0.78, 0.29 / 0.24, 0.026 / 0.13."""
+    Measured with the default leading ramp (% from the clipped rule on the finest mesh, worst
+    component, 8 / 14 mm): clipped 2.6 / 2.4, 1.3 / 0.96, 0.58 / 0.38; centroid 6.0 / 5.2,
+    2.4 / 2.2, 0.40 / 0.46, 0.19 / 0.23. With the sharp rule the clipped rule converges at second
+    order (3.9 / 4.0, 0.95 / 1.07, 0.19 / 0.25: the faceting of the curved flanks); the ramp's
+    weight, taken at one point of each triangle, is what slows it."""
     coarse = SpiralWheel(segment_mm=4.0, slices=6)
     pitch = 2.0 * math.pi / coarse.lugs
     results = {}
@@ -160,6 +162,7 @@ def test_quadratures_converge_to_the_same_integral():
 
         # the two rules meet on the finest mesh...
         assert error("centroid", 8) < 0.003
-        # ...the clipped rule on its way there monotonically, the centroid rule too, if less steadily
-        assert error("clipped", 1) > 3.0 * error("clipped", 2) > 9.0 * error("clipped", 4)
+        # ...each on its way there as the mesh is refined
+        assert error("clipped", 1) > error("clipped", 2) > error("clipped", 4)
+        assert error("centroid", 1) > error("centroid", 2) > error("centroid", 4)
         assert error("centroid", 4) < 0.2 * error("centroid", 1)

@@ -262,12 +262,12 @@ def test_mirrored_command_gives_the_mirrored_run(wheels):
 
 def test_evaluated_triangles_per_wheel_step_is_counted(wheels):
     """The summary's cost measure (issue 12): the mean number of triangles whose stress was
-    evaluated per wheel and step, a small share of the mesh; the clipped rule evaluates every
-    triangle the centroid rule does and those whose corners only may be buried."""
+    evaluated per wheel and step, a small share of the mesh; the clipped rule evaluates only the
+    triangles with a buried, leading part, fewer than the centroid rule's buried ones."""
     command = Command((0.0, 0.0), (6.0,) * 4)
     centroid = _run(wheels, command, duration=1.0).summary
     clipped = _run(wheels, command, duration=1.0, quadrature="clipped").summary
     n = centroid["evaluated_triangles_per_wheel_step"]
     assert 0.02 * centroid["triangles_per_wheel"] < n < 0.3 * centroid["triangles_per_wheel"]
-    assert clipped["evaluated_triangles_per_wheel_step"] > n
+    assert 0.3 * n < clipped["evaluated_triangles_per_wheel_step"] < n
     assert (centroid["quadrature"], clipped["quadrature"]) == ("centroid", "clipped")

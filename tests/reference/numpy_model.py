@@ -502,7 +502,8 @@ def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega
     (n.v replaced by -n_z).
 
     corners_b : (N,3,3) triangle corners, wheel body frame [m]; the rest as ``wheel_wrench``.
-    Returns force_w (3,), moment_w (3,) [N, N m] and the number of triangles with a buried part.
+    Returns force_w (3,), moment_w (3,) [N, N m] and the number of triangles with a buried,
+    leading part.
     """
     corners_b = np.asarray(corners_b, dtype=float)
     R_wb = np.asarray(R_wb, dtype=float)
@@ -524,9 +525,9 @@ def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega
             def lead_at(p, n=n):
                 return float(n @ (v_centre_w + np.cross(omega_w, p - centre_w)))
         area, moment, first = clipped_part(centre_w + r_corners[j], surface_z, lead_at)
-        touched += 1
         if not (area > 0.0 and moment > 0.0):
             continue
+        touched += 1
         r = first / moment - centre_w
         vel = v_centre_w + np.cross(omega_w, r)
         speed = np.linalg.norm(vel)

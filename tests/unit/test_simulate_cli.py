@@ -274,7 +274,7 @@ def test_leading_ramp_and_quadrature_flags(capsys, rover_file):
     assert ramp["e_dist_elec_J_per_m"] != base["e_dist_elec_J_per_m"]
     assert clipped["e_dist_elec_J_per_m"] != base["e_dist_elec_J_per_m"]
     n = base["evaluated_triangles_per_wheel_step"]
-    assert 0 < n < base["triangles_per_wheel"] and clipped["evaluated_triangles_per_wheel_step"] > n
+    assert 0 < clipped["evaluated_triangles_per_wheel_step"] < n < base["triangles_per_wheel"]
 
 
 def test_allow_out_of_range(capsys, rover_file):

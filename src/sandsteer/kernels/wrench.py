@@ -91,8 +91,9 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, vertices_b,
     """Add to out[0:6] the force and moment of the ``count`` gathered triangles ``index[:count]``
     (their centroid depths in the depth row of ``work``), summed in the order given.
 
-    Pass 1 gathers each triangle's data into contiguous rows (for the clipped rule, pass 1b
-    replaces its centroid, depth and area by those of its buried leading part, see
+    Returns the number of triangles whose stress was evaluated. Pass 1 gathers each triangle's
+    data into contiguous rows (for the clipped rule, pass 1b replaces its centroid, depth and
+    area by those of its buried leading part and drops the triangles without one, see
     :func:`_chunk_clip`); passes 2 and 3 are SPEC §4 steps 1-2 and 4 and §4.3 (see
     :func:`wheel_wrench`) for every triangle, written as selects so that LLVM vectorises them;
     pass 4 sums in order the triangles that lead (step 3), so the result does not depend on how
@@ -109,7 +110,7 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, vertices_b,
         work[_AZ * CHUNK + i] = normals_b[j, 2]
         work[_AREA * CHUNK + i] = areas[j]
     if quadrature == QUADRATURE_CLIPPED:
-        _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre_w, omega_w)
+        count = _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre_w, omega_w)
     # kinematics and forces in two loops: fused into one they measured 15 % slower
     _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w)
     # one loop per model, each free of the model test
@@ -131,6 +132,7 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, vertices_b,
         my += work[_MY * CHUNK + i] if leading else 0.0
         mz += work[_MZ * CHUNK + i] if leading else 0.0
     out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, mx, my, mz
+    return count
 
 
 # --- the clipped rule (SPEC §4 step 3, "Quadrature") ---------------------------------------
@@ -214,18 +216,20 @@ def clipped_moments(d0, d1, d2, l0, l1, l2):
 
 @jit_inline
 def _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre_w, omega_w):
-    """Pass 1b of the clipped rule: for rows 0..count-1, the centroid row becomes the body-frame
-    depth-weighted centroid r* = sum mu_k b_k of the triangle's buried, leading part, the depth
-    row its mean depth and the area row its area, so that depth x area = int d dA exactly and
-    the passes that follow evaluate the stress (and the ramp's weight) at r*.
+    """Pass 1b of the clipped rule: of rows 0..count-1, those with a buried, leading part are
+    moved, in order, to the first rows (their number is returned), the centroid row becoming the
+    body-frame depth-weighted centroid r* = sum mu_k b_k of that part, the depth row its mean
+    depth and the area row its area, so that depth x area = int d dA exactly and the passes that
+    follow evaluate the stress (and the ramp's weight) at r*.
 
     The leading function l = n.v is affine over the triangle of a rigid wheel: with n, v_c and
     Omega turned into the body frame, l(b) = n.v_c + b.(R^T (n x Omega)). A wheel all of whose
     points move slower than the rest speed (``at_rest``) presses straight down (SPEC §4 step 2):
     then l = -n_z over the whole triangle. (The rest rule is the wheel's, not the corner's: a
-    corner slower than 1e-6 m/s beside faster ones lies micrometres from the instantaneous axis.) The first loop treats every triangle as wholly buried and leading
-    (mu_k = (S + d_k) / 4S with S the sum of the corner depths) and vectorises; the second
-    clips, in scalar code, only the triangles cut by the surface or by l = 0.
+    corner slower than 1e-6 m/s beside faster ones lies micrometres from the instantaneous
+    axis.) The first loop treats every triangle as wholly buried and leading (mu_k = (S + d_k)
+    / 4S with S the sum of the corner depths); the second clips, in scalar code, only the
+    triangles cut by the surface or by l = 0; the third keeps those with a part.
     """
     r00, r01, r02 = rot_wb[0, 0], rot_wb[0, 1], rot_wb[0, 2]
     r10, r11, r12 = rot_wb[1, 0], rot_wb[1, 1], rot_wb[1, 2]
@@ -278,26 +282,31 @@ def _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre
         work[_BX * CHUNK + i] = i0
         work[_BY * CHUNK + i] = i1
         work[_BZ * CHUNK + i] = i2
+    # keep, in order, only the triangles with a buried, leading part: the passes that follow
+    # (the stress) run for those alone, about half the buried ones on a rolling wheel
+    kept = 0
     for i in range(count):
         frac = work[_DEPTH * CHUNK + i]
         i0 = work[_BX * CHUNK + i]
         i1 = work[_BY * CHUNK + i]
         i2 = work[_BZ * CHUNK + i]
         moment = i0 + i1 + i2
-        # an empty part (nothing buried and leading) keeps the centroid and gets no area, so its
-        # force is exactly 0 and every quotient stays finite
-        empty = not (moment > 0.0 and frac > 0.0)
-        inv = 1.0 / (1.0 if empty else moment)
-        mu0 = 1.0 / 3.0 if empty else i0 * inv
-        mu1 = 1.0 / 3.0 if empty else i1 * inv
-        mu2 = 1.0 / 3.0 if empty else i2 * inv
+        if not (moment > 0.0 and frac > 0.0):
+            continue
+        inv = 1.0 / moment
+        mu0 = i0 * inv
+        mu1 = i1 * inv
+        mu2 = i2 * inv
+        # kept <= i: every row written here at kept has been read already
         for a in range(3):
-            work[(_BX + a) * CHUNK + i] = (mu0 * work[(_CORNERS + a) * CHUNK + i]
-                                           + mu1 * work[(_CORNERS + 3 + a) * CHUNK + i]
-                                           + mu2 * work[(_CORNERS + 6 + a) * CHUNK + i])
-        area = work[_AREA * CHUNK + i]
-        work[_DEPTH * CHUNK + i] = 0.0 if empty else moment / frac
-        work[_AREA * CHUNK + i] = 0.0 if empty else frac * area
+            work[(_BX + a) * CHUNK + kept] = (mu0 * work[(_CORNERS + a) * CHUNK + i]
+                                              + mu1 * work[(_CORNERS + 3 + a) * CHUNK + i]
+                                              + mu2 * work[(_CORNERS + 6 + a) * CHUNK + i])
+            work[(_AX + a) * CHUNK + kept] = work[(_AX + a) * CHUNK + i]
+        work[_DEPTH * CHUNK + kept] = moment / frac
+        work[_AREA * CHUNK + kept] = frac * work[_AREA * CHUNK + i]
+        kept += 1
+    return kept
 
 
 @jit_inline
@@ -402,7 +411,7 @@ def wheel_wrench(
     dynamic term off); cull=False visits every bin (the full scan the cull must reproduce).
     Writes out[0:3] = sum F_j [N] and out[3:6] = sum (p_j - c) x F_j [N m] in the world frame,
     both overwritten; returns the number of triangles whose stress was evaluated (centroid
-    rule: the buried ones; clipped: those that may have a buried corner).
+    rule: the buried ones; clipped: those with a buried, leading part).
 
     Per triangle, SPEC §4 steps 1-5: p = c + R r_b, n = R n_b, v = v_c + Omega x (p - c);
     buried when d = z_s - p_z > 0 (centroid rule), leading when n.v_hat > 1e-9; below 1e-6 m/s
@@ -412,7 +421,8 @@ def wheel_wrench(
     bins and collects the buried triangles, in storage order, into chunks that
     :func:`_chunk_wrench` evaluates and adds up. The clipped rule takes instead every triangle
     whose centroid lies less than its reach (the farthest corner from the centroid, reach_b)
-    above the surface, and integrates its buried, leading part (:func:`_chunk_clip`); its cull
+    above the surface, integrates its buried, leading part (:func:`_chunk_clip`) and evaluates
+    the stress only where there is one; its cull
     bounds are lowered by the mesh's largest reach (reach_max; pass 0 for the centroid rule).
     """
     gx = rot_wb[2, 0]
@@ -450,7 +460,7 @@ def wheel_wrench(
     index = np.empty(CHUNK, dtype=np.int64)
     centroids_flat = centroids_b.reshape(centroids_b.size)  # a view: x, y, z of triangle j at 3j
     work = np.empty(_ROWS * CHUNK)
-    buried = 0
+    evaluated = 0
     gathered = np.int64(0)  # not a literal 0, which would compile a second _chunk_wrench
     # visit the window in ascending bin order, so that the sum runs in storage order and
     # equals the full scan bit for bit
@@ -480,13 +490,13 @@ def wheel_wrench(
                     work[_DEPTH * CHUNK + gathered] = depth
                     gathered += 1
                     if gathered == CHUNK:
-                        _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b, quadrature,
-                                      limit, at_rest, rot_wb, v_centre_w, omega_w, model, params, dyn_coef, out)
-                        buried += gathered
+                        evaluated += _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b,
+                                                   quadrature, limit, at_rest, rot_wb, v_centre_w, omega_w, model,
+                                                   params, dyn_coef, out)
                         gathered = np.int64(0)
-    _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b, quadrature, limit, at_rest,
-                  rot_wb, v_centre_w, omega_w, model, params, dyn_coef, out)
-    return buried + gathered
+    evaluated += _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b, quadrature, limit,
+                               at_rest, rot_wb, v_centre_w, omega_w, model, params, dyn_coef, out)
+    return evaluated
 
 
 def new_wrench_buffer():
