@@ -1,7 +1,12 @@
 """Speed of the wheel-force kernel: ns per buried triangle, us per wheel evaluation, and the
 speed-up over the NumPy reference and over the full scan, measured in the same run.
 
-    python benchmarks/force_kernel.py            # from the repository root
+    python benchmarks/force_kernel.py                 # from the repository root
+    python benchmarks/force_kernel.py --quadratures   # only the second table
+
+The second table sets the two quadratures (SPEC §4 step 3) side by side in the same run, timed
+alternately: triangles evaluated per call, us per call and ns per evaluated triangle, and the
+clipped rule's cost over the centroid rule's per call and per triangle.
 
 Default spiral wheel at its default resolution and at 4x the triangles, rolling at 6 RPM and
 slip 0.2 with its centre 2, 8 and 20 mm below the tip radius, averaged over 16 spin phases of
@@ -97,5 +102,43 @@ def main():
                   f"{t_ref / t_cull:>8.0f}")
 
 
+def quadrature_table():
+    out = new_wrench_buffer()
+    wheels = {"default": SpiralWheel(), "4x": SpiralWheel().refined()}
+    warm = PreparedWheel.from_mesh(SpiralWheel(segment_mm=4.0, slices=4).mesh())
+    for rule in ("centroid", "clipped"):
+        for rot, centre, v, w in _states(warm, 0.008)[:1]:
+            wheel_wrench(*warm.kernel_mesh_args(rule), rot, centre, v, w, 0.0, 0, PARAMS, DYN, out)
+    print(f"{'mesh':>8} {'triangles':>9} {'sinkage':>8} {'rule':>9} {'evaluated':>9} {'us/call':>8} "
+          f"{'ns/triangle':>11} {'x call':>7} {'x triangle':>10}")
+    for label, generator in wheels.items():
+        wheel = PreparedWheel.from_mesh(generator.mesh())
+        for sinkage in (0.008, 0.02):
+            states = _states(wheel, sinkage)
+            rows = {}
+            for rule in ("centroid", "clipped"):
+                args = wheel.kernel_mesh_args(rule)
+                rows[rule] = [np.mean([wheel_wrench(*args, *s, 0.0, 0, PARAMS, DYN, out) for s in states]), []]
+            # alternate the two rules, so that a changing load on the machine hits both alike
+            for _ in range(3):
+                for rule in ("centroid", "clipped"):
+                    args = wheel.kernel_mesh_args(rule)
+
+                    def calls(args=args):
+                        for s in states:
+                            wheel_wrench(*args, *s, 0.0, 0, PARAMS, DYN, out)
+
+                    rows[rule][1].append(_time(calls, 0.2) / len(states))
+            base_call = min(rows["centroid"][1])
+            base_tri = base_call / rows["centroid"][0]
+            for rule, (evaluated, times) in rows.items():
+                t = min(times)
+                print(f"{label:>8} {wheel.triangle_count:>9} {sinkage * 1e3:>6.0f}mm {rule:>9} {evaluated:>9.0f} "
+                      f"{t * 1e6:>8.2f} {t / evaluated * 1e9:>11.2f} {t / base_call:>7.2f} "
+                      f"{t / evaluated / base_tri:>10.2f}", flush=True)
+
+
 if __name__ == "__main__":
-    main()
+    if "--quadratures" not in sys.argv:
+        main()
+    quadrature_table()

@@ -6,7 +6,14 @@ need not track the arcs closely, and nothing is tuned to make them. Regenerate t
 after an intended change of the physics with
 
     python -m tests.regression.test_groups --regenerate
+
+groups_sharp.json holds G3 and G6 as the code made them just before the leading ramp (SPEC §4
+step 3) existed (commit 050d39d; groups.json of that time was older still, 1e-16 off in the last
+digits, hidden by the rel=1e-6 check); the sharp rule (leading_ramp_deg = 0) must still reproduce
+them bit for bit. It is never regenerated.
 """
+
+import dataclasses
 
 import json
 import sys
@@ -20,14 +27,15 @@ from sandsteer.task import ArcTask
 from sandsteer.terrain.media import PRESETS
 
 SNAPSHOT = Path(__file__).with_name("groups.json")
+SHARP_SNAPSHOT = Path(__file__).with_name("groups_sharp.json")
 KEYS = ("eps_rms_m", "eps_rms_rel", "distance_m", "e_dist_mech_J_per_m", "e_dist_elec_J_per_m", "sim_time_s",
         "steps", "initial_sinkage_m")
 ROVER = RoverSpec()
 
 
-def run_group(group, wheels):
+def run_group(group, wheels, medium=PRESETS["quartz_sand"]):
     radius, steer, rpm = GROUPS[group]
-    return simulate(ROVER, PRESETS["quartz_sand"], Command(steer, rpm), ArcTask(radius), SimulationSettings(),
+    return simulate(ROVER, medium, Command(steer, rpm), ArcTask(radius), SimulationSettings(),
                     wheels=wheels).summary
 
 
@@ -53,6 +61,14 @@ def test_group_runs_completes_and_matches_snapshot(group, wheels, snapshot):
         # study's measured 184 J/m; mechanical work is a few per cent of it
         assert summary["e_dist_elec_J_per_m"] == pytest.approx(184.0, rel=0.10)
         assert summary["e_dist_mech_J_per_m"] < 0.1 * summary["e_dist_elec_J_per_m"]
+
+
+@pytest.mark.parametrize("group", ["G3", "G6"])
+def test_sharp_rule_reproduces_the_snapshot_before_the_ramp_bit_for_bit(group, wheels):
+    summary = run_group(group, wheels, dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0))
+    before = json.loads(SHARP_SNAPSHOT.read_text())[group]
+    for key in KEYS:
+        assert summary[key] == before[key], key
 
 
 def regenerate():

@@ -280,8 +280,11 @@ def test_import_default_centre_reproduces_built_in_spiral(capsys, tmp_path):
     ref = run_json(capsys, "force")
     imported = run_json(capsys, "force", "--wheel", mm, "--mesh-units", "mm", "--axle", "z")
     assert imported["triangles"] == ref["triangles"]
-    assert_same_vector(imported["force_N"], ref["force_N"], 1e-6)
-    assert_same_vector(imported["moment_Nm"], ref["moment_Nm"], 1e-6)
+    # STL stores float32: the normals of millimetre triangles carry a few 1e-6 of rounding, which
+    # the leading ramp turns into force in proportion (1.1e-6 of |F| measured; the sharp rule,
+    # a switch, did not see it)
+    assert_same_vector(imported["force_N"], ref["force_N"], 5e-6)
+    assert_same_vector(imported["moment_Nm"], ref["moment_Nm"], 5e-6)
 
 
 def test_import_centre_flag_places_an_off_centre_axle(capsys, tmp_path):

@@ -46,6 +46,20 @@ RFT3D_COEFFICIENTS.setflags(write=False)
 GRAVITY_M_S2 = 9.81
 N_PER_CM3 = 1e6  # 1 N/cm^3 in N/m^3
 
+#: theta_0 of the leading ramp (SPEC §4 step 3) of every preset [deg], chosen by measurement
+#: (benchmarks/force_continuity.py, benchmarks/ramp_rover.py; issue 12): the smallest whole degree
+#: at which the jump of the wrench between slip angle 0 and +-0.01 deg (its even part, what a
+#: switching face makes) stays within 0.1 % of |F| and of |M| for the default smooth and spiral
+#: wheels, locked and rolling, at 8, 14 and 20 mm and spin 0. Worst case, the smooth wheel's M:
+#: 45 % at 0 deg (the sharp rule), 0.16 % at 3, 0.10 % at 5, 0.086 % at 6. The odd part, the
+#: wheel's smooth lateral response, is linear in the slip angle whatever theta_0 (up to 0.14 % of
+#: |M| for the rolling spiral wheel at 0.01 deg). Larger theta_0 buys little more: the rolling
+#: spiral wheel's jump over all lug phases is 0.21 % at 6 deg and 0.15 % at 8 (at phases where
+#: only lug tips touch, |F| < 0.2 N), while G6 moves away from the published sharp rule (eps_RMS
+#: +5 % at 6 deg, +10 % at 10) and its mesh sensitivity stays (eps_RMS on a 4x finer wheel +2.4 %
+#: at 0 deg, +1.9 % at 6, +1.5 % at 10: the centroid quadrature's, not the leading switch's).
+DEFAULT_LEADING_RAMP_DEG = 6.0
+
 #: Force models by name: the kernel's model id.
 MODELS = {"drfm": stress.MODEL_DRFM, "rft3d": stress.MODEL_RFT3D}
 
@@ -82,7 +96,7 @@ class Medium:
     density_kg_per_m3: float = 1650.0
     lambda_dynamic: float = 1.0
     xi_n_N_per_m3: float | None = None
-    leading_ramp_deg: float = 0.0
+    leading_ramp_deg: float = DEFAULT_LEADING_RAMP_DEG
 
     def __post_init__(self):
         try:
