@@ -108,6 +108,9 @@ def _parser():
     wheel.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                        help="generator parameter, e.g. --set lugs=8 --set twist_deg=20 (repeatable)")
     wheel.add_argument("--export", metavar="FILE.stl", help="write the mesh as STL [m]")
+    wheel.add_argument("--refine", type=_positive, metavar="K",
+                       help="the same built-in wheel with about K times the triangles (every resolution "
+                            "parameter scaled together), e.g. a reference mesh for a convergence check")
     wheel.add_argument("--no-check", action="store_true", help="skip the resolution check")
     wheel.add_argument("--json", action="store_true", help="print JSON only")
 
@@ -347,6 +350,13 @@ def _cmd_wheel(args):
     from .terrain.media import PRESETS
 
     mesh, generator = _mesh(args, args.set)
+    if args.refine is not None:
+        from .geometry.wheels import refined_by_triangles
+
+        if generator is None:
+            raise InputError("--refine applies to built-in wheels only (a mesh file cannot be refined)")
+        generator = refined_by_triangles(generator, args.refine)
+        mesh = generator.mesh()
     if args.export:
         export_stl(mesh, args.export)
     result = {

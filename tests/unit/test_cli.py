@@ -371,3 +371,15 @@ def test_a_reader_that_leaves_early_ends_the_command_quietly(args):
         err = proc.stderr.read()
     assert proc.wait(timeout=120) == 141  # 128 + SIGPIPE, as a shell tool ends
     assert "Traceback" not in err and "BrokenPipeError" not in err, err
+
+
+def test_wheel_refine_exports_the_same_wheel_with_more_triangles(capsys, tmp_path):
+    """--refine K writes the built-in wheel with about K times the triangles, for --wheel FILE."""
+    base = run_json(capsys, "wheel", "--type", "smooth", "--no-check")
+    out = tmp_path / "smooth_x4.stl"
+    fine = run_json(capsys, "wheel", "--type", "smooth", "--refine", 4, "--export", out, "--no-check")
+    assert 3.0 < fine["triangles"] / base["triangles"] < 5.0
+    assert fine["outer_radius_m"] == pytest.approx(base["outer_radius_m"], rel=1e-9)
+    assert len(trimesh.load(out, process=False).faces) == fine["triangles"]
+    code, _, err = run(capsys, "wheel", "--wheel", out, "--refine", 2)
+    assert code == 2 and "--refine applies to built-in wheels only" in err

@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 
 from sandsteer.errors import InputError, MeshError
 from sandsteer.geometry.mesh import TriMesh, check_mesh
-from sandsteer.geometry.wheels import GrouserWheel, SmoothWheel, SpiralWheel
+from sandsteer.geometry.wheels import GrouserWheel, SmoothWheel, SpiralWheel, refined_by_triangles
 
 PROPERTY = settings(max_examples=25, deadline=None)
 MIRROR = np.array([1.0, -1.0, 1.0])
@@ -567,3 +567,18 @@ def test_check_refuses_implausible_size(good, extent_m):
 @pytest.mark.parametrize("extent_m", [1.01e-3, 1.99])
 def test_check_accepts_sizes_just_inside_the_limits(good, extent_m):
     check_mesh(TriMesh(good.vertices * (extent_m / good.extents_m.max()), good.faces, "w"))
+
+
+def test_refined_by_triangles_scales_every_resolution_parameter():
+    """``sandsteer wheel --refine K``: about K times the triangles, the same wheel otherwise."""
+    base = SpiralWheel()
+    assert refined_by_triangles(base, 4) == base.refined(2)
+    for factor, low, high in ((0.25, 0.2, 0.35), (2, 1.8, 2.2), (8, 7.0, 9.0)):
+        wheel = refined_by_triangles(base, factor)
+        ratio = wheel.mesh().triangle_count / base.mesh().triangle_count
+        assert low < ratio < high, (factor, ratio)
+        assert wheel.slices % 2 == 0 and wheel.segment_mm == pytest.approx(base.segment_mm / math.sqrt(factor))
+        assert (wheel.lugs, wheel.twist_deg, wheel.side_factor) == (base.lugs, base.twist_deg, base.side_factor)
+    for bad in (0, -2, math.nan, True):
+        with pytest.raises(InputError, match="--refine"):
+            refined_by_triangles(base, bad)

@@ -402,3 +402,16 @@ class GrouserWheel:
 
 #: Generators by the name users give them (``--wheel smooth|spiral|grouser``).
 WHEEL_TYPES = {"spiral": SpiralWheel, "smooth": SmoothWheel, "grouser": GrouserWheel}
+
+
+def refined_by_triangles(generator, factor):
+    """The same built-in wheel with about ``factor`` times the triangles (SPEC §3 convergence
+    checks, ``sandsteer wheel --refine K``): the segment length divided by sqrt(factor) and the
+    slice count multiplied by it, rounded to an even count; every other resolution parameter is
+    a ratio of those two (the side rings' spacing, the steep faces' finer segments) and follows."""
+    if not (isinstance(factor, (int, float)) and not isinstance(factor, bool) and math.isfinite(factor)
+            and factor > 0):
+        raise InputError(f"--refine must be a positive number, got {factor!r}")
+    scale = math.sqrt(factor)
+    slices = max(2, 2 * int(round(generator.slices * scale / 2.0)))
+    return replace(generator, segment_mm=generator.segment_mm / scale, slices=slices)
