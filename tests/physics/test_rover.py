@@ -31,8 +31,9 @@ def _run(wheels, command, duration=None, radius=0.6, equilibrium=None, **setting
     return simulate(COARSE, SAND, command, ArcTask(radius), s, wheels=wheels, equilibrium=equilibrium)
 
 
-def test_symmetric_straight_drive_does_not_yaw_or_drift(wheels):
-    r = _run(wheels, Command((0.0, 0.0), (6.0,) * 4), duration=10.0)
+@pytest.mark.parametrize("quadrature", ["centroid", "clipped"])
+def test_symmetric_straight_drive_does_not_yaw_or_drift(wheels, quadrature):
+    r = _run(wheels, Command((0.0, 0.0), (6.0,) * 4), duration=10.0, quadrature=quadrature)
     t = r.trajectory
     assert r.summary["status"] == "ok"
     assert t["x_m"][-1] > 0.2  # it drives forward
