@@ -330,7 +330,8 @@ def _cmd_force(args):
     if args.json:
         print(json.dumps(result))
         return 0
-    print(f"wheel     {mesh.name}: {wrench.triangles} triangles, {wrench.buried_triangles} buried")
+    counted = "buried" if args.quadrature == "centroid" else "with a buried, leading part"
+    print(f"wheel     {mesh.name}: {wrench.triangles} triangles, {wrench.buried_triangles} {counted}")
     print(f"model     {args.model}, medium {medium.name} (scale {medium.scale(args.model):.4g} N/m^3), "
           f"dynamic term {'off' if args.no_dynamic else 'on'}, leading ramp {medium.leading_ramp_deg:g} deg, "
           f"{args.quadrature} quadrature")

@@ -57,7 +57,8 @@ N_PER_CM3 = 1e6  # 1 N/cm^3 in N/m^3
 #: spiral wheel's jump over all lug phases is 0.21 % at 6 deg and 0.15 % at 8 (at phases where
 #: only lug tips touch, |F| < 0.2 N), while G6 moves away from the published sharp rule (eps_RMS
 #: +5 % at 6 deg, +10 % at 10) and its mesh sensitivity stays (eps_RMS on a 4x finer wheel +2.4 %
-#: at 0 deg, +1.9 % at 6, +1.5 % at 10: the centroid quadrature's, not the leading switch's).
+#: at 0 deg, +1.9 % at 6, +1.5 % at 10: the centroid quadrature's, not the leading switch's; with
+#: --quadrature clipped it is +0.05 % at 0 deg and -0.74 % at 6, E_dist within 0.3 % at both).
 DEFAULT_LEADING_RAMP_DEG = 6.0
 
 #: Force models by name: the kernel's model id.
