@@ -111,6 +111,16 @@ def _add_medium_flags(p):
     p.add_argument("--scale", type=_positive, metavar="N_PER_M3",
                    help="media scale [N/m^3]: zeta for drfm, xi_n for rft3d (overrides the medium)")
     p.add_argument("--no-dynamic", action="store_true", help="switch off the dynamic term (SPEC §4.3)")
+    _add_ramp_flag(p)
+
+
+def _add_ramp_flag(p, default=None, quadrature_default="centroid"):
+    p.add_argument("--leading-ramp-deg", type=_non_negative, default=default, metavar="DEG",
+                   help="theta_0 of the leading ramp, SPEC §4 step 3 [deg]; overrides the medium's "
+                        "(0: the sharp rule of the published models)")
+    p.add_argument("--quadrature", choices=("centroid", "clipped"), default=quadrature_default,
+                   help="per-triangle rule, SPEC §4 step 3: centroid (default) or clipped (each triangle cut at "
+                        "the surface and at n.v = 0)")
 
 
 def _parser():
@@ -138,6 +148,9 @@ def _parser():
     wheel.add_argument("--set", action="append", default=[], metavar="FIELD=VALUE",
                        help="generator parameter, e.g. --set lugs=8 --set twist_deg=20 (repeatable)")
     wheel.add_argument("--export", metavar="FILE.stl", help="write the mesh as STL [m]")
+    wheel.add_argument("--refine", type=_positive, metavar="K",
+                       help="the same built-in wheel with about K times the triangles (every resolution "
+                            "parameter scaled together), e.g. a reference mesh for a convergence check")
     wheel.add_argument("--no-check", action="store_true", help="skip the resolution check")
     wheel.add_argument("--allow-large-mesh", action="store_true",
                        help="build meshes above 2,000,000 triangles (the resolution check builds 4x the wheel's)")
@@ -171,6 +184,7 @@ def _parser():
     simulate.add_argument("--print-rover", action="store_true", help="print the resolved rover TOML and exit")
     simulate.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
     simulate.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
+    _add_ramp_flag(simulate)
     simulate.add_argument("--initial-sinkage-mm", nargs=4, type=_non_negative, metavar=("FL", "FR", "RL", "RR"),
                           help="measured static sinkage of each wheel, instead of solving the equilibrium")
     simulate.add_argument("--duration", type=_positive, help="T_max [s] (default twice the no-slip arc time)")
@@ -236,6 +250,7 @@ def _add_sweep_flags(p, radius=True, strategy=True):
     p.add_argument("--axle", choices=("x", "y", "z"), help="axle axis of a mesh file (default y)")
     p.add_argument("--centre-mm", nargs=3, type=_finite, metavar=("X", "Y", "Z"), help="axle centre of a mesh file [mm]")
     p.add_argument("--medium", metavar="NAME|FILE.toml", help="medium preset or TOML file (default quartz_sand)")
+    _add_ramp_flag(p, quadrature_default=None)
     p.add_argument("--model", help="force model: drfm (default) or rft3d")
     p.add_argument("--duration", type=_positive, help="T_max [s] (default twice the no-slip arc time)")
     p.add_argument("--dt", type=_positive, help="time step [s] (default 0.002)")
@@ -306,6 +321,8 @@ def _medium(args):
         if not args.scale <= MAX_SCALE_N_PER_M3:
             raise InputError(f"--scale {args.scale:g}: outside (0, {MAX_SCALE_N_PER_M3:g}] N/m^3")
         medium = medium.with_scale(args.model, args.scale)
+    if args.leading_ramp_deg is not None:
+        medium = medium.with_overrides(leading_ramp_deg=args.leading_ramp_deg)
     return medium
 
 
@@ -360,7 +377,7 @@ def _cmd_force(args):
     else:
         slip = 0.2 if args.slip is None else args.slip
         state = WheelState.rolling(wheel, sinkage_m, args.rpm, slip, spin)
-    wrench = evaluate_wrench(wheel, state, medium, args.model, dynamic=not args.no_dynamic)
+    wrench = evaluate_wrench(wheel, state, medium, args.model, dynamic=not args.no_dynamic, quadrature=args.quadrature)
     result = {
         "force_N": list(wrench.force_N),
         "moment_Nm": list(wrench.moment_Nm),
@@ -371,6 +388,8 @@ def _cmd_force(args):
         "medium": medium.name,
         "scale_N_per_m3": medium.scale(args.model),
         "dynamic": not args.no_dynamic,
+        "leading_ramp_deg": medium.leading_ramp_deg,
+        "quadrature": args.quadrature,
         "sinkage_mm": args.sinkage_mm,
         "spin_deg": args.spin_deg,
         "rpm": args.rpm,
@@ -381,9 +400,11 @@ def _cmd_force(args):
     if args.json:
         print(dumps(result))
         return 0
-    print(f"wheel     {mesh.name}: {wrench.triangles} triangles, {wrench.buried_triangles} buried")
+    counted = "buried" if args.quadrature == "centroid" else "with a buried, leading part"
+    print(f"wheel     {mesh.name}: {wrench.triangles} triangles, {wrench.buried_triangles} {counted}")
     print(f"model     {args.model}, medium {medium.name} (scale {medium.scale(args.model):.4g} N/m^3), "
-          f"dynamic term {'off' if args.no_dynamic else 'on'}")
+          f"dynamic term {'off' if args.no_dynamic else 'on'}, leading ramp {medium.leading_ramp_deg:g} deg, "
+          f"{args.quadrature} quadrature")
     motion = f"slip {slip:g}" if slip is not None else "velocity mode"
     print(f"state     sinkage {args.sinkage_mm:g} mm, spin {args.spin_deg:g} deg, {args.rpm:g} RPM, {motion}, "
           f"centre velocity {_vec(result['velocity_mm_s'], 4)} mm/s")
@@ -410,6 +431,13 @@ def _cmd_wheel(args):
             raise InputError(f"the resolution check builds the wheel with 4x its triangles ({fine:,}), more than the "
                              f"{MAX_TRIANGLES:,} sandsteer builds: --no-check skips it, --allow-large-mesh builds it")
     mesh, generator = _mesh(args, args.set)
+    if args.refine is not None:
+        from .geometry.wheels import refined_by_triangles
+
+        if generator is None:
+            raise InputError("--refine applies to built-in wheels only (a mesh file cannot be refined)")
+        generator = refined_by_triangles(generator, args.refine)
+        mesh = generator.mesh()
     if args.export:
         export_stl(mesh, args.export)
     result = {
@@ -462,7 +490,7 @@ def _cmd_sinkage(args):
     _check_wheel_state(args, mesh)
     wheel = PreparedWheel.from_mesh(mesh)
     sinkage = static_sinkage(wheel, args.load_n, medium, args.model, args.rpm, args.slip,
-                             math.radians(args.spin_deg), dynamic=not args.no_dynamic)
+                             math.radians(args.spin_deg), dynamic=not args.no_dynamic, quadrature=args.quadrature)
     result = {"sinkage_mm": sinkage * 1e3, "load_N": args.load_n, "model": args.model, "medium": medium.name,
               "rpm": args.rpm, "triangles": mesh.triangle_count}
     if args.json:
@@ -506,6 +534,8 @@ def _cmd_simulate(args):
     if args.model not in MODELS:
         raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
     medium = load_medium(args.medium)
+    if args.leading_ramp_deg is not None:
+        medium = medium.with_overrides(leading_ramp_deg=args.leading_ramp_deg)
     if args.group is not None:
         radius, steer, rpm = GROUPS[args.group.upper()]
         command = Command(steer, rpm)
@@ -521,7 +551,7 @@ def _cmd_simulate(args):
         dt_s=args.dt, duration_s=args.duration, stop_at_sector=not args.no_stop_at_sector,
         contact_filter_s=0.0 if args.raw_contact else SimulationSettings.contact_filter_s,
         rest_hold_m_s=0.0 if args.no_rest_hold else SimulationSettings.rest_hold_m_s,
-        sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic)
+        sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic, quadrature=args.quadrature)
     task = ArcTask(radius)
     # everything that can be refused is checked before the output folder is created
     command.check(rover, args.allow_out_of_range)
@@ -541,7 +571,8 @@ def _cmd_simulate(args):
 
         wheels = prepare_wheels(rover)
         equilibrium = equilibrium_from_sinkage(rover, wheels, medium, [v * 1e-3 for v in args.initial_sinkage_mm],
-                                               settings.model, tuple(math.radians(a) for a in command.steer_deg))
+                                               settings.model, tuple(math.radians(a) for a in command.steer_deg),
+                                               settings.quadrature)
     result = simulate(rover, medium, command, task, settings, wheels=wheels, equilibrium=equilibrium,
                       allow_out_of_range=args.allow_out_of_range, progress=_RunProgress())
     from .rover.outputs import provenance
@@ -571,6 +602,8 @@ def _cmd_simulate(args):
           f"{num(s['e_dist_mech_J_per_m'], 1.0, '.2f')} J/m mechanical")
     print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
           f"compile {s['compile_time_s']:.1f} s, whole command {time.perf_counter() - args.started_s:.1f} s")
+    print(f"triangles     {s['evaluated_triangles_per_wheel_step']:.0f} of {s['triangles_per_wheel']} evaluated "
+          f"per wheel and step ({s['quadrature']} rule)")
     if args.out:
         print(f"written       {Path(args.out)}/ (trajectory.parquet, summary.json, forces.png, trajectory.png)")
     return 0

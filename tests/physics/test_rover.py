@@ -31,8 +31,9 @@ def _run(wheels, command, duration=None, radius=0.6, equilibrium=None, **setting
     return simulate(COARSE, SAND, command, ArcTask(radius), s, wheels=wheels, equilibrium=equilibrium)
 
 
-def test_symmetric_straight_drive_does_not_yaw_or_drift(wheels):
-    r = _run(wheels, Command((0.0, 0.0), (6.0,) * 4), duration=10.0)
+@pytest.mark.parametrize("quadrature", ["centroid", "clipped"])
+def test_symmetric_straight_drive_does_not_yaw_or_drift(wheels, quadrature):
+    r = _run(wheels, Command((0.0, 0.0), (6.0,) * 4), duration=10.0, quadrature=quadrature)
     t = r.trajectory
     assert r.summary["status"] == "ok"
     assert t["x_m"][-1] > 0.2  # it drives forward
@@ -317,3 +318,16 @@ def test_wheel_states_of_mirrored_turns_are_mirrored(wheels):
         assert b[f"{w}_omega_rad_s"] == pytest.approx(a[f"{m}_omega_rad_s"], rel=1e-15)
     late = a["time_s"] > 1.0
     assert np.max(np.abs(a["fl_slip_angle_rad"][late])) > math.radians(0.1)
+
+
+def test_evaluated_triangles_per_wheel_step_is_counted(wheels):
+    """The summary's cost measure (issue 12): the mean number of triangles whose stress was
+    evaluated per wheel and step, a small share of the mesh; the clipped rule evaluates only the
+    triangles with a buried, leading part, fewer than the centroid rule's buried ones."""
+    command = Command((0.0, 0.0), (6.0,) * 4)
+    centroid = _run(wheels, command, duration=1.0).summary
+    clipped = _run(wheels, command, duration=1.0, quadrature="clipped").summary
+    n = centroid["evaluated_triangles_per_wheel_step"]
+    assert 0.02 * centroid["triangles_per_wheel"] < n < 0.3 * centroid["triangles_per_wheel"]
+    assert 0.3 * n < clipped["evaluated_triangles_per_wheel_step"] < n
+    assert (centroid["quadrature"], clipped["quadrature"]) == ("centroid", "clipped")

@@ -342,8 +342,11 @@ def test_import_default_centre_reproduces_built_in_spiral(capsys, tmp_path):
     ref = run_json(capsys, "force")
     imported = run_json(capsys, "force", "--wheel", mm, "--mesh-units", "mm", "--axle", "z")
     assert imported["triangles"] == ref["triangles"]
-    assert_same_vector(imported["force_N"], ref["force_N"], 1e-6)
-    assert_same_vector(imported["moment_Nm"], ref["moment_Nm"], 1e-6)
+    # STL stores float32: the normals of millimetre triangles carry a few 1e-6 of rounding, which
+    # the leading ramp turns into force in proportion (1.1e-6 of |F| measured; the sharp rule,
+    # a switch, did not see it)
+    assert_same_vector(imported["force_N"], ref["force_N"], 5e-6)
+    assert_same_vector(imported["moment_Nm"], ref["moment_Nm"], 5e-6)
 
 
 def test_import_centre_flag_places_an_off_centre_axle(capsys, tmp_path):
@@ -484,3 +487,15 @@ def test_print_rover_needs_no_simulator():
     status, err, heavy = _modules_after(["simulate", "--print-rover"])
     assert status == 0 and err == ""
     assert heavy == ["numpy"]  # the rover record's arrays; no mesh is built, read or checked
+
+
+def test_wheel_refine_exports_the_same_wheel_with_more_triangles(capsys, tmp_path):
+    """--refine K writes the built-in wheel with about K times the triangles, for --wheel FILE."""
+    base = run_json(capsys, "wheel", "--type", "smooth", "--no-check")
+    out = tmp_path / "smooth_x4.stl"
+    fine = run_json(capsys, "wheel", "--type", "smooth", "--refine", 4, "--export", out, "--no-check")
+    assert 3.0 < fine["triangles"] / base["triangles"] < 5.0
+    assert fine["outer_radius_m"] == pytest.approx(base["outer_radius_m"], rel=1e-9)
+    assert len(trimesh.load(out, process=False).faces) == fine["triangles"]
+    code, _, err = run(capsys, "wheel", "--wheel", out, "--refine", 2)
+    assert code == 2 and "--refine applies to built-in wheels only" in err

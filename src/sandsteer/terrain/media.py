@@ -46,6 +46,21 @@ RFT3D_COEFFICIENTS.setflags(write=False)
 GRAVITY_M_S2 = 9.81
 N_PER_CM3 = 1e6  # 1 N/cm^3 in N/m^3
 
+#: theta_0 of the leading ramp (SPEC §4 step 3) of every preset [deg], chosen by measurement
+#: (benchmarks/force_continuity.py, benchmarks/ramp_rover.py; issue 12): the smallest whole degree
+#: at which the jump of the wrench between slip angle 0 and +-0.01 deg (its even part, what a
+#: switching face makes) stays within 0.1 % of |F| and of |M| for the default smooth and spiral
+#: wheels, locked and rolling, at 8, 14 and 20 mm and spin 0. Worst case, the smooth wheel's M:
+#: 45 % at 0 deg (the sharp rule), 0.16 % at 3, 0.10 % at 5, 0.086 % at 6. The odd part, the
+#: wheel's smooth lateral response, is linear in the slip angle whatever theta_0 (up to 0.14 % of
+#: |M| for the rolling spiral wheel at 0.01 deg). Larger theta_0 buys little more: the rolling
+#: spiral wheel's jump over all lug phases is 0.21 % at 6 deg and 0.15 % at 8 (at phases where
+#: only lug tips touch, |F| < 0.2 N), while G6 moves away from the published sharp rule (eps_RMS
+#: +5 % at 6 deg, +10 % at 10) and its mesh sensitivity stays (eps_RMS on a 4x finer wheel +2.4 %
+#: at 0 deg, +1.9 % at 6, +1.5 % at 10: the centroid quadrature's, not the leading switch's; with
+#: --quadrature clipped it is +0.05 % at 0 deg and -0.74 % at 6, E_dist within 0.3 % at both).
+DEFAULT_LEADING_RAMP_DEG = 6.0
+
 #: Force models by name: the kernel's model id.
 MODELS = {"drfm": stress.MODEL_DRFM, "rft3d": stress.MODEL_RFT3D}
 
@@ -66,7 +81,10 @@ class Medium:
     drag of a horizontal plate, :func:`li_drag_of_horizontal_plate`); mu_internal sets the
     3D-RFT scale xi_n = rho g (894 mu^3 - 386 mu^2 + 89 mu) unless xi_n_N_per_m3 is given;
     mu_surface caps 3D-RFT's tangential stress; density_kg_per_m3 is the bulk density and
-    lambda_dynamic the coefficient of the dynamic term (SPEC §4.3).
+    lambda_dynamic the coefficient of the dynamic term (SPEC §4.3); leading_ramp_deg is theta_0
+    of the leading ramp, SPEC §4 step 3, in both models: an element's stress is weighted by
+    clamp(n.v_hat / sin theta_0, 0, 1), and 0 is the sharp rule n.v_hat > 1e-9 of the published
+    models (see :data:`DEFAULT_LEADING_RAMP_DEG` for the default and why).
     """
 
     name: str
@@ -79,6 +97,7 @@ class Medium:
     density_kg_per_m3: float = 1650.0
     lambda_dynamic: float = 1.0
     xi_n_N_per_m3: float | None = None
+    leading_ramp_deg: float = DEFAULT_LEADING_RAMP_DEG
 
     def __post_init__(self):
         try:
@@ -100,6 +119,17 @@ class Medium:
             _require(self.name, "xi_n_N_per_m3", self.xi_n_N_per_m3, positive=True)
         if self.li_lateral is not None:
             _require(self.name, "li_lateral", self.li_lateral, positive=False)
+        _require(self.name, "leading_ramp_deg", self.leading_ramp_deg, positive=False)
+        if not self.leading_ramp_deg < 90.0:
+            raise InputError(f"medium {self.name}: leading_ramp_deg must lie in [0, 90) deg, "
+                             f"got {self.leading_ramp_deg!r}")
+
+    @property
+    def leading_ramp_inverse(self):
+        """1/sin(theta_0) [-] of the leading ramp as the kernels take it; 0 for the sharp rule."""
+        if self.leading_ramp_deg == 0.0:
+            return 0.0
+        return 1.0 / math.sin(math.radians(self.leading_ramp_deg))
 
     @property
     def lateral(self):
@@ -144,13 +174,15 @@ class Medium:
             params = np.empty(stress.DRFM_PARAM_SIZE)
             params[stress.DRFM_PARAM_ZETA] = self.zeta_N_per_m3
             params[stress.DRFM_PARAM_LATERAL] = self.lateral
-            params[stress.DRFM_PARAM_LI :] = self.li_coefficients
+            params[stress.DRFM_PARAM_LI : stress.DRFM_PARAM_RAMP] = self.li_coefficients
+            params[stress.DRFM_PARAM_RAMP] = self.leading_ramp_inverse
             return params
         if model == "rft3d":
             params = np.empty(stress.RFT3D_PARAM_SIZE)
             params[stress.RFT3D_PARAM_XI] = self.xi_n
             params[stress.RFT3D_PARAM_MU_SURF] = self.mu_surface
-            params[stress.RFT3D_PARAM_C :] = RFT3D_COEFFICIENTS.ravel()
+            params[stress.RFT3D_PARAM_C : stress.RFT3D_PARAM_RAMP] = RFT3D_COEFFICIENTS.ravel()
+            params[stress.RFT3D_PARAM_RAMP] = self.leading_ramp_inverse
             return params
         raise InputError(f"unknown force model {model!r} (choose from {', '.join(MODELS)})")
 
