@@ -614,10 +614,10 @@ def _selection_options(opts):
             "figures": bool(opts.get("figures", True)), "refine_budget": budget if opts.get("refine") else 0}
 
 
-def _report_selection(store, eps, choice, as_json):
+def _report_selection(store, eps, choice, as_json, runs=None):
     from .sweep.outputs import previous_selection, summary_lines, write_selection
 
-    record, refined, message = write_selection(store, eps, **choice)
+    record, refined, message = write_selection(store, eps, runs=runs, **choice)
     if as_json:
         print(dumps(record))
     else:
@@ -661,7 +661,7 @@ def _cmd_optimize(args):
 
     opts = so.options_from(args)
     manifest = None if args.fresh else read_manifest(args.out) if os.path.isdir(args.out) else None
-    base = SweepConfig.from_identity(manifest["identity"]) if manifest else None
+    base = SweepConfig.from_manifest(manifest) if manifest else None
     config = so.sweep_config(opts, base)
     eps = so.selection_eps_m(opts, config)
     choice = _selection_options(opts)
@@ -670,8 +670,20 @@ def _cmd_optimize(args):
             store = run_sweep(config, args.out, fresh=args.fresh, executor=executor)
         if config.samples < 8000 and base is None:
             print(f"sandsteer: {config.samples} Sobol samples (the study used 8,000)", file=sys.stderr)
+        _say_how_many(store, config, base)
         _warn_if_pruned_tighter(config, eps)
-        return _report_selection(store, eps, choice, args.json)
+        return _report_selection(store, eps, choice, args.json, config.samples)
+
+
+def _say_how_many(store, config, base, where="sandsteer"):
+    """One stderr line where the runs asked for are not the whole design the folder had."""
+    runs = int(store.manifest["runs"])
+    if config.samples < runs:
+        print(f"{where}: selection over the first {config.samples} of the {runs} runs of {store.dir} "
+              "(the others stay stored)", file=sys.stderr)
+    elif base is not None and base.samples < config.samples:
+        print(f"{where}: sweep grown from {base.samples} to {config.samples} runs "
+              f"(the first {base.samples} kept)", file=sys.stderr)
 
 
 def _cmd_select(args):
@@ -685,7 +697,7 @@ def _cmd_select(args):
         if not store.parts():
             raise InputError(f"{args.dir}: no run has finished yet (0 of {store.manifest['runs']}); "
                              f"sandsteer optimize --out {args.dir} resumes the sweep")
-        config = SweepConfig.from_identity(store.identity)
+        config = SweepConfig.from_manifest(store.manifest)
         eps = so.selection_eps_m(opts, config)
         _warn_if_pruned_tighter(config, eps)
         return _report_selection(store, eps, _selection_options(opts), args.json)
@@ -700,7 +712,7 @@ def _warn_if_pruned_tighter(config, eps):
 def _cmd_compare(args):
     from .sweep import options as so
     from .sweep.run import SweepConfig, check_workers
-    from .sweep.store import config_hash, first_difference, folder_lock, read_manifest
+    from .sweep.store import different_sweep, folder_lock, read_manifest
 
     opts = so.options_from(args)
     radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]
@@ -712,13 +724,13 @@ def _cmd_compare(args):
         for strategy in ("fs", "ds"):
             folder = out / f"r{radius:.12g}_{strategy}"  # 0.6 -> r0.6; near-equal radii stay apart
             manifest = read_manifest(folder) if folder.is_dir() else None
-            base = SweepConfig.from_identity(manifest["identity"]) if manifest else None
+            base = SweepConfig.from_manifest(manifest) if manifest else None
             config = so.sweep_config(opts, base, radius_m=float(radius), strategy=strategy)
-            if manifest is not None and manifest["config_hash"] != config_hash(config.identity()):
-                key = first_difference(manifest["identity"], config.identity()) or "configuration"
+            key = different_sweep(manifest, config.identity()) if manifest is not None else None
+            if key is not None:
                 raise InputError(f"--out {out}: {folder.name} holds a different sweep ({key} differs); "
                                  "use another --out")
-            plans.append((radius, strategy, folder, config, so.selection_eps_m(opts, config)))
+            plans.append((radius, strategy, folder, config, so.selection_eps_m(opts, config), base))
     with folder_lock(out, create=True):  # the study folder for the whole command
         return _compare(args, opts, choice, radii, out, plans)
 
@@ -732,11 +744,12 @@ def _compare(args, opts, choice, radii, out, plans):
 
     records = {}
     with _executor(opts) as executor:
-        for radius, strategy, folder, config, eps in plans:
+        for radius, strategy, folder, config, eps, base in plans:
             print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
             with sweep_folder(folder):
                 store = run_sweep(config, folder, executor=executor)
-                record, _, message = write_selection(store, eps, **choice)
+                _say_how_many(store, config, base, f"sandsteer: R = {radius:g} m, {strategy.upper()}")
+                record, _, message = write_selection(store, eps, runs=config.samples, **choice)
             if message:
                 print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {message}", file=sys.stderr)
             records[radius, strategy] = record

@@ -33,6 +33,17 @@ def test_any_n_is_the_first_n_points_of_the_next_power_of_two():
     assert sobol_design(ParameterSpace(), 100, seed=3).equals(sobol_design(ParameterSpace(), 128, seed=3).head(100))
 
 
+@pytest.mark.parametrize("strategy", ["fs", "ds"])
+def test_a_longer_design_begins_with_the_shorter_one(strategy):
+    """Growing a sweep is exact: the scrambling is fixed by the seed and the Sobol sequence is
+    one sequence, so the first N points are the same whatever power of two is drawn."""
+    space = ParameterSpace(strategy)
+    longest = sobol_design(space, 1024, seed=5)
+    for n in (1, 2, 5, 8, 9, 100, 512):
+        assert sobol_design(space, n, seed=5).equals(longest.head(n)), n
+    assert not sobol_design(space, 8, seed=6).equals(longest.head(8))
+
+
 def test_differential_steering_has_zero_steering_and_a_three_dimensional_design():
     design = sobol_design(ParameterSpace("ds"), 64, seed=0)
     assert (design["steer_fl_deg"] == 0).all() and (design["steer_fr_deg"] == 0).all()

@@ -3,6 +3,7 @@ pruning that never discards a feasible run, failures recorded, selection files.
 
 Small sweeps on the smooth wheel (3,060 triangles) and a 2 s T_max keep this fast."""
 
+import dataclasses
 import json
 import math
 import os
@@ -83,6 +84,31 @@ def test_a_killed_sweep_resumes_to_the_uninterrupted_result(one_worker, tmp_path
     assert sorted(frame["run_id"]) == list(range(8))  # every run id exactly once
     pd.testing.assert_frame_equal(_frame(resumed), _frame(one_worker))
     assert not list(out.glob(".*.tmp")) and not list((out / "results").glob(".*.tmp"))
+
+
+def test_a_grown_sweep_keeps_its_runs_and_equals_a_fresh_one(one_worker, tmp_path):
+    """Issue 13, made cheap: a sweep of 4 runs grown to 8 stores exactly 8 distinct runs, the
+    parts of the first 4 byte for byte as they were, and equals the fresh 8-run sweep; asking
+    for fewer runs afterwards runs and removes nothing."""
+    out = tmp_path / "grown"
+    first = run_sweep(dataclasses.replace(SMALL, samples=4), out, workers=1, progress=False)
+    parts = {p.name: p.read_bytes() for p in first.parts()}
+    before = first.results()
+    manifest = json.loads((out / "manifest.json").read_text())
+    assert manifest["runs"] == 4 and "samples" not in manifest["identity"]
+    grown = run_sweep(SMALL, out, workers=1, progress=False)
+    frame = grown.results()
+    assert frame["run_id"].tolist() == list(range(8))
+    assert {p.name: p.read_bytes() for p in grown.parts() if p.name in parts} == parts
+    pd.testing.assert_frame_equal(frame.head(4), before)  # wall times too: the very rows stored
+    pd.testing.assert_frame_equal(_frame(grown), _frame(one_worker))
+    after = json.loads((out / "manifest.json").read_text())
+    assert after["runs"] == 8 and after["config_hash"] == manifest["config_hash"]
+    assert pd.read_parquet(out / "design.parquet").equals(SMALL.design())
+    everything = {p.name: p.read_bytes() for p in grown.parts()}
+    again = run_sweep(dataclasses.replace(SMALL, samples=2), out, workers=1, progress=False)
+    assert {p.name: p.read_bytes() for p in again.parts()} == everything
+    assert json.loads((out / "manifest.json").read_text()) == after
 
 
 def test_pruning_never_discards_a_feasible_run(tmp_path):

@@ -53,7 +53,7 @@ def test_select_with_no_feasible_run_exits_3_and_keeps_the_previous_best(sweep, 
 
 @pytest.mark.parametrize(("flags", "match"), [
     (["--radius", "0.45"], "holds a different sweep (radius_m differs"),
-    (["--samples", "8"], "samples differs"),
+    (["--seed", "1"], "seed differs"),
     (["--range", "ratio_fr", "1.0", "0.5"], "lower bound 1 above upper bound 0.5"),
     (["--range", "ratio_rl", "-0.5", "1.0"], "speed ratios cannot be negative"),
     (["--samples", "0"], "--samples must be a positive whole number"),
@@ -109,8 +109,9 @@ def test_a_config_file_describes_the_sweep_and_flags_override_it(tmp_path, capsy
     code = main(["optimize", "--config", str(config), "--samples", "3", "--out", str(tmp_path / "s"), "--json"])
     out, _ = capsys.readouterr()
     assert code == 0
+    runs = json.loads((tmp_path / "s" / "manifest.json").read_text())["runs"]
     manifest = json.loads((tmp_path / "s" / "manifest.json").read_text())["identity"]
-    assert manifest["radius_m"] == 0.45 and manifest["samples"] == 3 and manifest["space"]["strategy"] == "ds"
+    assert manifest["radius_m"] == 0.45 and runs == 3 and manifest["space"]["strategy"] == "ds"
     assert manifest["space"]["ranges"]["ratio_fr"] == [1.0, 1.2]
     assert manifest["space"]["ranges"]["steer_fl_deg"] == [0.0, 0.0]
     assert json.loads(out)["total_runs"] == 3
@@ -247,15 +248,72 @@ def test_a_folder_left_by_a_kill_during_creation_does_not_block(tmp_path):
     assert main(["optimize", *SMALL, "--allow-incomplete", "--no-figures", "--out", str(out)]) == 0
 
 
-def test_compare_refuses_a_mismatched_folder_before_running_anything(tmp_path, capsys):
-    base = ["compare", "--samples", "2", "--wheel", "smooth", "--duration", "1", "--workers", "1",
-            "--allow-incomplete", "--no-figures", "--out", str(tmp_path / "c")]
-    assert main([*base, "--radii", "0.6"]) == 0
+def test_compare_grows_its_sweeps_and_refuses_a_mismatched_folder_before_running_anything(tmp_path, capsys):
+    base = ["compare", "--wheel", "smooth", "--duration", "1", "--workers", "1", "--allow-incomplete",
+            "--no-figures", "--json", "--out", str(tmp_path / "c")]
+    assert main([*base, "--samples", "2", "--radii", "0.6"]) == 0
     capsys.readouterr()
-    code = main([*base[:2], "3", *base[3:], "--radii", "0.9", "0.6"])
+    kept = {name: _snapshot(tmp_path / "c" / name / "results") for name in ("r0.6_fs", "r0.6_ds")}
+    assert main([*base, "--samples", "3", "--radii", "0.6"]) == 0  # grown: one run more each
+    out, err = capsys.readouterr()
+    assert [r["total_runs"] for r in json.loads(out)["rows"]] == [3, 3] and "grown from 2 to 3 runs" in err
+    for name, parts in kept.items():
+        now = _snapshot(tmp_path / "c" / name / "results")
+        assert len(now) == len(parts) + 1 and {k: now[k] for k in parts} == parts
+        assert json.loads((tmp_path / "c" / name / "manifest.json").read_text())["runs"] == 3
+    assert main([*base, "--samples", "1", "--radii", "0.6"]) == 0  # fewer: the first run of each
+    out, err = capsys.readouterr()
+    assert [r["total_runs"] for r in json.loads(out)["rows"]] == [1, 1] and "first 1 of the 3 runs" in err
+    code = main([*base, "--seed", "1", "--radii", "0.9", "0.6"])
     out, err = capsys.readouterr()
     assert_one_line_error(code, out, err)
-    assert "r0.6_fs holds a different sweep" in err and not (tmp_path / "c" / "r0.9_fs").exists()
+    assert "r0.6_fs holds a different sweep (seed differs)" in err and not (tmp_path / "c" / "r0.9_fs").exists()
+
+
+def test_optimize_grows_a_sweep_selects_over_fewer_runs_and_reads_old_manifests(sweep, tmp_path, capsys):
+    """--samples beyond the folder's design continues it (the parts stored stay as they are),
+    fewer selects over the first runs and removes nothing; a manifest written before the
+    identity left the number of runs out (its hash covering "samples") resumes unchanged and
+    is rewritten without it when it grows."""
+    import shutil
+
+    from sandsteer.sweep.store import config_hash
+
+    grown = tmp_path / "grown"
+    shutil.copytree(sweep, grown)
+    args = ["optimize", "--out", str(grown), "--allow-incomplete", "--no-figures", "--json"]
+    parts = _snapshot(grown / "results")
+    assert main([*args, "--samples", "6"]) == 0
+    out, err = capsys.readouterr()
+    assert json.loads(out)["total_runs"] == 6 and "sweep grown from 4 to 6 runs (the first 4 kept)" in err
+    now = _snapshot(grown / "results")
+    assert len(now) == len(parts) + 2 and {k: now[k] for k in parts} == parts
+    design = {name: (grown / name).read_bytes() for name in ("manifest.json", "design.parquet")}
+    assert main([*args, "--samples", "3"]) == 0
+    out, err = capsys.readouterr()
+    record = json.loads(out)
+    assert record["total_runs"] == 3 and record["design_runs"] == 3 and record["stored_design_runs"] == 6
+    assert "selection over the first 3 of the 6 runs" in err
+    assert _snapshot(grown / "results") == now
+    assert {name: (grown / name).read_bytes() for name in design} == design
+    assert main(args) == 0 and json.loads(capsys.readouterr()[0])["total_runs"] == 6  # the whole design again
+
+    old = tmp_path / "old"
+    shutil.copytree(sweep, old)
+    manifest = json.loads((old / "manifest.json").read_text())
+    manifest["identity"]["samples"] = manifest["runs"]
+    manifest["config_hash"] = config_hash(manifest["identity"])
+    (old / "manifest.json").write_text(json.dumps(manifest, indent=2) + "\n")
+    results, text = _snapshot(old / "results"), (old / "manifest.json").read_bytes()
+    args[2] = str(old)
+    assert main(args) == 0
+    capsys.readouterr()
+    assert _snapshot(old / "results") == results and (old / "manifest.json").read_bytes() == text
+    assert main([*args, "--samples", "5"]) == 0
+    capsys.readouterr()
+    upgraded = json.loads((old / "manifest.json").read_text())
+    assert upgraded["runs"] == 5 and "samples" not in upgraded["identity"]
+    assert upgraded["config_hash"] == json.loads((grown / "manifest.json").read_text())["config_hash"]
 
 
 def _write(path, text):
@@ -302,3 +360,23 @@ def test_a_full_disk_at_the_selection_is_one_line_exit_1_and_keeps_the_store(tmp
     assert last.startswith(f"sandsteer: error: no space left on the device to write {out / 'scatter.png'} ("), err
     assert sorted(SweepStore.open(out).done_ids()) == [0, 1, 2, 3]
     assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_a_stored_design_that_is_not_the_drawn_one_is_refused(sweep, tmp_path, capsys):
+    """Growing (or resuming) runs the drawn design's points beside the stored ones: where the
+    two differ (another SciPy, a design replaced by hand), one line, exit 2, nothing written."""
+    import shutil
+
+    import pandas as pd
+
+    copy = tmp_path / "edited"
+    shutil.copytree(sweep, copy)
+    design = pd.read_parquet(copy / "design.parquet")
+    design.loc[1, "ratio_rl"] += 0.25
+    design.to_parquet(copy / "design.parquet", index=False)
+    before = _snapshot(copy)
+    code = main(["optimize", "--out", str(copy), "--samples", "6"])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "design.parquet: its first 4 runs are not the ones this sweep's design draws" in err
+    assert _snapshot(copy) == before

@@ -30,25 +30,31 @@ from .store import OPTIMUM, OPTIMUM_FILES, STAGING, folder_lock, remove_optimum
 
 
 def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, figures=True, optimum=True,
-                    refine_budget=0, refine_starts=3):
+                    refine_budget=0, refine_starts=3, runs=None):
     """Select on the finished runs and write the files above; returns (best record, refined
     report or None, the one-line message when no run is feasible, else None). With no feasible
     run and a previous selection that had one, nothing is written and the message says the
     previous one is kept. ``refine_budget`` > 0 runs the local search with that many extra
-    simulations from the best ``refine_starts`` feasible points."""
+    simulations from the best ``refine_starts`` feasible points. ``runs``: select over the
+    first that many runs of the design only (None: all of them)."""
     with folder_lock(store.dir):
         return _write_selection(store, eps_acc_m, objective, allow_incomplete, figures, optimum, refine_budget,
-                                refine_starts)
+                                refine_starts, runs)
 
 
 def _write_selection(store, eps_acc_m, objective, allow_incomplete, figures, optimum, refine_budget,
-                     refine_starts):
-    config = SweepConfig.from_identity(store.identity)
+                     refine_starts, runs):
+    config = SweepConfig.from_manifest(store.manifest)
+    stored_runs = int(store.manifest["runs"])
+    runs = stored_runs if runs is None else min(int(runs), stored_runs)
     results = store.results()
+    if len(results) and runs < stored_runs:  # a smaller N: the first N runs of the same design
+        results = results[results["run_id"] < runs].reset_index(drop=True)
     selection = sel.select(results, eps_acc_m, objective, allow_incomplete)
     record = sel.best_record(selection, config.ref_rpm, config.radius_m)
     record["finished_runs"] = len(results)
-    record["design_runs"] = int(store.manifest["runs"])
+    record["design_runs"] = runs
+    record["stored_design_runs"] = stored_runs
     record["pruned_runs"] = int((results["status"] == "pruned").sum()) if len(results) else 0
     record["prune_eps_m"] = config.prune_eps_m or None
     if selection.best is None:
@@ -161,6 +167,8 @@ def summary_lines(record, refined=None):
     """Human-readable lines for a selection (stderr-free: the CLI prints them on stdout)."""
     lines = []
     runs = f"{record['finished_runs']} of {record['design_runs']} runs finished"
+    if record.get("stored_design_runs", record["design_runs"]) > record["design_runs"]:
+        runs += f" (the first {record['design_runs']} of {record['stored_design_runs']} in the folder)"
     if record.get("pruned_runs"):
         runs += f", {record['pruned_runs']} pruned at eps {1e3 * record['prune_eps_m']:.1f} mm"
     lines.append(f"sweep         {runs}; {record['feasible_runs']} feasible "

@@ -3,7 +3,9 @@ core, into the resumable store.
 
 A sweep is described by a :class:`SweepConfig`; its :meth:`SweepConfig.identity` (plain JSON,
 rover and medium as resolved TOML) goes into the manifest, so a folder says exactly what was
-run and a resumed sweep rebuilds the same configuration from it. Runs are independent and
+run and a resumed sweep rebuilds the same configuration from it. The number of runs is not
+part of the identity: the first N points of the design are the same for any longer design,
+so asking a folder for more runs grows its sweep, and for fewer selects over its first ones. Runs are independent and
 deterministic: the same design gives the same rows whatever the number of workers.
 """
 
@@ -37,7 +39,7 @@ RESULT_COLUMNS = ("status", "completed", "eps_rms_m", "eps_rms_rel", "e_dist_ele
 @dataclass(frozen=True)
 class SweepConfig:
     """Everything that decides a sweep's numbers: the arc radius [m], the parameter space and
-    its design (samples, seed), the rover, the medium and model, the integration (dt_s,
+    its design (samples: the first that many runs, seed), the rover, the medium and model, the integration (dt_s,
     duration_s = T_max or None for the default of SPEC §7), the FL reference speed [RPM], the
     dynamic term, and pruning (prune_eps_m > 0 stops runs whose eps_RMS provably exceeds it)."""
 
@@ -82,11 +84,12 @@ class SweepConfig:
         return ArcTask(self.radius_m)
 
     def identity(self):
-        """The sweep as plain JSON: what the manifest stores and the config hash covers."""
+        """The sweep as plain JSON: what the manifest stores and the config hash covers. The
+        number of runs is left out (the manifest's "runs" holds the design's length): a
+        design's first runs are the same whatever its length, so one sweep may grow."""
         return {
             "radius_m": self.radius_m,
             "space": self.space.to_dict(),
-            "samples": self.samples,
             "seed": self.seed,
             "rover_toml": self.rover.to_toml(),
             "medium_toml": self.medium.to_toml(),
@@ -101,13 +104,22 @@ class SweepConfig:
         }
 
     @classmethod
-    def from_identity(cls, identity):
-        """The configuration a manifest describes."""
+    def from_manifest(cls, manifest):
+        """The configuration of a sweep folder's manifest, for all the runs of its design."""
+        return cls.from_identity(manifest["identity"], samples=manifest.get("runs"))
+
+    @classmethod
+    def from_identity(cls, identity, samples=None):
+        """The configuration an identity describes, for ``samples`` runs (None: the "samples"
+        an older manifest's identity holds, else 1; a worker, which is handed its runs, needs
+        no number)."""
+        if samples is None:
+            samples = identity.get("samples", 1) if isinstance(identity, dict) else 1
         try:
             rover = rover_from_dict(tomllib.loads(identity["rover_toml"]), where="manifest rover")
             medium = medium_from_dict(tomllib.loads(identity["medium_toml"]), where="manifest medium")
             return cls(radius_m=identity["radius_m"], space=ParameterSpace.from_dict(identity["space"]),
-                       samples=identity["samples"], seed=identity["seed"], rover=rover, medium=medium,
+                       samples=samples, seed=identity["seed"], rover=rover, medium=medium,
                        model=identity["model"], dt_s=identity["dt_s"], duration_s=identity["duration_s"],
                        ref_rpm=identity["ref_rpm"], dynamic=identity["dynamic"],
                        prune_eps_m=identity["prune_eps_m"])

@@ -1,8 +1,9 @@
 """The results store of a sweep: one folder, resumable, readable with plain pandas.
 
     DIR/manifest.json      what the sweep is (its configuration and hash, design seed, code
-                           version); replaced atomically
+                           version) and its design's length ("runs"); replaced atomically
     DIR/design.parquet     every run of the design with its run_id, written before any run
+                           (and again, longer, before the runs a grown sweep adds)
     DIR/results/*.parquet  one file per finished batch of runs; only complete files ever
                            appear there (written under a dot-temporary name in DIR, then
                            renamed into results/)
@@ -15,6 +16,13 @@ most a temporary file behind, which is ignored and cleared on the next open, and
 with it (the kernel releases a dead process's flock). Resuming reads the run ids already
 present and runs only the rest. Every read checks each part against its SHA-256; a store
 written before the index existed is read unchecked and indexed when it is next resumed.
+
+A sweep's identity leaves out its number of runs: the first N points of its Sobol design are
+the same whatever the length drawn, so a sweep opened for more runs than it holds grows (the
+longer design and then the manifest's "runs" are written, the stored runs stay valid), and
+one opened for fewer is resumed as it is. Manifests written before that hold "samples" in
+their identity (and their hash covers it): they are read as they are, compared without it,
+and rewritten in the new form only when the sweep grows.
 """
 
 import contextlib
@@ -53,6 +61,21 @@ def config_hash(identity):
     """SHA-256 of the canonical JSON of a sweep's identity (its configuration)."""
     text = json.dumps(identity, sort_keys=True, separators=(",", ":"), allow_nan=False)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def sweep_identity(identity):
+    """The part of a manifest's identity that decides the runs: all of it but "samples", the
+    design's length, which older manifests kept there (it is the manifest's "runs")."""
+    return {key: value for key, value in identity.items() if key != "samples"}
+
+
+def different_sweep(manifest, identity):
+    """The first key (dotted path) where the sweep of ``manifest`` and the sweep ``identity``
+    differ, or None when they are the same sweep (whatever their numbers of runs)."""
+    held = sweep_identity(manifest["identity"])
+    if config_hash(held) == config_hash(identity):
+        return None
+    return first_difference(held, identity) or "configuration"
 
 
 def write_json(path, data):
@@ -265,8 +288,9 @@ class SweepStore:
     @classmethod
     def create_or_resume(cls, out_dir, identity, design, fresh=False):
         """Open ``out_dir`` for the sweep ``identity`` (a JSON-able dict) with ``design`` (a
-        DataFrame with run_id and the parameters). A folder holding the same sweep is resumed;
-        one holding a different sweep is refused (``fresh`` removes what a sweep wrote there
+        DataFrame with run_id and the parameters). A folder holding the same sweep is resumed,
+        and grown to ``design`` where that is longer than its own (the runs stored stay; a
+        shorter ``design`` changes nothing); one holding a different sweep is refused (``fresh`` removes what a sweep wrote there
         and starts over; other files stay); a new folder gets the manifest, the design and an
         empty index before any run starts. A folder holding no sweep is refused, ``fresh`` or
         not. The folder is locked while this runs (the caller may hold the lock longer)."""
@@ -275,18 +299,22 @@ class SweepStore:
             existing = read_manifest(out) if not fresh and (out / MANIFEST).exists() else None
             digest = config_hash(identity)
             if existing is not None:
-                if existing.get("config_hash") != digest:
-                    key = first_difference(existing["identity"], identity) or "configuration"
+                key = different_sweep(existing, identity)
+                if key is not None:
+                    held = sweep_identity(existing["identity"])
                     raise InputError(f"--out {out}: holds a different sweep ({key} differs: "
-                                     f"{_show(existing['identity'], key)} there, {_show(identity, key)} now); "
+                                     f"{_show(held, key)} there, {_show(identity, key)} now); "
                                      "--fresh to start over")
                 store = cls(out, existing)
                 if (out / RESULTS).exists() and not (out / RESULTS).is_dir():
                     raise InputError(f"--out {out}: {RESULTS} is not a folder")
+                store._check_design(design)  # before anything is written
                 (out / RESULTS).mkdir(exist_ok=True)
                 store._clear_temporaries()
                 if read_index(out) is None:
                     store._index_old_parts()
+                if len(design) > existing["runs"]:
+                    store._grow(identity, design)
                 return store
             try:
                 (out / RESULTS).mkdir(exist_ok=True)
@@ -308,6 +336,36 @@ class SweepStore:
             _write_index(out, {})
             write_json(out / MANIFEST, manifest)
             return store
+
+    def _check_design(self, design):
+        """Refuse (InputError) a ``design`` whose points differ from the stored design's where
+        both have them: its runs would not be the ones stored (a SciPy that draws another
+        Sobol sequence, a design file replaced by hand)."""
+        import numpy as np
+
+        path = self.dir / DESIGN
+        if not path.exists():
+            return  # nothing to hold against it (a grown sweep writes it again)
+        try:
+            stored = self.design()
+        except (OSError, ValueError) as exc:
+            raise InputError(f"{path}: not a readable design ({' '.join(str(exc).split())}); "
+                             "--fresh to start over") from None
+        n = min(len(stored), len(design))
+        columns = list(design.columns)
+        if list(stored.columns) != columns or not np.array_equal(stored[columns].to_numpy()[:n],
+                                                                 design[columns].to_numpy()[:n]):
+            raise InputError(f"{path}: its first {n} runs are not the ones this sweep's design draws "
+                             "(another SciPy, or edited?); --fresh to start over")
+
+    def _grow(self, identity, design):
+        """Extend the sweep to ``design`` (longer than the stored one, its first runs the same):
+        the design first, then the manifest, so a kill in between leaves the sweep as it was
+        (a design longer than the manifest's runs is read only as far as they go)."""
+        atomic_write(self.dir / DESIGN, lambda p: design.to_parquet(p, index=False))
+        manifest = {**self.manifest, "config_hash": config_hash(identity), "identity": identity, "runs": len(design)}
+        write_json(self.dir / MANIFEST, manifest)
+        self.manifest = manifest
 
     def _clear_temporaries(self):
         for folder in (self.dir, self.dir / RESULTS):
@@ -331,9 +389,10 @@ class SweepStore:
         return self.manifest["identity"]
 
     def design(self):
+        """The stored design, run_id and the parameters, as far as the manifest's runs go."""
         import pandas as pd
 
-        return pd.read_parquet(self.dir / DESIGN)
+        return pd.read_parquet(self.dir / DESIGN).head(int(self.manifest["runs"]))
 
     def parts(self):
         return sorted((self.dir / RESULTS).glob("*.parquet"))
