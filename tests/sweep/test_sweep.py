@@ -111,9 +111,26 @@ def test_a_grown_sweep_keeps_its_runs_and_equals_a_fresh_one(one_worker, tmp_pat
     assert json.loads((out / "manifest.json").read_text()) == after
 
 
+def test_the_prune_bound_is_the_most_samples_a_run_can_have():
+    """M_max = ceil(N / k) + 1 for N steps of T_max sampled every k-th step and at the end: a
+    run that lasts to T_max has exactly that many samples, so no smaller bound is provable."""
+    from sandsteer.rover.simulate import SimulationSettings, max_samples, simulate
+    from sandsteer.task import ArcTask
+
+    context = RunContext(SMALL)
+    for duration in (0.5, 0.503):  # 250 steps, 50 of them sampled, or 252 (the last one apart)
+        settings = SimulationSettings(duration_s=duration, stop_at_sector=False)
+        result = simulate(ROVER, SMALL.medium, SMALL.command([5.0, 5.0, 1.0, 1.0, 1.0]), ArcTask(0.6), settings,
+                          wheels=context.wheels)
+        steps = result.summary["steps"]
+        assert steps == math.ceil(duration / 0.002 - 1e-9)
+        assert len(result.trajectory["time_s"]) == max_samples(duration, 0.002, 5) == math.ceil(steps / 5) + 1
+
+
 def test_pruning_never_discards_a_feasible_run(tmp_path):
-    """SPEC §7 --prune: eps_RMS^2 >= (partial sum of squared arc distances) / M_max, so a
-    pruned run would have missed eps_acc; with eps_acc = 4 mm some of these runs are pruned."""
+    """SPEC §7 --prune: eps_RMS^2 >= (partial sum of squared arc distances) / M_max, M_max the
+    most samples a run of T_max can have, so a pruned run would have missed eps_acc; with
+    eps_acc = 4 mm some of these runs are pruned."""
     eps = 0.004
     config = SweepConfig(0.6, samples=16, rover=ROVER, duration_s=4.0)
     full = run_sweep(config, tmp_path / "full", workers=2, progress=False).results()

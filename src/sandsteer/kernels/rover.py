@@ -340,7 +340,7 @@ def run_rover(
             elif step >= max_steps:
                 status = STATUS_OK
         # 4. sample the state at time t (always the last one); pruning: with at most
-        #    M_max = len(samples) samples, eps_RMS^2 >= (partial sum of squared arc distances)
+        #    M_max samples (simulate.max_samples), eps_RMS^2 >= (partial sum of squared arc distances)
         #    / M_max, so once that sum passes eps_acc^2 M_max the run cannot be accurate enough
         if (step % sample_every == 0 or status != STATUS_RUNNING) and n_samples < samples.shape[0]:
             write_sample(samples[n_samples], t, state, R_body, force_w, drive, current, p_mech, p_elec)

@@ -95,8 +95,9 @@ class SimulationSettings:
     speed below which a rover with every wheel still is held horizontally by the sand's static
     strength (0: off; see ``kernels.rover.parked``; a turning wheel never triggers it);
     prune_eps_m, when positive, stops a run (status "pruned") as soon as its eps_RMS provably
-    exceeds that value: with at most M_max samples, eps_RMS^2 >= sum_{j<=m} d_j^2 / M_max for
-    the distances d_j to the continuous arc, which no sampled arc point undercuts."""
+    exceeds that value: with at most M_max samples (:func:`max_samples`, the count of a run
+    that lasts to T_max), eps_RMS^2 >= sum_{j<=m} d_j^2 / M_max for the distances d_j to the
+    continuous arc, which no sampled arc point undercuts."""
 
     dt_s: float = 0.002
     duration_s: float | None = None
@@ -389,6 +390,19 @@ def _watching(samples, duration, progress):
         watcher.join()
 
 
+def max_samples(duration_s, dt_s, sample_every):
+    """The most trajectory samples a run of T_max = ``duration_s`` can have, M_max: the kernel
+    takes at most N = ceil(T_max / dt) steps (rounded as ``kernels.rover.run_rover`` rounds),
+    samples steps 0, k, 2k, ... and always the last one, so a run that ends at step n <= N has
+    ceil(n / k) + 1 <= ceil(N / k) + 1 samples; a run that lasts to T_max has exactly that many.
+
+    This is the bound pruning divides by. The sector stop ends a run early but bounds nothing
+    before it happens: a rover creeping along the arc (distance 0) may reach the sector's end
+    only at T_max, so no smaller count is provable while the run goes on."""
+    steps = int(math.ceil(duration_s / dt_s - 1e-9))
+    return -(-steps // sample_every) + 1
+
+
 def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels=None, equilibrium=None,
              allow_out_of_range=False, progress=None):
     """Run one simulation (SPEC §5–§7) and return its :class:`SimulationResult`. ``progress``,
@@ -424,7 +438,8 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     sets[kr.SET_CHATTER_LIMIT] = settings.chatter_fraction * rover.mass_kg * kr.GRAVITY_M_S2
     sets[kr.SET_DOMAIN] = settings.domain_m
     sets[kr.SET_REST_HOLD] = settings.rest_hold_m_s
-    sets[kr.SET_PRUNE_SSE] = settings.prune_eps_m**2 * n_samples * (1.0 + PRUNE_SLACK)
+    # the true M_max, not the buffer's length (which keeps a row to spare)
+    sets[kr.SET_PRUNE_SSE] = settings.prune_eps_m**2 * max_samples(duration, dt, sample_every) * (1.0 + PRUNE_SLACK)
     x0, y0, heading0 = task.start_pose()
     state0 = np.array([x0, y0, eq.com_z_m, heading0, 0.0, 0.0, 0.0, 0.0])
     samples = np.zeros((n_samples, kr.N_SAMPLE_COLUMNS))
