@@ -290,9 +290,9 @@ class SweepStore:
         """Open ``out_dir`` for the sweep ``identity`` (a JSON-able dict) with ``design`` (a
         DataFrame with run_id and the parameters). A folder holding the same sweep is resumed,
         and grown to ``design`` where that is longer than its own (the runs stored stay; a
-        shorter ``design`` changes nothing); one holding a different sweep is refused (``fresh`` removes what a sweep wrote there
-        and starts over; other files stay); a new folder gets the manifest, the design and an
-        empty index before any run starts. A folder holding no sweep is refused, ``fresh`` or
+        shorter ``design`` changes nothing); one holding a different sweep is refused
+        (``fresh`` removes what a sweep wrote there and starts over; other files stay); a new
+        folder gets the manifest, the design and an empty index before any run starts. A folder holding no sweep is refused, ``fresh`` or
         not. The folder is locked while this runs (the caller may hold the lock longer)."""
         out = Path(out_dir)
         with sweep_folder(out, fresh):
