@@ -357,9 +357,11 @@ def test_a_full_disk_at_the_selection_is_one_line_exit_1_and_keeps_the_store(tmp
     assert code == 1 and stdout == "", err
     assert "Traceback" not in err and "Error" not in err, err  # progress lines, then the one error line
     last = err.splitlines()[-1]
-    assert last.startswith(f"sandsteer: error: no space left on the device to write {out / 'scatter.png'} ("), err
+    # the first figure written is the optimum's, simulated into a staging folder beside the old one
+    assert last.startswith(f"sandsteer: error: no space left on the device to write {out / '.optimum-new'}/"), err
+    assert "free there); make room and run the command again" in last
     assert sorted(SweepStore.open(out).done_ids()) == [0, 1, 2, 3]
-    assert not list(tmp_path.rglob("*.tmp"))
+    assert not list(tmp_path.rglob("*.tmp")) and not (out / ".optimum-new").exists()
 
 
 def test_a_stored_design_that_is_not_the_drawn_one_is_refused(sweep, tmp_path, capsys):
