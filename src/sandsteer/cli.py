@@ -138,6 +138,11 @@ def _parser():
                           help="no contact low-pass: plain semi-implicit Euler on the raw sand forces")
     simulate.add_argument("--no-rest-hold", action="store_true",
                           help="no rest hold: a parked rover (every wheel still) feels the raw RFT rest forces")
+    simulate.add_argument("--integrator", choices=("semi-implicit", "linearly-implicit"), default="semi-implicit",
+                          help="velocity update: semi-implicit Euler (default) or linearly implicit Euler with the "
+                               "sand's velocity sensitivity (SPEC §5 'Step size'; use with --raw-contact)")
+    simulate.add_argument("--jacobian-every", type=int, default=1, metavar="N",
+                          help="linearly-implicit: steps between refreshes of the sensitivity (default 1)")
     simulate.add_argument("--sample-hz", type=_positive, default=100.0, help="trajectory sampling (default 100)")
     simulate.add_argument("--no-dynamic", action="store_true", help="switch off the dynamic term (SPEC §4.3)")
     simulate.add_argument("--allow-out-of-range", action="store_true", help="permit steering outside 0-15 deg")
@@ -437,7 +442,8 @@ def _cmd_simulate(args):
         dt_s=args.dt, duration_s=args.duration, stop_at_sector=not args.no_stop_at_sector,
         contact_filter_s=0.0 if args.raw_contact else SimulationSettings.contact_filter_s,
         rest_hold_m_s=0.0 if args.no_rest_hold else SimulationSettings.rest_hold_m_s,
-        sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic)
+        sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic, integrator=args.integrator,
+        jacobian_every=args.jacobian_every)
     task = ArcTask(radius)
     # everything that can be refused is checked before the output folder is created
     command.check(rover, args.allow_out_of_range)

@@ -7,7 +7,8 @@ its mirror image.
 
 One step, in order (``run_rover``): the sand on the wheels at the current pose; the motor
 powers from the raw drive torques; the end tests; a sample; the low-pass on the wrench; the
-semi-implicit Euler update (velocities first, then positions with the new velocities).
+semi-implicit Euler update (velocities first, then positions with the new velocities), or, when
+chosen (SET_INTEGRATOR), the linearly implicit one with the wrench's velocity sensitivity.
 """
 
 import math
@@ -66,7 +67,22 @@ SET_CHATTER_LIMIT = 12
 SET_DOMAIN = 13
 SET_REST_HOLD = 14  # 0: off; else the speed [m/s] below which a rover with still wheels is held
 SET_PRUNE_SSE = 15  # 0: off; else the sum of squared arc distances [m^2] that proves infeasible
-SETTINGS_SIZE = 16
+SET_INTEGRATOR = 16  # INTEGRATOR_SEMI_IMPLICIT or INTEGRATOR_LINEARLY_IMPLICIT
+SET_JACOBIAN_EVERY = 17  # linearly implicit: steps between refreshes of the velocity sensitivity
+SETTINGS_SIZE = 18
+
+# integrators (SET_INTEGRATOR)
+INTEGRATOR_SEMI_IMPLICIT = 0
+INTEGRATOR_LINEARLY_IMPLICIT = 1
+#: Forward-difference steps of the wrench's velocity sensitivity: 1 mm/s in each chassis
+#: velocity, 10 mrad/s in the yaw rate (1.5 mm/s at the wheels). The resistive forces are a
+#: sum of direction-dependent triangle forces with switches (an element sinking or lifting), so
+#: the difference quotient depends on the step: on G3 at 3 s (coarse wheel) dF_z/dv_z came out
+#: -1,500 N s/m with 1e-6 and 1e-5 m/s, -3,800 with 1e-4, -2,600 with 1e-3, -2,100 with 1e-2.
+#: The step is chosen by measurement (coarse wheel, G3 at 5 ms against 0.25 ms, full Jacobian):
+#: with 1e-4 m/s eps_RMS was off by 1.6 %, with 1e-3 by 0.17 %.
+JACOBIAN_DV_M_S = 1e-3
+JACOBIAN_DOMEGA_RAD_S = 1e-2
 
 
 @jit_inline
@@ -268,6 +284,62 @@ def semi_implicit_euler(state, wrench, mass, izz, dt, hold_horizontal, hold_vert
 
 
 @jit
+def wrench_damping(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin, surface_z, model,
+                   params, dyn, wrench0, damping, probe, force_w, drive, scratch):
+    """The diagonal of the sand wrench's velocity Jacobian, d(F_x, F_y, F_z, tau_z) /
+    d(v_x, v_y, v_z, omega), on all four wheels at the current pose (SPEC §5 "Step size"), by
+    forward differences from ``wrench0`` (4,), the wrench at ``state``: four more calls of
+    :func:`sand_on_wheels`. Writes damping (4,) [N s/m, N s/m, N s/m, N m s], each clipped at 0
+    from above; probe (8,), force_w (4, 3) and drive (4,) are work buffers.
+
+    Quasi-static resistive forces depend on the direction of each element's velocity, so the
+    wrench is a steep function of the chassis velocity (SPEC: dF_z/dv_z about -550 N s/m per
+    wheel; measured on G3 for the whole rover: dF_x/dv_x -1,400 to -2,300 N s/m, dF_y/dv_y
+    -1,500 to -2,900, dF_z/dv_z -1,200 to -3,800, dtau_z/domega -30 to -70 N m s); that is what
+    :func:`linearly_implicit_euler` carries. Only the
+    diagonal, and only its damping part: the off-diagonal terms (dF_z/dv_x up to +1,900 N s/m)
+    and a positive diagonal term (a rover starting from rest: every element turns from pressing
+    straight down to moving) made the full Jacobian's step fail at 10 ms (speed beyond sense on
+    the first step), while with a non-positive diagonal M - dt J is always invertible and no
+    velocity change exceeds the explicit one.
+    """
+    for j in range(4):
+        probe[:] = state
+        h = JACOBIAN_DOMEGA_RAD_S if j == 3 else JACOBIAN_DV_M_S
+        probe[4 + j] += h
+        f = sand_on_wheels(left, right, probe, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin, surface_z, model,
+                           params, dyn, force_w, drive, scratch)
+        damping[j] = min(0.0, (f[j] - wrench0[j]) / h)
+
+
+@jit_inline
+def linearly_implicit_euler(state, wrench, damping, mass, izz, dt, hold_horizontal, hold_vertical):
+    """SPEC §5 "Step size": one linearly implicit Euler step of the chassis velocity
+    u = (v_x, v_y, v_z, omega), the sand wrench linearised about the current velocity with the
+    diagonal sensitivity D = diag(dF/du) <= 0 of :func:`wrench_damping`,
+
+        (M - dt D) (u_n - u_(n-1)) = dt (F + M g),   M = diag(m, m, m, I_zz),
+
+    then positions from the new velocities, as in :func:`semi_implicit_euler` (with D = 0 the
+    two are the same update). As in implicit-damping integrators, the damping-like contact
+    sensitivity that an explicit update cannot carry beyond dt = 2 m / |D| (3 ms vertically)
+    then damps instead of chattering. The hold flags act as in :func:`semi_implicit_euler`.
+    """
+    state[4] += wrench[0] * dt / (mass - dt * damping[0])
+    state[5] += wrench[1] * dt / (mass - dt * damping[1])
+    state[6] += (wrench[2] - mass * GRAVITY_M_S2) * dt / (mass - dt * damping[2])
+    state[7] += wrench[3] * dt / (izz - dt * damping[3])
+    if hold_horizontal:
+        state[4] = 0.0
+        state[5] = 0.0
+        state[7] = 0.0
+    if hold_vertical:
+        state[6] = 0.0
+    for a in range(4):
+        state[a] += state[4 + a] * dt
+
+
+@jit
 def run_rover(
     left, right, B_wheel_centre, B_R_steer, wheel_speed, tilt, state0, settings, model, params, motor,
     samples, result,
@@ -292,6 +364,12 @@ def run_rover(
     tau_f = settings[SET_FILTER_TAU]
     blend = 1.0 if tau_f <= 0.0 else dt / (tau_f + dt)
     max_steps = int(math.ceil(settings[SET_T_MAX] / dt - 1e-9))
+    implicit = settings[SET_INTEGRATOR] == INTEGRATOR_LINEARLY_IMPLICIT
+    jacobian_every = max(1, int(settings[SET_JACOBIAN_EVERY]))
+    damping = np.zeros(4)
+    probe = np.empty(8)
+    probe_force_w = np.empty((4, 3))
+    probe_drive = np.empty(4)
     reach = 0.0
     for i in range(4):
         reach = max(reach, math.sqrt(B_wheel_centre[i, 0] ** 2 + B_wheel_centre[i, 1] ** 2))
@@ -359,11 +437,20 @@ def run_rover(
             filt[a] += blend * (raw[a] - filt[a])
         e_mech += p_mech * dt
         e_elec += p_elec * dt
-        # 6. semi-implicit Euler (a parked rover is held by the sand's static strength, vertically
-        #    while the raw force at rest carries the weight); the wheels turn at their speeds
+        # 6. semi-implicit Euler, or the linearly implicit one with the velocity sensitivity (a
+        #    parked rover is held by the sand's static strength, vertically while the raw force at
+        #    rest carries the weight); the wheels turn at their speeds
         hold = parked(state, wheel_speed, reach, settings[SET_REST_HOLD])
-        semi_implicit_euler(state, filt, mass, settings[SET_IZZ], dt, hold,
-                            hold and raw[2] >= mass * GRAVITY_M_S2)
+        if implicit:
+            if step % jacobian_every == 0:
+                wrench_damping(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin,
+                               settings[SET_SURFACE_Z], model, params, settings[SET_DYN], raw, damping, probe,
+                               probe_force_w, probe_drive, scratch)
+            linearly_implicit_euler(state, filt, damping, mass, settings[SET_IZZ], dt, hold,
+                                    hold and raw[2] >= mass * GRAVITY_M_S2)
+        else:
+            semi_implicit_euler(state, filt, mass, settings[SET_IZZ], dt, hold,
+                                hold and raw[2] >= mass * GRAVITY_M_S2)
         for i in range(4):
             spin[i] += wheel_speed[i] * dt
         step += 1

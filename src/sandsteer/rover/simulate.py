@@ -41,6 +41,11 @@ STATUS_TEXT = {
 #: nearest sampled arc point are computed by different round-offs (about 1e-16 relative).
 PRUNE_SLACK = 1e-9
 
+#: Integrators of the chassis velocity (SPEC §5), by name: today's semi-implicit Euler, and the
+#: linearly implicit Euler with the sand wrench's velocity Jacobian (SPEC §5 "Step size"; see
+#: ``kernels.rover.linearly_implicit_euler``).
+INTEGRATORS = {"semi-implicit": kr.INTEGRATOR_SEMI_IMPLICIT, "linearly-implicit": kr.INTEGRATOR_LINEARLY_IMPLICIT}
+
 #: The study's configurations (SPEC §7): radius [m], steering FL/FR [deg], speeds FL FR RL RR [RPM].
 GROUPS = {
     "G1": (0.45, (7.0, 12.0), (6.0, 7.2, 5.4, 7.2)),
@@ -95,7 +100,9 @@ class SimulationSettings:
     strength (0: off; see ``kernels.rover.parked``; a turning wheel never triggers it);
     prune_eps_m, when positive, stops a run (status "pruned") as soon as its eps_RMS provably
     exceeds that value: with at most M_max samples, eps_RMS^2 >= sum_{j<=m} d_j^2 / M_max for
-    the distances d_j to the continuous arc, which no sampled arc point undercuts."""
+    the distances d_j to the continuous arc, which no sampled arc point undercuts.
+    integrator names the velocity update (:data:`INTEGRATORS`); "linearly-implicit" refreshes
+    the wrench's velocity Jacobian (four extra wrench evaluations) every jacobian_every steps."""
 
     dt_s: float = 0.002
     duration_s: float | None = None
@@ -109,8 +116,14 @@ class SimulationSettings:
     domain_m: float = 10.0
     rest_hold_m_s: float = 1e-3
     prune_eps_m: float = 0.0
+    integrator: str = "semi-implicit"
+    jacobian_every: int = 1
 
     def __post_init__(self):
+        if self.integrator not in INTEGRATORS:
+            raise InputError(f"unknown integrator {self.integrator!r} (choose from {', '.join(INTEGRATORS)})")
+        if not (isinstance(self.jacobian_every, int) and self.jacobian_every >= 1):
+            raise InputError(f"jacobian_every must be a whole number of steps >= 1, got {self.jacobian_every!r}")
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
             raise InputError(f"--dt {self.dt_s:g} s: must lie in (0, 0.01] s (larger steps are unstable on sand)")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
@@ -387,6 +400,8 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     sets[kr.SET_DOMAIN] = settings.domain_m
     sets[kr.SET_REST_HOLD] = settings.rest_hold_m_s
     sets[kr.SET_PRUNE_SSE] = settings.prune_eps_m**2 * n_samples * (1.0 + PRUNE_SLACK)
+    sets[kr.SET_INTEGRATOR] = INTEGRATORS[settings.integrator]
+    sets[kr.SET_JACOBIAN_EVERY] = settings.jacobian_every
     x0, y0, heading0 = task.start_pose()
     state0 = np.array([x0, y0, eq.com_z_m, heading0, 0.0, 0.0, 0.0, 0.0])
     samples = np.zeros((n_samples, kr.N_SAMPLE_COLUMNS))
@@ -412,6 +427,12 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
     traj.update(wheel_states(rover, wheels, steer_rad, np.array(command.wheel_rpm) * RPM, eq, traj))
     status = STATUS_TEXT[int(result[kr.RESULT_STATUS])]
+    steps = int(result[kr.RESULT_STEPS])
+    # sand-wrench evaluations of the run (four wheels each): one per step and the last pose, and
+    # four per Jacobian refresh
+    evaluations = steps + 1
+    if settings.integrator == "linearly-implicit":
+        evaluations += 4 * -(-steps // settings.jacobian_every)
     if unbalanced:
         status = (f"failed: the sand cannot carry the rover at rest (static equilibrium off by "
                   f"{100 * eq.residual:.2g} % of the weight)")
@@ -448,6 +469,9 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "contact_filter_s": settings.contact_filter_s,
         "rest_hold_m_s": settings.rest_hold_m_s,
         "prune_eps_m": settings.prune_eps_m,
+        "integrator": settings.integrator,
+        "jacobian_every": settings.jacobian_every,
+        "wrench_evaluations": evaluations,
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
     }
