@@ -165,17 +165,86 @@ def test_raw_contact_at_2_ms_chatters_and_is_reported(wheels):
     assert r.summary["status"].startswith("failed: contact chatter")
 
 
+@pytest.fixture(scope="module")
+def fine_run(wheels):
+    """The reference of SPEC §5's convergence criteria: the same run at dt = 0.25 ms with no
+    remedy (raw contact, semi-implicit Euler), computed once per group and model."""
+    runs = {}
+
+    def fine(group, model):
+        if (group, model) not in runs:
+            radius, steer, rpm = GROUPS[group]
+            runs[group, model] = _run(wheels, Command(steer, rpm), radius=radius, dt_s=0.00025, contact_filter_s=0.0,
+                                      model=model).summary
+        return runs[group, model]
+
+    return fine
+
+
+CONVERGED = ("eps_rms_m", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m")
+
+
 @pytest.mark.parametrize("model", ["drfm", "rft3d"])
 @pytest.mark.parametrize("group", ["G3", "G6"])
-def test_contact_filter_is_converged_against_small_steps(wheels, group, model):
+def test_contact_filter_is_converged_against_small_steps(wheels, fine_run, group, model):
     """SPEC §5: at default settings eps_RMS and both E_dist within 2 % of the same run at
-    dt = 0.25 ms with no remedy (measured: within 0.5 % for both models)."""
+    dt = 0.25 ms with no remedy (measured: within 0.6 % for both models)."""
     radius, steer, rpm = GROUPS[group]
     default = _run(wheels, Command(steer, rpm), radius=radius, model=model).summary
-    fine = _run(wheels, Command(steer, rpm), radius=radius, dt_s=0.00025, contact_filter_s=0.0, model=model).summary
+    fine = fine_run(group, model)
     assert default["status"] == fine["status"] == "ok"
-    for key in ("eps_rms_m", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m"):
+    for key in CONVERGED:
         assert default[key] == pytest.approx(fine[key], rel=0.02), key
+
+
+#: SPEC §5 "Step size": the larger step, linearly implicit Euler at 5 ms on the raw contact with
+#: the wrench's velocity sensitivity refreshed every 8 steps (3 wrench evaluations per 10 ms
+#: where the default makes 5).
+LARGE_STEP = {"dt_s": 0.005, "contact_filter_s": 0.0, "integrator": "linearly-implicit", "jacobian_every": 8}
+
+
+@pytest.mark.parametrize("model", ["drfm", "rft3d"])
+@pytest.mark.parametrize("group", ["G3", "G6"])
+def test_linearly_implicit_large_steps_are_converged_against_small_steps(wheels, fine_run, group, model):
+    """SPEC §5 "Step size": larger steps must keep eps_RMS within 1 % and both E_dist within
+    0.3 % of the same run at dt = 0.25 ms with no remedy. Measured on this wheel: within
+    0.18 % (eps_RMS) and 0.11 % (E_dist); the default's low-pass misses the 0.3 % on
+    mechanical E_dist of G3 (+0.54 %), which is why it is not the larger-step remedy."""
+    radius, steer, rpm = GROUPS[group]
+    large = _run(wheels, Command(steer, rpm), radius=radius, model=model, **LARGE_STEP).summary
+    fine = fine_run(group, model)
+    assert large["status"] == fine["status"] == "ok"
+    assert large["steps"] < fine["steps"] / 19
+    assert large["eps_rms_m"] == pytest.approx(fine["eps_rms_m"], rel=0.01)
+    assert large["e_dist_elec_J_per_m"] == pytest.approx(fine["e_dist_elec_J_per_m"], rel=0.003)
+    assert large["e_dist_mech_J_per_m"] == pytest.approx(fine["e_dist_mech_J_per_m"], rel=0.003)
+
+
+def test_a_step_too_large_for_the_linearly_implicit_update_is_caught_as_chatter(wheels):
+    """SPEC §5: the chatter detector still guards what the implicit update cannot carry: at
+    10 ms with the sensitivity refreshed every 16 steps, G3 locks into chatter (measured: the
+    run stops at 2.0 s, when the detector starts judging) instead of returning garbage."""
+    radius, steer, rpm = GROUPS["G3"]
+    r = _run(wheels, Command(steer, rpm), radius=radius, dt_s=0.01, contact_filter_s=0.0,
+             integrator="linearly-implicit", jacobian_every=16)
+    assert r.summary["status"].startswith("failed: contact chatter")
+    assert r.summary["sim_time_s"] < 3.0
+
+
+def test_in_the_air_the_linearly_implicit_step_is_the_semi_implicit_one(wheels):
+    """Lifted 5 cm, the rover falls freely until contact: no sand force, no sensitivity,
+    and the linearly implicit update reduces to semi-implicit Euler's exact free fall
+    z_n = z_0 - g dt^2 n (n + 1) / 2 (to round-off) at its 5 ms step."""
+    eq = static_equilibrium(COARSE, wheels, SAND)
+    dropped = dataclasses.replace(eq, com_z_m=eq.com_z_m + 0.05)
+    r = _run(wheels, STILL, duration=0.5, equilibrium=dropped, **LARGE_STEP)
+    t, z = r.trajectory["time_s"], r.trajectory["z_m"]
+    n = np.round(t / LARGE_STEP["dt_s"])
+    free = dropped.com_z_m - 9.81 * LARGE_STEP["dt_s"] ** 2 * n * (n + 1) / 2
+    contact = np.argmax(np.abs(z - free) > 1e-12)
+    assert contact > 5
+    assert np.allclose(z[:contact], free[:contact], atol=1e-12, rtol=0)
+    assert np.all(z[contact:] > free[contact:])  # then the sand holds it up
 
 
 def test_a_rover_that_sinks_while_driving_fails_with_the_reason(wheels):

@@ -244,6 +244,18 @@ def test_raw_contact_runs(capsys, rover_file):
     assert s["contact_filter_s"] == 0
 
 
+def test_linearly_implicit_integrator_reaches_the_run(capsys, rover_file):
+    """SPEC §5 "Step size": the larger-step option; 2 s at 5 ms is 400 steps, 401 wrench
+    evaluations plus 4 for each of the 50 refreshes of the velocity sensitivity."""
+    s = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--raw-contact", "--dt", "0.005",
+                      "--integrator", "linearly-implicit", "--jacobian-every", "8")
+    assert s["status"] == "ok"
+    assert s["integrator"] == "linearly-implicit" and s["jacobian_every"] == 8
+    assert s["steps"] == 400 and s["wrench_evaluations"] == 401 + 4 * 50
+    default = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector")
+    assert default["integrator"] == "semi-implicit" and default["wrench_evaluations"] == default["steps"] + 1
+
+
 def test_no_rest_hold_lets_a_parked_rover_creep(capsys, rover_file):
     parked = ["--rpm", "0", "0", "0", "0", "--duration", "1", "--no-stop-at-sector"]
     held = simulate_json(capsys, rover_file, *parked)
@@ -298,6 +310,8 @@ BAD_INPUT = {
     "unknown medium": (["--medium", "quicksand"], "unknown medium"),
     "unknown model": (["--model", "rft2d"], "unknown force model"),
     "unknown flag": (["--bogus"], "--bogus"),
+    "unknown integrator": (["--integrator", "rk4"], "--integrator"),
+    "zero jacobian refresh": (["--integrator", "linearly-implicit", "--jacobian-every", "0"], "--jacobian-every"),
 }
 
 
