@@ -123,7 +123,7 @@ class SimulationSettings:
         if self.integrator not in INTEGRATORS:
             raise InputError(f"unknown integrator {self.integrator!r} (choose from {', '.join(INTEGRATORS)})")
         if not (isinstance(self.jacobian_every, int) and self.jacobian_every >= 1):
-            raise InputError(f"jacobian_every must be a whole number of steps >= 1, got {self.jacobian_every!r}")
+            raise InputError(f"--jacobian-every must be a whole number of steps >= 1, got {self.jacobian_every!r}")
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
             raise InputError(f"--dt {self.dt_s:g} s: must lie in (0, 0.01] s (larger steps are unstable on sand)")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
