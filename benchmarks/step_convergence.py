@@ -70,7 +70,7 @@ def main():
     parser.add_argument("--models", nargs="+", default=["drfm"])
     parser.add_argument("--wheel", choices=sorted(WHEELS), default="default")
     parser.add_argument("--configs", nargs="*", default=[])
-    parser.add_argument("--baseline", default="2:10:semi")
+    parser.add_argument("--baseline", default="2:10:semi", help="cost reference config ('' for none)")
     parser.add_argument("--refs", default="/tmp/step_refs.json")
     parser.add_argument("--ref-dt-ms", type=float, default=0.25,
                         help="step of the reference runs (SPEC §5: 0.25 ms; smaller where that one chatters)")
@@ -79,7 +79,7 @@ def main():
     rover = WHEELS[args.wheel]
     wheels = prepare_wheels(rover)
     refs = json.loads(open(args.refs).read()) if os.path.exists(args.refs) else {}
-    base_config = parse_config(args.baseline)
+    base_config = parse_config(args.baseline) if args.baseline else None
     for model in args.models:
         for case in args.cases:
             duration = CASES[case][2]
@@ -95,13 +95,13 @@ def main():
                     f.write(json.dumps(current, indent=1))
                 print(f"reference {key}: {refs[key]}", flush=True)
             ref = refs[key]
-            b = run(rover, wheels, case, settings_for(base_config, model, duration)) if args.configs else None
+            b = run(rover, wheels, case, settings_for(base_config, model, duration)) if args.configs and base_config else None
             for text in args.configs:
                 config = parse_config(text)
                 s = run(rover, wheels, case, settings_for(config, model, duration))
                 devs = {k: (s[k] / ref[k] - 1.0) if s[k] is not None and ref[k] else float("nan") for k in KEYS}
                 marks = {k: "!" if not abs(devs[k]) <= TOLERANCE[k] else " " for k in KEYS}
-                cost = (s["wall_time_s"] / s["sim_time_s"]) / (b["wall_time_s"] / b["sim_time_s"])
+                cost = (s["wall_time_s"] / s["sim_time_s"]) / (b["wall_time_s"] / b["sim_time_s"]) if b else float("nan")
                 evals = s.get("wrench_evaluations", s["steps"]) / s["sim_time_s"]
                 print(f"{key:22s} {text:18s} {s['status'][:14]:14s} "
                       + " ".join(f"{k.split('_')[0] if k == 'eps_rms_m' else k[7:11]} {100 * devs[k]:+7.3f}%{marks[k]}"
