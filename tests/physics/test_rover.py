@@ -208,8 +208,9 @@ LARGE_STEP = {"dt_s": 0.005, "contact_filter_s": 0.0, "integrator": "linearly-im
 def test_linearly_implicit_large_steps_are_converged_against_small_steps(wheels, fine_run, group, model):
     """SPEC §5 "Step size": larger steps must keep eps_RMS within 1 % and both E_dist within
     0.3 % of the same run at dt = 0.25 ms with no remedy. Measured on this wheel: within
-    0.18 % (eps_RMS) and 0.11 % (E_dist); the default's low-pass misses the 0.3 % on
-    mechanical E_dist of G3 (+0.54 %), which is why it is not the larger-step remedy."""
+    0.09 % (eps_RMS) and 0.11 % (E_dist); the default's low-pass misses the 0.3 % on
+    mechanical E_dist of G3 (+0.54 %, at 5 ms +0.63 %), which is why it is not the larger-step
+    remedy."""
     radius, steer, rpm = GROUPS[group]
     large = _run(wheels, Command(steer, rpm), radius=radius, model=model, **LARGE_STEP).summary
     fine = fine_run(group, model)
