@@ -42,8 +42,8 @@ STATUS_TEXT = {
 PRUNE_SLACK = 1e-9
 
 #: Integrators of the chassis velocity (SPEC §5), by name: today's semi-implicit Euler, and the
-#: linearly implicit Euler with the sand wrench's velocity Jacobian (SPEC §5 "Step size"; see
-#: ``kernels.rover.linearly_implicit_euler``).
+#: linearly implicit Euler with the diagonal of the sand wrench's velocity Jacobian (SPEC §5
+#: "Step size"; see ``kernels.rover.linearly_implicit_euler``).
 INTEGRATORS = {"semi-implicit": kr.INTEGRATOR_SEMI_IMPLICIT, "linearly-implicit": kr.INTEGRATOR_LINEARLY_IMPLICIT}
 
 #: The study's configurations (SPEC §7): radius [m], steering FL/FR [deg], speeds FL FR RL RR [RPM].
@@ -102,7 +102,9 @@ class SimulationSettings:
     exceeds that value: with at most M_max samples, eps_RMS^2 >= sum_{j<=m} d_j^2 / M_max for
     the distances d_j to the continuous arc, which no sampled arc point undercuts.
     integrator names the velocity update (:data:`INTEGRATORS`); "linearly-implicit" refreshes
-    the wrench's velocity Jacobian (four extra wrench evaluations) every jacobian_every steps."""
+    the diagonal of the wrench's velocity Jacobian (four extra wrench evaluations) every
+    jacobian_every steps, and is meant with contact_filter_s = 0 (README: measured at 5 ms,
+    jacobian_every 8)."""
 
     dt_s: float = 0.002
     duration_s: float | None = None
@@ -429,7 +431,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     status = STATUS_TEXT[int(result[kr.RESULT_STATUS])]
     steps = int(result[kr.RESULT_STEPS])
     # sand-wrench evaluations of the run (four wheels each): one per step and the last pose, and
-    # four per Jacobian refresh
+    # four per refresh of the velocity sensitivity
     evaluations = steps + 1
     if settings.integrator == "linearly-implicit":
         evaluations += 4 * -(-steps // settings.jacobian_every)
