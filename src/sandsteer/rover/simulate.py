@@ -45,6 +45,11 @@ STATUS_TEXT = {
 #: nearest sampled arc point are computed by different round-offs (about 1e-16 relative).
 PRUNE_SLACK = 1e-9
 
+#: Integrators of the chassis velocity (SPEC §5), by name: today's semi-implicit Euler, and the
+#: linearly implicit Euler with the diagonal of the sand wrench's velocity Jacobian (SPEC §5
+#: "Step size"; see ``kernels.rover.linearly_implicit_euler``).
+INTEGRATORS = {"semi-implicit": kr.INTEGRATOR_SEMI_IMPLICIT, "linearly-implicit": kr.INTEGRATOR_LINEARLY_IMPLICIT}
+
 
 @dataclass(frozen=True)
 class Command:
@@ -98,7 +103,11 @@ class SimulationSettings:
     exceeds that value: with at most M_max samples (:func:`max_samples`, the count of a run
     that lasts to T_max), eps_RMS^2 >= sum_{j<=m} d_j^2 / M_max for the distances d_j to the
     continuous arc, which no sampled arc point undercuts; quadrature the per-triangle rule of
-    SPEC §4 step 3 (``force.QUADRATURES``), static equilibrium included."""
+    SPEC §4 step 3 (``force.QUADRATURES``), static equilibrium included.
+    integrator names the velocity update (:data:`INTEGRATORS`); "linearly-implicit" refreshes
+    the diagonal of the wrench's velocity Jacobian (four extra wrench evaluations) every
+    jacobian_every steps, and is meant with contact_filter_s = 0 (README: measured at 5 ms,
+    jacobian_every 8)."""
 
     dt_s: float = 0.002
     duration_s: float | None = None
@@ -113,8 +122,14 @@ class SimulationSettings:
     rest_hold_m_s: float = 1e-3
     prune_eps_m: float = 0.0
     quadrature: str = DEFAULT_QUADRATURE
+    integrator: str = "semi-implicit"
+    jacobian_every: int = 1
 
     def __post_init__(self):
+        if self.integrator not in INTEGRATORS:
+            raise InputError(f"unknown integrator {self.integrator!r} (choose from {', '.join(INTEGRATORS)})")
+        if not (isinstance(self.jacobian_every, int) and self.jacobian_every >= 1):
+            raise InputError(f"--jacobian-every must be a whole number of steps >= 1, got {self.jacobian_every!r}")
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
             raise InputError(f"--dt {self.dt_s:g} s: must lie in (0, 0.01] s (larger steps are unstable on sand)")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
@@ -444,6 +459,8 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     sets[kr.SET_REST_HOLD] = settings.rest_hold_m_s
     # the true M_max, not the buffer's length (which keeps a row to spare)
     sets[kr.SET_PRUNE_SSE] = settings.prune_eps_m**2 * max_samples(duration, dt, sample_every) * (1.0 + PRUNE_SLACK)
+    sets[kr.SET_INTEGRATOR] = INTEGRATORS[settings.integrator]
+    sets[kr.SET_JACOBIAN_EVERY] = settings.jacobian_every
     x0, y0, heading0 = task.start_pose()
     state0 = np.array([x0, y0, eq.com_z_m, heading0, 0.0, 0.0, 0.0, 0.0])
     samples = np.zeros((n_samples, kr.N_SAMPLE_COLUMNS))
@@ -473,6 +490,12 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
     traj.update(wheel_states(rover, wheels, steer_rad, np.array(command.wheel_rpm) * RPM, eq, traj))
     status = STATUS_TEXT[int(result[kr.RESULT_STATUS])]
+    steps = int(result[kr.RESULT_STEPS])
+    # sand-wrench evaluations of the run (four wheels each): one per step and the last pose, and
+    # four per refresh of the velocity sensitivity
+    evaluations = steps + 1
+    if settings.integrator == "linearly-implicit":
+        evaluations += 4 * -(-steps // settings.jacobian_every)
     if unbalanced:
         status = (f"failed: the sand cannot carry the rover at rest (static equilibrium off by "
                   f"{100 * eq.residual:.2g} % of the weight)")
@@ -511,6 +534,9 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "contact_filter_s": settings.contact_filter_s,
         "rest_hold_m_s": settings.rest_hold_m_s,
         "prune_eps_m": settings.prune_eps_m,
+        "integrator": settings.integrator,
+        "jacobian_every": settings.jacobian_every,
+        "wrench_evaluations": evaluations,
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
         # the wheels are evaluated once per step and once more at the end: steps + 1 times
