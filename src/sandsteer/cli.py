@@ -114,8 +114,8 @@ def _add_medium_flags(p):
     _add_ramp_flag(p)
 
 
-def _add_ramp_flag(p, default=None, quadrature_default="centroid"):
-    p.add_argument("--leading-ramp-deg", type=_non_negative, default=default, metavar="DEG",
+def _add_ramp_flag(p, quadrature_default="centroid"):
+    p.add_argument("--leading-ramp-deg", type=_non_negative, default=None, metavar="DEG",
                    help="theta_0 of the leading ramp, SPEC §4 step 3 [deg]; overrides the medium's "
                         "(0: the sharp rule of the published models)")
     p.add_argument("--quadrature", choices=("centroid", "clipped"), default=quadrature_default,
@@ -426,10 +426,12 @@ def _cmd_wheel(args):
     from .terrain.media import PRESETS
 
     if (args.type or args.wheel) in WHEEL_NAMES and not args.allow_large_mesh:
-        from .geometry.wheels import check_triangles
+        from .geometry.wheels import check_triangles, refined_by_triangles
         from .limits import MAX_TRIANGLES
 
         generator = _generator(args.type or args.wheel, args.set)
+        if args.refine is not None:  # the wheel that is built is the refined one
+            generator = refined_by_triangles(generator, args.refine)
         check_triangles(generator)  # refused before anything is built or exported
         fine = generator.refined().triangle_count()
         if not args.no_check and fine > MAX_TRIANGLES:
@@ -442,7 +444,7 @@ def _cmd_wheel(args):
         if generator is None:
             raise InputError("--refine applies to built-in wheels only (a mesh file cannot be refined)")
         generator = refined_by_triangles(generator, args.refine)
-        mesh = generator.mesh()
+        mesh = generator.mesh(args.allow_large_mesh)
     if args.export:
         export_stl(mesh, args.export)
     result = {

@@ -65,6 +65,7 @@ def test_wrench_is_continuous_in_the_slip_angle(wheels, name, rolling):
             _, half, _ = _changes(wheel, SAND, sinkage, rolling, math.tan(math.radians(0.005)))
             for whole, halved in zip(lateral, half):
                 big = whole > 1e-3 * 1e-3  # components that respond at all
+                assert big.any()
                 assert halved[big] == pytest.approx(whole[big] / 2, rel=0.05)
         else:
             assert total[1] <= 1e-3, (sinkage, total)

@@ -65,31 +65,35 @@ def _write_selection(store, eps_acc_m, objective, allow_incomplete, figures, opt
                                   f"{1e3 * previous['eps_acc_m']:.1f} mm) in {store.dir}")
     context = None
     staged = None
-    if optimum and selection.best is not None and not _optimum_is_of(store, selection.best["run_id"]):
-        # simulated before any file changes: an interrupted simulation leaves the old selection whole
-        context = RunContext(config)
-        staged = store.dir / STAGING
-        shutil.rmtree(staged, ignore_errors=True)
-        _write_optimum(context, selection.best, staged)
-        _write_source(store, selection.best["run_id"], staged)
-    label = f"{config.space.strategy.upper()} optimum, R = {config.radius_m:g} m"
-    table = sel.study_table([{**record, "label": label}], config.ref_rpm, config.radius_m)
-    atomic_write(store.dir / "table.md", lambda p: Path(p).write_text(table + "\n", encoding="utf-8"))
-    front = sel.pareto_front(results, objective, allow_incomplete) if len(results) else None
-    if front is not None:
-        atomic_write(store.dir / "pareto.csv", lambda p: front.to_csv(p, index=False))
-    if figures and len(results):
-        from .. import plots
+    try:
+        if optimum and selection.best is not None and not _optimum_is_of(store, selection.best["run_id"]):
+            # simulated before any file changes: an interrupted simulation leaves the old selection whole
+            context = RunContext(config)
+            staged = store.dir / STAGING
+            shutil.rmtree(staged, ignore_errors=True)
+            _write_optimum(context, selection.best, staged)
+            _write_source(store, selection.best["run_id"], staged)
+        label = f"{config.space.strategy.upper()} optimum, R = {config.radius_m:g} m"
+        table = sel.study_table([{**record, "label": label}], config.ref_rpm, config.radius_m)
+        atomic_write(store.dir / "table.md", lambda p: Path(p).write_text(table + "\n", encoding="utf-8"))
+        front = sel.pareto_front(results, objective, allow_incomplete) if len(results) else None
+        if front is not None:
+            atomic_write(store.dir / "pareto.csv", lambda p: front.to_csv(p, index=False))
+        if figures and len(results):
+            from .. import plots
 
-        fig = plots.sweep_scatter(results, selection, front, eps_acc_m, prune_eps_m=config.prune_eps_m or None)
-        _save(fig, store.dir / "scatter.png")
-        fig = plots.parameter_panels(results, objective)
-        _save(fig, store.dir / "parameters.png")
-    if selection.best is None or not optimum:
-        remove_optimum(store.dir)  # no stale optimum beside a new selection
-    elif staged is not None:
-        _replace_optimum(staged, store.dir / OPTIMUM)
-    store.write_json("best.json", record)
+            fig = plots.sweep_scatter(results, selection, front, eps_acc_m, prune_eps_m=config.prune_eps_m or None)
+            _save(fig, store.dir / "scatter.png")
+            fig = plots.parameter_panels(results, objective)
+            _save(fig, store.dir / "parameters.png")
+        if selection.best is None or not optimum:
+            remove_optimum(store.dir)  # no stale optimum beside a new selection
+        elif staged is not None:
+            _replace_optimum(staged, store.dir / OPTIMUM)
+        store.write_json("best.json", record)
+    finally:
+        if staged is not None:  # a write that failed after the staging leaves no staging folder
+            shutil.rmtree(staged, ignore_errors=True)
     refined = None
     (store.dir / "refined.json").unlink(missing_ok=True)
     if refine_budget > 0 and selection.best is not None:

@@ -41,10 +41,13 @@ from pathlib import Path
 from .. import __version__
 from ..errors import InputError, SweepError
 from ..files import atomic_write
+from ..jsonout import dumps
 
 MANIFEST = "manifest.json"
 DESIGN = "design.parquet"
 RESULTS = "results"
+#: the results parts (each written whole, once, by one batch); nothing else in results/ is read
+PART_GLOB = "part-*.parquet"
 INDEX = "results.sha256"
 LOCK = ".lock"
 OPTIMUM = "optimum"
@@ -79,7 +82,8 @@ def different_sweep(manifest, identity):
 
 
 def write_json(path, data):
-    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+    """Strict JSON (NaN and infinity as null, as every file and --json output of sandsteer)."""
+    text = dumps(data, indent=2) + "\n"
     atomic_write(path, lambda p: Path(p).write_text(text, encoding="utf-8"))
 
 
@@ -147,7 +151,12 @@ def folder_lock(folder, create=False):
         finally:
             _HELD[key][1] -= 1
         return
-    fd = _acquire(folder)
+    try:
+        fd = _acquire(folder)
+    except BaseException:
+        if made is not None:  # a folder made for a command that could not lock it goes again
+            _remove_if_only_locked(folder, made)
+        raise
     _HELD[key] = [fd, 1]
     failed = True
     try:
@@ -191,8 +200,12 @@ def _acquire(folder):
     # who holds it, for the refusal of the next one: read only while a live process holds the
     # lock, and rewritten by each holder as soon as it holds it
     text = f"pid {os.getpid()} on {socket.gethostname()}, since {time.strftime('%Y-%m-%d %H:%M:%S')}\n"
-    os.ftruncate(fd, 0)
-    os.pwrite(fd, text.encode("utf-8"), 0)
+    try:
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, text.encode("utf-8"), 0)
+    except BaseException:  # a full disk: the lock goes with the file, not with the process
+        os.close(fd)
+        raise
     return fd
 
 
@@ -377,7 +390,7 @@ class SweepStore:
         """Index the parts of a store written before the index existed (each must read)."""
         entries = {}
         for part in self.parts():
-            data = part.read_bytes()
+            data = _read_bytes(part)
             _run_ids(part, data)  # refuses a part that is not a readable results file
             entries[part.name] = _digest(data)
         _write_index(self.dir, entries)
@@ -395,7 +408,7 @@ class SweepStore:
         return pd.read_parquet(self.dir / DESIGN).head(int(self.manifest["runs"]))
 
     def parts(self):
-        return sorted((self.dir / RESULTS).glob("*.parquet"))
+        return sorted((self.dir / RESULTS).glob(PART_GLOB))
 
     def checked_parts(self):
         """Every part as (path, bytes), each checked against the index: a part whose SHA-256
@@ -404,7 +417,7 @@ class SweepStore:
         index = read_index(self.dir)
         checked = []
         for part in parts:
-            data = part.read_bytes()
+            data = _read_bytes(part)
             if index is not None:
                 if part.name not in index:
                     raise InputError(f"{part}: not in {INDEX} (not written by this sweep?); "
@@ -467,6 +480,13 @@ class SweepStore:
         write_json(self.dir / name, data)
 
 
+def _read_bytes(part):
+    try:
+        return part.read_bytes()
+    except OSError as exc:  # an unreadable part is bad input (exit 2), not a refused write
+        raise InputError(f"{part}: cannot be read ({exc.strerror})") from None
+
+
 def _read_part(part, data):
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -494,7 +514,7 @@ def _remove_what_a_sweep_wrote(out):
     old manifest goes first, so that a kill midway leaves an unfinished start, not a sweep
     whose results are half gone. Anything else in the folder stays."""
     (out / MANIFEST).unlink(missing_ok=True)
-    for part in (out / RESULTS).glob("part-*.parquet"):
+    for part in (out / RESULTS).glob(PART_GLOB):
         part.unlink()
     for name in (INDEX, DESIGN, *OUTPUTS):
         (out / name).unlink(missing_ok=True)
