@@ -270,14 +270,10 @@ def parked(state, wheel_speed, reach_m, hold_speed):
 
 
 @jit_inline
-def semi_implicit_euler(state, wrench, mass, izz, dt, hold_horizontal, hold_vertical):
-    """SPEC §5: velocities from the accelerations a = F/m + g, omega_dot = tau_z/I_zz first,
-    then positions from the new velocities. The hold flags (see :func:`parked`) keep the
-    horizontal velocity and yaw rate, and the vertical velocity, at zero."""
-    state[4] += wrench[0] / mass * dt
-    state[5] += wrench[1] / mass * dt
-    state[6] += (wrench[2] / mass - GRAVITY_M_S2) * dt
-    state[7] += wrench[3] / izz * dt
+def hold_and_advance(state, dt, hold_horizontal, hold_vertical):
+    """The end of either integrator step (SPEC §5): the rest hold's flags (see :func:`parked`)
+    keep the horizontal velocity and yaw rate, and the vertical velocity, at zero; then the
+    positions advance with the new velocities."""
     if hold_horizontal:
         state[4] = 0.0
         state[5] = 0.0
@@ -286,6 +282,18 @@ def semi_implicit_euler(state, wrench, mass, izz, dt, hold_horizontal, hold_vert
         state[6] = 0.0
     for a in range(4):
         state[a] += state[4 + a] * dt
+
+
+@jit_inline
+def semi_implicit_euler(state, wrench, mass, izz, dt, hold_horizontal, hold_vertical):
+    """SPEC §5: velocities from the accelerations a = F/m + g, omega_dot = tau_z/I_zz first,
+    then positions from the new velocities. The hold flags (see :func:`parked`) keep the
+    horizontal velocity and yaw rate, and the vertical velocity, at zero."""
+    state[4] += wrench[0] / mass * dt
+    state[5] += wrench[1] / mass * dt
+    state[6] += (wrench[2] / mass - GRAVITY_M_S2) * dt
+    state[7] += wrench[3] / izz * dt
+    hold_and_advance(state, dt, hold_horizontal, hold_vertical)
 
 
 @jit
@@ -327,7 +335,7 @@ def linearly_implicit_euler(state, wrench, damping, mass, izz, dt, hold_horizont
         (M - dt D) (u_n - u_(n-1)) = dt (F + M g),   M = diag(m, m, m, I_zz),
 
     then positions from the new velocities, as in :func:`semi_implicit_euler` (with D = 0 the
-    two are the same update). As in implicit-damping integrators, the damping-like contact
+    same update in exact arithmetic, though not bit for bit: the operations are ordered apart). As in implicit-damping integrators, the damping-like contact
     sensitivity that an explicit update cannot carry beyond dt = 2 m / |D| (3 ms vertically)
     then damps instead of chattering. The hold flags act as in :func:`semi_implicit_euler`.
     """
@@ -335,14 +343,7 @@ def linearly_implicit_euler(state, wrench, damping, mass, izz, dt, hold_horizont
     state[5] += wrench[1] * dt / (mass - dt * damping[1])
     state[6] += (wrench[2] - mass * GRAVITY_M_S2) * dt / (mass - dt * damping[2])
     state[7] += wrench[3] * dt / (izz - dt * damping[3])
-    if hold_horizontal:
-        state[4] = 0.0
-        state[5] = 0.0
-        state[7] = 0.0
-    if hold_vertical:
-        state[6] = 0.0
-    for a in range(4):
-        state[a] += state[4 + a] * dt
+    hold_and_advance(state, dt, hold_horizontal, hold_vertical)
 
 
 @jit
