@@ -190,3 +190,16 @@ def test_medium_is_frozen():
     with pytest.raises(dataclasses.FrozenInstanceError):
         PRESETS["quartz_sand"].zeta_N_per_m3 = 2e6
     assert isinstance(PRESETS["quartz_sand"], Medium)
+
+
+def test_a_ramp_of_minus_zero_is_the_sharp_rule_in_the_toml_and_a_sweeps_hash():
+    """-0.0 passes the range check (it equals 0): it is stored as +0.0, so the medium's TOML and
+    a sweep manifest (which leaves the sharp rule's key out) read as the sharp rule's."""
+    from sandsteer.sweep.run import SweepConfig
+
+    quartz = PRESETS["quartz_sand"]
+    minus = dataclasses.replace(quartz, leading_ramp_deg=-0.0)
+    assert math.copysign(1.0, minus.leading_ramp_deg) == 1.0
+    assert minus.to_toml() == dataclasses.replace(quartz, leading_ramp_deg=0.0).to_toml()
+    assert SweepConfig(radius_m=0.6, samples=2, medium=minus).identity() == \
+        SweepConfig(radius_m=0.6, samples=2, medium=dataclasses.replace(quartz, leading_ramp_deg=0.0)).identity()

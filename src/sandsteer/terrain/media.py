@@ -123,6 +123,8 @@ class Medium:
         if not self.leading_ramp_deg < 90.0:
             raise InputError(f"medium {self.name}: leading_ramp_deg must lie in [0, 90) deg, "
                              f"got {self.leading_ramp_deg!r}")
+        # -0.0 passes as 0 but would be written "-0.0": stored as +0.0, the sharp rule's TOML
+        object.__setattr__(self, "leading_ramp_deg", float(self.leading_ramp_deg) + 0.0)
 
     @property
     def leading_ramp_inverse(self):
