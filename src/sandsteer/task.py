@@ -10,6 +10,9 @@ starting at the origin heading +X: centre (0, R), points (R sin s, R - R cos s),
 * E_dist = E_total / L_traj [J/m].
 
 Experiment logs go through the same functions, so simulation and experiment are scored alike.
+The arc's geometry itself (its points, the swept angle, the distance to the continuous arc) is
+defined once, in :mod:`sandsteer.kernels.arc`, which the compiled run loop uses for its sector
+stop and its pruning bound; this module calls it.
 """
 
 import math
@@ -21,6 +24,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from .errors import InputError
+from .kernels import arc
 from .limits import RADIUS_RANGE_M
 
 #: Spacing [m] of the dense arc samples the RMS error is measured against. SPEC §7 asks for
@@ -34,6 +38,9 @@ ARC_SPACING_M = 1e-4
 # the arc's own end point, (R sin s, R - R cos s) read back through atan2, can come out an ulp
 # short of the sector: completion allows that much (1e-12 rad is 1e-12 m of arc at R = 1 m)
 _ANGLE_TOLERANCE_RAD = 1e-12
+
+# rad/s per RPM (the multiplier form of rover.simulate.RPM)
+_RAD_S_PER_RPM = 2.0 * math.pi / 60.0
 
 # a guard against a spacing typo allocating gigabytes
 _MAX_ARC_SAMPLES = 50_000_000
@@ -80,13 +87,15 @@ class ArcTask:
         if segments + 1 > _MAX_ARC_SAMPLES:
             raise InputError(f"arc task: spacing_m {spacing_m!r} needs {segments + 1} samples, "
                              f"more than {_MAX_ARC_SAMPLES}")
-        s = np.linspace(0.0, self.sector_rad, segments + 1)
-        return np.column_stack((self.radius_m * np.sin(s), self.radius_m - self.radius_m * np.cos(s)))
+        return arc.arc_points_m(np.linspace(0.0, self.sector_rad, segments + 1), self.radius_m)
 
     def swept_angle(self, x, y):
         """Swept angle s = atan2(x, R - y) [rad] of positions (x, y) [m] about the arc centre,
-        0 at the start and sector_rad at the arc's end (SPEC §7); broadcasts like NumPy."""
-        return np.arctan2(x, self.radius_m - np.asarray(y, dtype=float))
+        0 at the start and sector_rad at the arc's end (SPEC §7), ``kernels.arc.swept_angle_rad``
+        of each point; broadcasts like NumPy."""
+        x, y = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        flat = arc.swept_angles_rad(np.ascontiguousarray(x).ravel(), np.ascontiguousarray(y).ravel(), self.radius_m)
+        return flat.reshape(x.shape)[()]  # a scalar for scalar input, as NumPy gives
 
     def completed(self, x, y):
         """Whether positions (x, y) [m] have swept the sector: swept angle >= sector_rad (less a
@@ -104,11 +113,14 @@ class ArcTask:
 
     def default_t_max_s(self, ref_rpm, wheel_radius_m):
         """Default run limit T_max [s] (SPEC §7): twice the time the arc takes at the front-left
-        wheel's rim speed ref_rpm [1/min] * 2 pi / 60 * wheel_radius_m [m] without slip
-        (50 s at 6 RPM, R = 0.6 m and a 0.06 m wheel)."""
+        wheel's rim speed ref_rpm [1/min] (2 pi / 60) wheel_radius_m [m] without slip (50 s at
+        6 RPM, R = 0.6 m and a 0.06 m wheel). The one definition of T_max:
+        ``rover.simulate.default_duration_s`` calls it."""
         _require_positive("ref_rpm", ref_rpm)
         _require_positive("wheel_radius_m", wheel_radius_m)
-        rim_speed_m_s = float(ref_rpm) * 2.0 * math.pi / 60.0 * float(wheel_radius_m)
+        # ref_rpm times the constant 2 pi / 60, as the simulator has always scaled its speeds
+        # (not ref_rpm * 2 pi / 60 left to right, which can differ in the last bit)
+        rim_speed_m_s = float(ref_rpm) * _RAD_S_PER_RPM * float(wheel_radius_m)
         return 2.0 * self.nominal_duration_s(rim_speed_m_s)
 
 

@@ -1,6 +1,9 @@
 """Drive energy of one wheel: the DC gear-motor model and the mechanical power (SPEC §6).
 
-Scalar functions only: floats in, floats out, SI units, no records.
+Scalar functions, floats in and floats out, SI units; :func:`drive_powers` sums them over the
+four wheels for the rover step (kernels.rover), and :func:`supply_powers` and
+:func:`mechanical_powers` map them over arrays for the layers above (``rover.motor``), so the
+formula exists once. :class:`MotorParams` is the named record of one motor's numbers.
 
 Sign convention. Wheel torque tau [N m] and wheel speed omega [rad/s] are signed about the
 same axis (+y_w, positive spin rolls forward, SPEC §1); tau is the torque the motor applies to
@@ -14,7 +17,21 @@ at standstill (stall, omega = 0: copper loss only). It is *back-driven* when tau
 opposite signs: the wheel pushes the motor, which brakes it.
 """
 
-from .jit import jit_inline
+from collections import namedtuple
+
+import numpy as np
+
+from .jit import jit, jit_inline
+
+#: One drive motor (all four wheels use the same) and the rover's base load, SPEC §6, SI units:
+#: gear ratio G [-], gearbox efficiency eta_g [-], torque constant k_t [N m/A], winding
+#: resistance R_w [ohm], no-load current I_0 [A], driver efficiency eta_d [-], base load
+#: P_base [W] (counted once per rover). Built by ``MotorSpec.kernel_params()``.
+MotorParams = namedtuple(
+    "MotorParams",
+    ("gear_ratio", "gearbox_efficiency", "torque_constant_Nm_per_A", "winding_resistance_ohm",
+     "no_load_current_A", "driver_efficiency", "base_load_W"),
+)
 
 
 @jit_inline
@@ -86,3 +103,44 @@ def mechanical_power(torque_Nm, speed_rad_s):
     if power_W < 0.0:
         return 0.0
     return power_W
+
+
+@jit_inline
+def drive_powers(drive_torque_Nm, wheel_speed_rad_s, motor, current_A):
+    """Mechanical power sum_i max(tau_i omega_i, 0) [W] and supply power sum_i P_i + P_base [W]
+    of the four drive motors (SPEC §6), from the drive torques (4,) [N m] and wheel speeds
+    (4,) [rad/s]; writes the motor currents current_A (4,) [A]. ``motor`` is a
+    :class:`MotorParams`."""
+    p_mech = 0.0
+    p_elec = motor.base_load_W
+    for i in range(4):
+        p_mech += mechanical_power(drive_torque_Nm[i], wheel_speed_rad_s[i])
+        p_supply, current_A[i] = motor_supply_power(
+            drive_torque_Nm[i], wheel_speed_rad_s[i], motor.gear_ratio, motor.gearbox_efficiency,
+            motor.torque_constant_Nm_per_A, motor.winding_resistance_ohm, motor.no_load_current_A,
+            motor.driver_efficiency)
+        p_elec += p_supply
+    return p_mech, p_elec
+
+
+@jit
+def supply_powers(wheel_torque_Nm, wheel_speed_rad_s, gear_ratio, gearbox_efficiency, torque_constant_Nm_per_A,
+                  winding_resistance_ohm, no_load_current_A, driver_efficiency):
+    """(n,) :func:`motor_supply_power` [W] of each pair of the flat arrays wheel_torque_Nm (n,)
+    [N m] and wheel_speed_rad_s (n,) [rad/s], without the base load."""
+    out = np.empty(wheel_torque_Nm.shape[0])
+    for j in range(wheel_torque_Nm.shape[0]):
+        out[j], _ = motor_supply_power(wheel_torque_Nm[j], wheel_speed_rad_s[j], gear_ratio, gearbox_efficiency,
+                                       torque_constant_Nm_per_A, winding_resistance_ohm, no_load_current_A,
+                                       driver_efficiency)
+    return out
+
+
+@jit
+def mechanical_powers(torque_Nm, speed_rad_s):
+    """(n,) :func:`mechanical_power` [W] of each pair of the flat arrays torque_Nm (n,) [N m]
+    and speed_rad_s (n,) [rad/s]."""
+    out = np.empty(torque_Nm.shape[0])
+    for j in range(torque_Nm.shape[0]):
+        out[j] = mechanical_power(torque_Nm[j], speed_rad_s[j])
+    return out

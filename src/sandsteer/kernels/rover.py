@@ -1,78 +1,89 @@
-"""Rover dynamics on sand: the whole time loop, compiled (SPEC §5, §6).
+"""One step of the rover on sand, compiled (SPEC §5, §6): :func:`rover_step`.
 
-State (world frame I, SPEC §1): CoM position (x, y, z) [m], heading theta [rad], their rates,
-and the spin angle of each wheel. Roll and pitch are static (solved once, SPEC §5). Wheels are
-indexed 0 FL, 1 FR, 2 RL, 3 RR; left wheels (0, 2) use the left-hand mesh, right wheels (1, 3)
-its mirror image.
+Frames (SPEC §1): I the world frame (Z up), B the chassis body frame at the CoM, W_i the frame
+of wheel i (x_w rolling direction, y_w the axle), H the heading frame (I turned by the heading
+about Z; B is H tilted by the static pitch and roll). A name's prefix is the frame a vector or
+rotation is expressed in: ``I_force_N`` a force in I, ``B_wheel_centre_m`` a position in B,
+``I_R_B`` the rotation that takes B coordinates to I ones. Wheels are indexed 0 FL, 1 FR, 2 RL,
+3 RR; the left wheels (0, 2) use the left-hand mesh, the right ones (1, 3) its mirror image.
 
-One step, in order (``run_rover``): the sand on the wheels at the current pose; the motor
-powers from the raw drive torques; the end tests; a sample; the low-pass on the wrench; the
-semi-implicit Euler update (velocities first, then positions with the new velocities), or, when
-chosen (SET_INTEGRATOR), the linearly implicit one with the wrench's velocity sensitivity.
+The step, in order, one call per physical effect (:func:`rover_step`):
+
+1. wheel wrenches (SPEC §4, §5): :func:`sand_on_wheels`, the sand on each wheel at the pose;
+2. motors (SPEC §6): ``motor.drive_powers``, from the raw drive torques;
+3. contact treatment (SPEC §5 "Stiffness warning"): :func:`low_pass`, the one-pole low-pass on
+   the sand wrench that the dynamics see (a blend of 1 is the raw contact);
+4. integrator (SPEC §5): the rest hold (:func:`parked`), then :func:`semi_implicit_euler`, or
+   :func:`linearly_implicit_euler` with the velocity sensitivity of :func:`wrench_damping`
+   refreshed every ``jacobian_every`` steps; both end in :func:`hold_and_advance`.
+
+The time loop that calls it, with sampling, the stop rules, pruning and the energy sums, is
+:func:`sandsteer.kernels.run.run_rover`.
+
+Records (namedtuples, which Numba compiles to plain structs): :class:`RoverState` the state of
+SPEC §1, immutable (a step builds a new one); :class:`Chassis`, :class:`Drive`, :class:`Sand`,
+:class:`StepSettings` and the mesh pair :class:`Wheels` what stays fixed over a run;
+:class:`StepBuffers` the arrays a step writes in place (its per-wheel outputs, the filter's and
+the integrator's memory, work space), made once per run by :func:`new_step_buffers`.
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 
+from .constants import GRAVITY_M_S2
 from .jit import jit, jit_inline
-from .motor import mechanical_power, motor_supply_power
+from .motor import drive_powers
 from .wrench import wheel_wrench
 
-GRAVITY_M_S2 = 9.81
-
-# status codes of a run (the upper layer maps them to text)
-STATUS_RUNNING = -1
-STATUS_OK = 0
-STATUS_NON_FINITE = 1
-STATUS_SUNK = 2
-STATUS_CHATTER = 3
-STATUS_DOMAIN = 4
-STATUS_SPEED = 5
-STATUS_PRUNED = 6
-
-#: Sampled columns (the upper layer names them); per-wheel blocks are 4 wide, FL FR RL RR.
-SAMPLE_COLUMNS = (
-    ["time_s", "x_m", "y_m", "z_m", "heading_rad", "vx_m_s", "vy_m_s", "vz_m_s", "yaw_rate_rad_s"]
-    + [f"{w}_force_{a}_N" for a in "xyz" for w in ("fl", "fr", "rl", "rr")]
-    + [f"{w}_drive_torque_Nm" for w in ("fl", "fr", "rl", "rr")]
-    + [f"{w}_current_A" for w in ("fl", "fr", "rl", "rr")]
-    + ["mech_power_W", "elec_power_W"]
+#: The state of SPEC §1, all in the world frame I: CoM position x, y, z [m], heading theta
+#: [rad], their rates vx, vy, vz [m/s] and omega [rad/s], and spin_rad, a 4-tuple of the wheels'
+#: spin angles phi_i about +y_w [rad] (positive rolls forward). Roll and pitch are static
+#: (solved once, SPEC §5) and live in :class:`Chassis`.
+RoverState = namedtuple(
+    "RoverState",
+    ("x_m", "y_m", "z_m", "heading_rad", "vx_m_s", "vy_m_s", "vz_m_s", "yaw_rate_rad_s", "spin_rad"),
 )
-N_SAMPLE_COLUMNS = len(SAMPLE_COLUMNS)
+#: The rigid chassis: mass [kg], yaw inertia I_zz [kg m^2] about the CoM, B_wheel_centre_m (4, 3)
+#: the wheel centres relative to the CoM in B (steering offset applied) [m], B_R_W (4, 3, 3)
+#: the rotations R_z(delta_i) from each wheel frame W_i to B, H_R_B (3, 3) the static pitch and
+#: roll (B to H), and hold_reach_m the largest horizontal distance of a wheel centre from the
+#: CoM [m] (:func:`hold_reach_m`; the rest hold's lever for the yaw rate).
+Chassis = namedtuple("Chassis", ("mass_kg", "yaw_inertia_kg_m2", "B_wheel_centre_m", "B_R_W", "H_R_B", "hold_reach_m"))
+#: The drive: wheel_speed_rad_s (4,) the prescribed spin rates [rad/s] (SPEC §6), and motor a
+#: ``motor.MotorParams``.
+Drive = namedtuple("Drive", ("wheel_speed_rad_s", "motor"))
+#: The sand: surface_z_m the flat surface's height [m], model and params the force model (see
+#: ``stress``), dyn_coef lambda rho_c of the dynamic term [kg/m^3] (0: off; SPEC §4.3).
+Sand = namedtuple("Sand", ("surface_z_m", "model", "params", "dyn_coef"))
+#: The binned-mesh argument tuples (``PreparedWheel.kernel_mesh_args()``) of the left-hand wheel
+#: and of its mirror image.
+Wheels = namedtuple("Wheels", ("left", "right"))
+#: How a step integrates: dt_s [s]; contact_filter_s the low-pass time constant [s] (0: raw
+#: contact); integrator INTEGRATOR_SEMI_IMPLICIT or INTEGRATOR_LINEARLY_IMPLICIT;
+#: jacobian_every (>= 1) the steps between refreshes of the velocity sensitivity (linearly
+#: implicit only); rest_hold_m_s the rest hold's speed [m/s] (0: off; :func:`parked`).
+StepSettings = namedtuple("StepSettings", ("dt_s", "contact_filter_s", "integrator", "jacobian_every", "rest_hold_m_s"))
+#: What a step reports besides the new state: the mechanical and supply power of the drive at
+#: the step's start [W] and the number of triangles whose stress was evaluated on the four
+#: wheels. Its per-wheel outputs are in :class:`StepBuffers`.
+StepOutput = namedtuple("StepOutput", ("state", "mech_power_W", "elec_power_W", "evaluated"))
+#: Arrays a step writes, all for the pose at the step's start: I_R_H (3, 3) the heading
+#: rotation and I_R_B (3, 3) the body's; I_force_N (4, 3) each wheel's sand force in I [N];
+#: drive_torque_Nm (4,) the torque each motor applies, -(M . y_w) [N m]; current_A (4,) the
+#: motor currents [A]; raw_wrench (4,) the sand's F_x, F_y, F_z [N] in I and yaw torque tau_z
+#: about the CoM [N m]. Memory carried from step to step: contact_wrench (4,) the low-passed
+#: wrench the dynamics see, damping (4,) the velocity sensitivity of the linearly implicit
+#: integrator. Work space: probe_I_force_N, probe_drive_torque_Nm (for :func:`wrench_damping`)
+#: and wheel_scratch (:func:`new_wheel_scratch`).
+StepBuffers = namedtuple(
+    "StepBuffers",
+    ("I_R_H", "I_R_B", "I_force_N", "drive_torque_Nm", "current_A", "raw_wrench", "contact_wrench", "damping",
+     "probe_I_force_N", "probe_drive_torque_Nm", "wheel_scratch"),
+)
 
-# layout of the scalar results array
-RESULT_STATUS = 0
-RESULT_STEPS = 1
-RESULT_TIME = 2
-RESULT_E_MECH = 3
-RESULT_E_ELEC = 4
-RESULT_SAMPLES = 5
-RESULT_EVALUATED = 6  # triangles whose stress was evaluated, summed over wheels and steps
-RESULT_SIZE = 7
-
-# layout of the settings array
-SET_DT = 0
-SET_T_MAX = 1
-SET_MASS = 2
-SET_IZZ = 3
-SET_FILTER_TAU = 4  # 0: raw contact
-SET_ARC_RADIUS = 5
-SET_SECTOR = 6
-SET_STOP_AT_SECTOR = 7
-SET_SAMPLE_EVERY = 8
-SET_SURFACE_Z = 9
-SET_DYN = 10
-SET_CHATTER_AFTER = 11
-SET_CHATTER_LIMIT = 12
-SET_DOMAIN = 13
-SET_REST_HOLD = 14  # 0: off; else the speed [m/s] below which a rover with still wheels is held
-SET_PRUNE_SSE = 15  # 0: off; else the sum of squared arc distances [m^2] that proves infeasible
-SET_INTEGRATOR = 16  # INTEGRATOR_SEMI_IMPLICIT or INTEGRATOR_LINEARLY_IMPLICIT
-SET_JACOBIAN_EVERY = 17  # linearly implicit: steps between refreshes of the velocity sensitivity
-SETTINGS_SIZE = 18
-
-# integrators (SET_INTEGRATOR)
+# integrators (StepSettings.integrator)
 INTEGRATOR_SEMI_IMPLICIT = 0
 INTEGRATOR_LINEARLY_IMPLICIT = 1
 #: Forward-difference steps of the wrench's velocity sensitivity: 1 mm/s in each chassis
@@ -132,121 +143,107 @@ def new_wheel_scratch():
 
 
 @jit
-def sand_on_wheels(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin, surface_z, model,
-                   params, dyn, force_w, drive, scratch):
-    """Step 1 (SPEC §4, §5): the wrench of the sand on each wheel at the current pose.
+def new_step_buffers():
+    """The :class:`StepBuffers` of one run: outputs and memory zeroed, work space allocated."""
+    return StepBuffers(np.empty((3, 3)), np.empty((3, 3)), np.zeros((4, 3)), np.zeros(4), np.zeros(4), np.zeros(4),
+                       np.zeros(4), np.zeros(4), np.empty((4, 3)), np.empty(4), new_wheel_scratch())
 
-    The mesh of wheel i is turned by R_body R_z(delta_i) R_y(phi_i); its centre moves with
-    v_c = v + omega z x r and turns with Omega = phi_dot axle + omega z. Writes each wheel's
-    world-frame force into force_w (4, 3) [N] and its drive torque -(M . axle) into drive (4,)
-    [N m]; returns the total sand force (3) [N], the yaw torque about the CoM [N m]
-    (r x F plus each wheel's own moment about its centre) and the number of triangles whose
-    stress was evaluated on the four wheels. ``scratch`` is
+
+@jit
+def hold_reach_m(B_wheel_centre_m):
+    """The largest horizontal distance [m] of a wheel centre, B_wheel_centre_m (4, 3) [m], from
+    the CoM: the lever that turns the yaw rate into a speed in :func:`parked`."""
+    reach = 0.0
+    for i in range(4):
+        reach = max(reach, math.sqrt(B_wheel_centre_m[i, 0] ** 2 + B_wheel_centre_m[i, 1] ** 2))
+    return reach
+
+
+@jit_inline
+def body_rotation(heading_rad, H_R_B, I_R_H, I_R_B):
+    """The chassis attitude (SPEC §5): I_R_B = R_z(theta) H_R_B, the heading over the static
+    tilt; writes I_R_H (3, 3) and I_R_B (3, 3)."""
+    rot_z(heading_rad, I_R_H)
+    matmul3(I_R_H, H_R_B, I_R_B)
+
+
+@jit
+def sand_on_wheels(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, I_force_N, drive_torque_Nm, scratch):
+    """Effect 1 (SPEC §4, §5): the wrench of the sand on each wheel at the pose of ``state``.
+
+    The mesh of wheel i is turned by I_R_B B_R_W[i] R_y(phi_i); its centre moves with
+    v_c = v + omega z x r and turns with Omega = phi_dot y_w + omega z. Writes each wheel's
+    force in I into I_force_N (4, 3) [N] and its drive torque -(M . y_w) into drive_torque_Nm
+    (4,) [N m]; returns the total sand force F_x, F_y, F_z in I [N], the yaw torque tau_z about
+    the CoM [N m] (r x F plus each wheel's own moment about its centre) and the number of
+    triangles whose stress was evaluated on the four wheels. ``scratch`` is
     :func:`new_wheel_scratch`'s buffers, allocated once per run rather than every step.
     """
-    R_frame, R_spin, R_wheel, centre, v_centre, w_wheel, out = scratch
-    x, y, z, vx, vy, vz, omega = state[0], state[1], state[2], state[4], state[5], state[6], state[7]
+    I_R_W, W_R_spin, I_R_mesh, I_centre, I_v_centre, I_omega_wheel, out = scratch
+    B_wheel_centre = chassis.B_wheel_centre_m
+    x, y, z = state.x_m, state.y_m, state.z_m
+    vx, vy, vz, omega = state.vx_m_s, state.vy_m_s, state.vz_m_s, state.yaw_rate_rad_s
     fx_tot = fy_tot = fz_tot = tz_tot = 0.0
     evaluated = 0
     for i in range(4):
-        matmul3(R_body, B_R_steer[i], R_frame)
-        rot_y(spin[i], R_spin)
-        matmul3(R_frame, R_spin, R_wheel)
-        rx = R_body[0, 0] * B_wheel_centre[i, 0] + R_body[0, 1] * B_wheel_centre[i, 1] + R_body[0, 2] * B_wheel_centre[i, 2]
-        ry = R_body[1, 0] * B_wheel_centre[i, 0] + R_body[1, 1] * B_wheel_centre[i, 1] + R_body[1, 2] * B_wheel_centre[i, 2]
-        rz = R_body[2, 0] * B_wheel_centre[i, 0] + R_body[2, 1] * B_wheel_centre[i, 1] + R_body[2, 2] * B_wheel_centre[i, 2]
-        centre[0] = x + rx
-        centre[1] = y + ry
-        centre[2] = z + rz
+        matmul3(I_R_B, chassis.B_R_W[i], I_R_W)
+        rot_y(state.spin_rad[i], W_R_spin)
+        matmul3(I_R_W, W_R_spin, I_R_mesh)
+        rx = I_R_B[0, 0] * B_wheel_centre[i, 0] + I_R_B[0, 1] * B_wheel_centre[i, 1] + I_R_B[0, 2] * B_wheel_centre[i, 2]
+        ry = I_R_B[1, 0] * B_wheel_centre[i, 0] + I_R_B[1, 1] * B_wheel_centre[i, 1] + I_R_B[1, 2] * B_wheel_centre[i, 2]
+        rz = I_R_B[2, 0] * B_wheel_centre[i, 0] + I_R_B[2, 1] * B_wheel_centre[i, 1] + I_R_B[2, 2] * B_wheel_centre[i, 2]
+        I_centre[0] = x + rx
+        I_centre[1] = y + ry
+        I_centre[2] = z + rz
         # roll and pitch are static: only the yaw rate moves the wheel centre relative to the CoM
-        v_centre[0] = vx - omega * ry
-        v_centre[1] = vy + omega * rx
-        v_centre[2] = vz
-        w_wheel[0] = R_frame[0, 1] * wheel_speed[i]
-        w_wheel[1] = R_frame[1, 1] * wheel_speed[i]
-        w_wheel[2] = R_frame[2, 1] * wheel_speed[i] + omega
+        I_v_centre[0] = vx - omega * ry
+        I_v_centre[1] = vy + omega * rx
+        I_v_centre[2] = vz
+        I_omega_wheel[0] = I_R_W[0, 1] * wheel_speed_rad_s[i]
+        I_omega_wheel[1] = I_R_W[1, 1] * wheel_speed_rad_s[i]
+        I_omega_wheel[2] = I_R_W[2, 1] * wheel_speed_rad_s[i] + omega
         if i % 2 == 0:
-            evaluated += wheel_wrench(*left, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out,
-                                      True)
+            evaluated += wheel_wrench(*wheels.left, I_R_mesh, I_centre, I_v_centre, I_omega_wheel, sand.surface_z_m,
+                                      sand.model, sand.params, sand.dyn_coef, out, True)
         else:
-            evaluated += wheel_wrench(*right, R_wheel, centre, v_centre, w_wheel, surface_z, model, params, dyn, out,
-                                      True)
-        force_w[i, 0] = out[0]
-        force_w[i, 1] = out[1]
-        force_w[i, 2] = out[2]
+            evaluated += wheel_wrench(*wheels.right, I_R_mesh, I_centre, I_v_centre, I_omega_wheel, sand.surface_z_m,
+                                      sand.model, sand.params, sand.dyn_coef, out, True)
+        I_force_N[i, 0] = out[0]
+        I_force_N[i, 1] = out[1]
+        I_force_N[i, 2] = out[2]
         fx_tot += out[0]
         fy_tot += out[1]
         fz_tot += out[2]
         tz_tot += rx * out[1] - ry * out[0] + out[5]
-        drive[i] = -(out[3] * R_frame[0, 1] + out[4] * R_frame[1, 1] + out[5] * R_frame[2, 1])
+        drive_torque_Nm[i] = -(out[3] * I_R_W[0, 1] + out[4] * I_R_W[1, 1] + out[5] * I_R_W[2, 1])
     return fx_tot, fy_tot, fz_tot, tz_tot, evaluated
 
 
 @jit_inline
-def motor_powers(drive, wheel_speed, motor, current):
-    """Mechanical power sum max(tau_i omega_i, 0) and supply power sum P_i + P_base [W] of
-    the drive (SPEC §6), from the raw drive torques; writes the motor currents [A]."""
-    p_mech = 0.0
-    p_elec = motor[6]
-    for i in range(4):
-        p_mech += mechanical_power(drive[i], wheel_speed[i])
-        p_supply, current[i] = motor_supply_power(drive[i], wheel_speed[i], motor[0], motor[1], motor[2], motor[3],
-                                                  motor[4], motor[5])
-        p_elec += p_supply
-    return p_mech, p_elec
+def contact_blend(dt_s, contact_filter_s):
+    """The weight a = dt / (tau + dt) of the newest wrench in the one-pole low-pass of time
+    constant tau = contact_filter_s [s]; 1 for tau <= 0 (raw contact)."""
+    return 1.0 if contact_filter_s <= 0.0 else dt_s / (contact_filter_s + dt_s)
 
 
 @jit_inline
-def failure(state, start, R_body, B_wheel_centre, wrench_sum, surface_z, domain):
-    """SPEC §5: a non-finite state, leaving the domain, absurd speed or a wheel centre below
-    the surface ends the run; returns the status (STATUS_RUNNING if none)."""
-    if not (math.isfinite(wrench_sum) and math.isfinite(state.sum())):
-        return STATUS_NON_FINITE
-    if (state[0] - start[0]) ** 2 + (state[1] - start[1]) ** 2 > domain * domain:
-        return STATUS_DOMAIN
-    if abs(state[4]) + abs(state[5]) + abs(state[6]) > 5.0 or abs(state[7]) > 50.0:
-        return STATUS_SPEED
-    for i in range(4):
-        cz = state[2] + R_body[2, 0] * B_wheel_centre[i, 0] + R_body[2, 1] * B_wheel_centre[i, 1] + R_body[2, 2] * B_wheel_centre[i, 2]
-        if cz < surface_z:
-            return STATUS_SUNK
-    return STATUS_RUNNING
+def low_pass(contact_wrench, raw_wrench, blend, first):
+    """Effect 3, the contact treatment (SPEC §5 "Stiffness warning"): the dynamics see the
+    low-passed sand wrench (F_x, F_y, F_z, tau_z), contact_wrench (4,) updated in place as
+    w += a (raw - w), started on the ``first`` step from the raw wrench (the weight at
+    equilibrium, nothing for a rover dropped from above). The energy is taken from the raw
+    torques, before this."""
+    if first:
+        contact_wrench[:] = raw_wrench
+    for a in range(4):
+        contact_wrench[a] += blend * (raw_wrench[a] - contact_wrench[a])
 
 
 @jit_inline
-def arc_distance(x, y, radius, sector):
-    """Distance [m] from (x, y) to the continuous reference arc (SPEC §7): centre (0, R),
-    points (R sin s, R - R cos s) for s in [0, sector]. No sampled arc point is nearer, so
-    this bounds the distance that epsilon_RMS uses from below."""
-    s = math.atan2(x, radius - y)
-    if 0.0 <= s <= sector:
-        return abs(math.hypot(x, y - radius) - radius)
-    d_start = math.hypot(x, y)
-    d_end = math.hypot(x - radius * math.sin(sector), y - radius + radius * math.cos(sector))
-    return min(d_start, d_end)
-
-
-@jit_inline
-def write_sample(row, t, state, R_body, force_w, drive, current, p_mech, p_elec):
-    """One row of SAMPLE_COLUMNS: the state, body-frame wheel forces R_body^T F, drive
-    torques, motor currents and the two powers at time t."""
-    row[0] = t
-    for a in range(8):
-        row[1 + a] = state[a]
-    for i in range(4):
-        for a in range(3):
-            row[9 + 4 * a + i] = R_body[0, a] * force_w[i, 0] + R_body[1, a] * force_w[i, 1] + R_body[2, a] * force_w[i, 2]
-        row[21 + i] = drive[i]
-        row[25 + i] = current[i]
-    row[29] = p_mech
-    row[30] = p_elec
-
-
-@jit_inline
-def parked(state, wheel_speed, reach_m, hold_speed):
-    """Rest hold, SPEC §4 step 2 made static: is the rover parked on the sand? True when every
-    wheel is commanded still and no point of the chassis within ``reach_m`` of the CoM moves
-    faster than ``hold_speed`` [m/s] (0 switches the hold off).
+def parked(state, wheel_speed_rad_s, reach_m, hold_speed_m_s):
+    """Rest hold, SPEC §5 "Rest hold" (SPEC §4 step 2 made static): is the rover parked on the
+    sand? True when every wheel is commanded still and no point of the chassis within
+    ``reach_m`` of the CoM moves faster than ``hold_speed_m_s`` [m/s] (0 switches the hold off).
 
     Resistive-force theory describes sand that yields and flows under a moving element; it has
     no static strength. At rest it returns the stresses of an element pressing straight down
@@ -260,50 +257,66 @@ def parked(state, wheel_speed, reach_m, hold_speed):
     resistive forces until it does. A turning wheel never triggers the hold, so no driving run
     is changed by it.
     """
-    if hold_speed <= 0.0:
+    if hold_speed_m_s <= 0.0:
         return False
     for i in range(4):
-        if wheel_speed[i] != 0.0:
+        if wheel_speed_rad_s[i] != 0.0:
             return False
-    speed = math.sqrt(state[4] * state[4] + state[5] * state[5] + state[6] * state[6])
-    return speed + abs(state[7]) * reach_m < hold_speed
+    speed = math.sqrt(state.vx_m_s * state.vx_m_s + state.vy_m_s * state.vy_m_s + state.vz_m_s * state.vz_m_s)
+    return speed + abs(state.yaw_rate_rad_s) * reach_m < hold_speed_m_s
 
 
 @jit_inline
-def hold_and_advance(state, dt, hold_horizontal, hold_vertical):
-    """The end of either integrator step (SPEC §5): the rest hold's flags (see :func:`parked`)
-    keep the horizontal velocity and yaw rate, and the vertical velocity, at zero; then the
-    positions advance with the new velocities."""
+def hold_and_advance(state, vx, vy, vz, omega, dt, wheel_speed_rad_s, hold_horizontal, hold_vertical):
+    """The end of either integrator step (SPEC §5): the new velocities vx, vy, vz [m/s] and
+    omega [rad/s], with the rest hold's flags (see :func:`parked`) keeping the horizontal
+    velocity and yaw rate, and the vertical velocity, at zero; then the positions advance with
+    the new velocities and the wheels turn at their prescribed speeds. Returns the new
+    :class:`RoverState`."""
     if hold_horizontal:
-        state[4] = 0.0
-        state[5] = 0.0
-        state[7] = 0.0
+        vx = 0.0
+        vy = 0.0
+        omega = 0.0
     if hold_vertical:
-        state[6] = 0.0
-    for a in range(4):
-        state[a] += state[4 + a] * dt
+        vz = 0.0
+    spin = state.spin_rad
+    return RoverState(state.x_m + vx * dt, state.y_m + vy * dt, state.z_m + vz * dt, state.heading_rad + omega * dt,
+                      vx, vy, vz, omega,
+                      (spin[0] + wheel_speed_rad_s[0] * dt, spin[1] + wheel_speed_rad_s[1] * dt,
+                       spin[2] + wheel_speed_rad_s[2] * dt, spin[3] + wheel_speed_rad_s[3] * dt))
 
 
 @jit_inline
-def semi_implicit_euler(state, wrench, mass, izz, dt, hold_horizontal, hold_vertical):
+def semi_implicit_euler(state, wrench, mass, izz, dt, wheel_speed_rad_s, hold_horizontal, hold_vertical):
     """SPEC §5: velocities from the accelerations a = F/m + g, omega_dot = tau_z/I_zz first,
-    then positions from the new velocities. The hold flags (see :func:`parked`) keep the
-    horizontal velocity and yaw rate, and the vertical velocity, at zero."""
-    state[4] += wrench[0] / mass * dt
-    state[5] += wrench[1] / mass * dt
-    state[6] += (wrench[2] / mass - GRAVITY_M_S2) * dt
-    state[7] += wrench[3] / izz * dt
-    hold_and_advance(state, dt, hold_horizontal, hold_vertical)
+    then positions from the new velocities (:func:`hold_and_advance`). ``wrench`` (4,) is the
+    sand's F_x, F_y, F_z [N] in I and tau_z [N m] as the dynamics see it."""
+    vx = state.vx_m_s + wrench[0] / mass * dt
+    vy = state.vy_m_s + wrench[1] / mass * dt
+    vz = state.vz_m_s + (wrench[2] / mass - GRAVITY_M_S2) * dt
+    omega = state.yaw_rate_rad_s + wrench[3] / izz * dt
+    return hold_and_advance(state, vx, vy, vz, omega, dt, wheel_speed_rad_s, hold_horizontal, hold_vertical)
+
+
+@jit_inline
+def with_velocity_step(state, j, h):
+    """``state`` with its j-th velocity (0 vx, 1 vy, 2 vz, 3 omega) increased by h."""
+    return RoverState(state.x_m, state.y_m, state.z_m, state.heading_rad,
+                      state.vx_m_s + h if j == 0 else state.vx_m_s,
+                      state.vy_m_s + h if j == 1 else state.vy_m_s,
+                      state.vz_m_s + h if j == 2 else state.vz_m_s,
+                      state.yaw_rate_rad_s + h if j == 3 else state.yaw_rate_rad_s,
+                      state.spin_rad)
 
 
 @jit
-def wrench_damping(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin, surface_z, model,
-                   params, dyn, wrench0, damping, probe, force_w, drive, scratch):
+def wrench_damping(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, wrench0, damping, probe_I_force_N,
+                   probe_drive_torque_Nm, scratch):
     """The diagonal of the sand wrench's velocity Jacobian, d(F_x, F_y, F_z, tau_z) /
     d(v_x, v_y, v_z, omega), on all four wheels at the current pose (SPEC §5 "Step size"), by
     forward differences from ``wrench0`` (4,), the wrench at ``state``: four more calls of
     :func:`sand_on_wheels`. Writes damping (4,) [N s/m, N s/m, N s/m, N m s], each clipped at 0
-    from above; probe (8,), force_w (4, 3) and drive (4,) are work buffers.
+    from above; probe_I_force_N (4, 3) and probe_drive_torque_Nm (4,) are work buffers.
 
     Quasi-static resistive forces depend on the direction of each element's velocity, so the
     wrench is a steep function of the chassis velocity (SPEC: dF_z/dv_z about -550 N s/m per
@@ -317,17 +330,17 @@ def wrench_damping(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_
     velocity change exceeds the explicit one.
     """
     for j in range(4):
-        probe[:] = state
         h = JACOBIAN_DOMEGA_RAD_S if j == 3 else JACOBIAN_DV_M_S
-        probe[4 + j] += h
-        fx, fy, fz, tz, _ = sand_on_wheels(left, right, probe, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin,
-                                           surface_z, model, params, dyn, force_w, drive, scratch)
+        probe = with_velocity_step(state, j, h)
+        fx, fy, fz, tz, _ = sand_on_wheels(wheels, chassis, probe, I_R_B, wheel_speed_rad_s, sand, probe_I_force_N,
+                                           probe_drive_torque_Nm, scratch)
         f_j = fx if j == 0 else (fy if j == 1 else (fz if j == 2 else tz))
         damping[j] = min(0.0, (f_j - wrench0[j]) / h)
 
 
 @jit_inline
-def linearly_implicit_euler(state, wrench, damping, mass, izz, dt, hold_horizontal, hold_vertical):
+def linearly_implicit_euler(state, wrench, damping, mass, izz, dt, wheel_speed_rad_s, hold_horizontal,
+                            hold_vertical):
     """SPEC §5 "Step size": one linearly implicit Euler step of the chassis velocity
     u = (v_x, v_y, v_z, omega), the sand wrench linearised about the current velocity with the
     diagonal sensitivity D = diag(dF/du) <= 0 of :func:`wrench_damping`,
@@ -339,137 +352,42 @@ def linearly_implicit_euler(state, wrench, damping, mass, izz, dt, hold_horizont
     sensitivity that an explicit update cannot carry beyond dt = 2 m / |D| (3 ms vertically)
     then damps instead of chattering. The hold flags act as in :func:`semi_implicit_euler`.
     """
-    state[4] += wrench[0] * dt / (mass - dt * damping[0])
-    state[5] += wrench[1] * dt / (mass - dt * damping[1])
-    state[6] += (wrench[2] - mass * GRAVITY_M_S2) * dt / (mass - dt * damping[2])
-    state[7] += wrench[3] * dt / (izz - dt * damping[3])
-    hold_and_advance(state, dt, hold_horizontal, hold_vertical)
+    vx = state.vx_m_s + wrench[0] * dt / (mass - dt * damping[0])
+    vy = state.vy_m_s + wrench[1] * dt / (mass - dt * damping[1])
+    vz = state.vz_m_s + (wrench[2] - mass * GRAVITY_M_S2) * dt / (mass - dt * damping[2])
+    omega = state.yaw_rate_rad_s + wrench[3] * dt / (izz - dt * damping[3])
+    return hold_and_advance(state, vx, vy, vz, omega, dt, wheel_speed_rad_s, hold_horizontal, hold_vertical)
 
 
 @jit
-def run_rover(
-    left, right, B_wheel_centre, B_R_steer, wheel_speed, tilt, state0, settings, model, params, motor,
-    samples, result,
-):
-    """Integrate the rover from ``state0`` until the sector is swept, T_max, or a failure.
-
-    left, right: binned-mesh argument tuples of the left-hand wheel and its mirror image
-    (``PreparedWheel.kernel_mesh_args()``); B_wheel_centre (4, 3) wheel centres relative to
-    the CoM in the body frame (steering offset applied) [m]; B_R_steer (4, 3, 3) wheel frame ->
-    body rotations R_z(delta_i); wheel_speed (4,) prescribed spin rates [rad/s] (positive
-    rolls forward); tilt (3, 3) the static pitch/roll rotation; state0 (8,) x, y, z, theta,
-    vx, vy, vz, omega; settings (SETTINGS_SIZE,) see SET_*; model, params the force model;
-    motor (7,) gear ratio, gearbox efficiency, k_t [N m/A], R_w [ohm], I_0 [A], driver
-    efficiency, base load [W]. Writes samples (n, N_SAMPLE_COLUMNS) and result (RESULT_SIZE,).
+def rover_step(n, state, wheels, chassis, drive, sand, settings, buffers):
+    """Step n (0 the first) of SPEC §5 from ``state`` (a :class:`RoverState` at t = n dt) to
+    the next: returns a :class:`StepOutput` with the new state, and writes the per-wheel
+    outputs at ``state``'s pose into ``buffers`` (:class:`StepBuffers`). Nothing in it judges
+    whether the run should go on; that is the loop's (``run.run_rover``), which looks at
+    ``state`` and these outputs before it takes the new state.
     """
-    dt = settings[SET_DT]
-    mass = settings[SET_MASS]
-    arc_r = settings[SET_ARC_RADIUS]
-    stop_at_sector = settings[SET_STOP_AT_SECTOR] > 0.5
-    sample_every = int(settings[SET_SAMPLE_EVERY])
-    # one-pole low-pass on the sand wrench (F_x, F_y, F_z, tau_z): a = dt / (tau + dt)
-    tau_f = settings[SET_FILTER_TAU]
-    blend = 1.0 if tau_f <= 0.0 else dt / (tau_f + dt)
-    max_steps = int(math.ceil(settings[SET_T_MAX] / dt - 1e-9))
-    implicit = settings[SET_INTEGRATOR] == INTEGRATOR_LINEARLY_IMPLICIT
-    jacobian_every = max(1, int(settings[SET_JACOBIAN_EVERY]))
-    damping = np.zeros(4)
-    probe = np.empty(8)
-    probe_force_w = np.empty((4, 3))
-    probe_drive = np.empty(4)
-    reach = 0.0
-    for i in range(4):
-        reach = max(reach, math.sqrt(B_wheel_centre[i, 0] ** 2 + B_wheel_centre[i, 1] ** 2))
-    state = state0.copy()
-    start = state0[:2].copy()
-    spin = np.zeros(4)
-    R_heading = np.empty((3, 3))
-    R_body = np.empty((3, 3))
-    scratch = new_wheel_scratch()
-    force_w = np.zeros((4, 3))
-    drive = np.zeros(4)
-    current = np.zeros(4)
-    raw = np.zeros(4)
-    filt = np.zeros(4)
-    e_mech = e_elec = 0.0
-    sse = 0.0
-    prune_sse = settings[SET_PRUNE_SSE]
-    fz_prev = mass * GRAVITY_M_S2
-    chatter_ms = 0.0
-    n_samples = 0
-    evaluated = 0
-    step = 0
-    t = 0.0
-    while True:
-        rot_z(state[3], R_heading)
-        matmul3(R_heading, tilt, R_body)
-        # 1. the sand on each wheel at the current pose
-        raw[0], raw[1], raw[2], raw[3], n_eval = sand_on_wheels(left, right, state, R_body, B_wheel_centre,
-                                                                B_R_steer, wheel_speed, spin,
-                                                                settings[SET_SURFACE_Z], model, params,
-                                                                settings[SET_DYN], force_w, drive, scratch)
-        evaluated += n_eval
-        # 2. what the motors deliver and draw, from the raw (unfiltered) torques
-        p_mech, p_elec = motor_powers(drive, wheel_speed, motor, current)
-        # 3. is the run over? failures, chatter (SPEC §5: exponentially weighted rms of the
-        #    step-to-step change of the vertical sand force, 0.2 s, judged after a while),
-        #    sector swept, T_max
-        status = failure(state, start, R_body, B_wheel_centre, raw.sum(), settings[SET_SURFACE_Z],
-                         settings[SET_DOMAIN])
-        dfz = raw[2] - fz_prev
-        fz_prev = raw[2]
-        chatter_ms += dt / (0.2 + dt) * (dfz * dfz - chatter_ms)
-        if (status == STATUS_RUNNING and t > settings[SET_CHATTER_AFTER]
-                and math.sqrt(chatter_ms) > settings[SET_CHATTER_LIMIT]):
-            status = STATUS_CHATTER
-        if status == STATUS_RUNNING:
-            if stop_at_sector and step > 0 and math.atan2(state[0], arc_r - state[1]) >= settings[SET_SECTOR]:
-                status = STATUS_OK
-            elif step >= max_steps:
-                status = STATUS_OK
-        # 4. sample the state at time t (always the last one); pruning: with at most
-        #    M_max samples (simulate.max_samples), eps_RMS^2 >= (partial sum of squared arc distances)
-        #    / M_max, so once that sum passes eps_acc^2 M_max the run cannot be accurate enough
-        if (step % sample_every == 0 or status != STATUS_RUNNING) and n_samples < samples.shape[0]:
-            write_sample(samples[n_samples], t, state, R_body, force_w, drive, current, p_mech, p_elec)
-            n_samples += 1
-            d = arc_distance(state[0], state[1], arc_r, settings[SET_SECTOR])
-            sse += d * d
-            if status == STATUS_RUNNING and prune_sse > 0.0 and sse > prune_sse:
-                status = STATUS_PRUNED
-        if status != STATUS_RUNNING:
-            break
-        # 5. the dynamics see the low-passed wrench, started from the first raw one (the weight
-        #    at equilibrium, nothing for a rover dropped from above)
-        if step == 0:
-            filt[:] = raw
-        for a in range(4):
-            filt[a] += blend * (raw[a] - filt[a])
-        e_mech += p_mech * dt
-        e_elec += p_elec * dt
-        # 6. semi-implicit Euler, or the linearly implicit one with the velocity sensitivity (a
-        #    parked rover is held by the sand's static strength, vertically while the raw force at
-        #    rest carries the weight); the wheels turn at their speeds
-        hold = parked(state, wheel_speed, reach, settings[SET_REST_HOLD])
-        if implicit:
-            if step % jacobian_every == 0:
-                wrench_damping(left, right, state, R_body, B_wheel_centre, B_R_steer, wheel_speed, spin,
-                               settings[SET_SURFACE_Z], model, params, settings[SET_DYN], raw, damping, probe,
-                               probe_force_w, probe_drive, scratch)
-            linearly_implicit_euler(state, filt, damping, mass, settings[SET_IZZ], dt, hold,
-                                    hold and raw[2] >= mass * GRAVITY_M_S2)
-        else:
-            semi_implicit_euler(state, filt, mass, settings[SET_IZZ], dt, hold,
-                                hold and raw[2] >= mass * GRAVITY_M_S2)
-        for i in range(4):
-            spin[i] += wheel_speed[i] * dt
-        step += 1
-        t = step * dt
-    result[RESULT_STATUS] = status
-    result[RESULT_STEPS] = step
-    result[RESULT_TIME] = t
-    result[RESULT_E_MECH] = e_mech
-    result[RESULT_E_ELEC] = e_elec
-    result[RESULT_SAMPLES] = n_samples
-    result[RESULT_EVALUATED] = evaluated
-    return status
+    b = buffers
+    speed = drive.wheel_speed_rad_s
+    body_rotation(state.heading_rad, chassis.H_R_B, b.I_R_H, b.I_R_B)
+    # 1. the sand on each wheel at the current pose
+    b.raw_wrench[0], b.raw_wrench[1], b.raw_wrench[2], b.raw_wrench[3], evaluated = sand_on_wheels(
+        wheels, chassis, state, b.I_R_B, speed, sand, b.I_force_N, b.drive_torque_Nm, b.wheel_scratch)
+    # 2. what the motors deliver and draw, from the raw (unfiltered) torques
+    mech_power_W, elec_power_W = drive_powers(b.drive_torque_Nm, speed, drive.motor, b.current_A)
+    # 3. the wrench the dynamics see
+    low_pass(b.contact_wrench, b.raw_wrench, contact_blend(settings.dt_s, settings.contact_filter_s), n == 0)
+    # 4. a parked rover is held by the sand's static strength, vertically while the raw force
+    #    at rest carries the weight; then the velocity update, semi-implicit or linearly implicit
+    hold = parked(state, speed, chassis.hold_reach_m, settings.rest_hold_m_s)
+    hold_vertical = hold and b.raw_wrench[2] >= chassis.mass_kg * GRAVITY_M_S2
+    if settings.integrator == INTEGRATOR_LINEARLY_IMPLICIT:
+        if n % settings.jacobian_every == 0:
+            wrench_damping(wheels, chassis, state, b.I_R_B, speed, sand, b.raw_wrench, b.damping, b.probe_I_force_N,
+                           b.probe_drive_torque_Nm, b.wheel_scratch)
+        new_state = linearly_implicit_euler(state, b.contact_wrench, b.damping, chassis.mass_kg,
+                                            chassis.yaw_inertia_kg_m2, settings.dt_s, speed, hold, hold_vertical)
+    else:
+        new_state = semi_implicit_euler(state, b.contact_wrench, chassis.mass_kg, chassis.yaw_inertia_kg_m2,
+                                        settings.dt_s, speed, hold, hold_vertical)
+    return StepOutput(new_state, mech_power_W, elec_power_W, evaluated)

@@ -1,10 +1,11 @@
 """The DC gear motors of the drive and the electrical energy they draw (SPEC §6).
 
 A :class:`MotorSpec` is the validated, cited record of one drive motor (all four wheels use the
-same) plus the rover's constant base load. The per-step physics is the Numba kernel
-:func:`sandsteer.kernels.motor.motor_supply_power`, which takes :meth:`MotorSpec.params`;
-:func:`total_supply_power` evaluates the same equations on whole arrays of recorded wheel
-torques and speeds for post-processing.
+same) plus the rover's constant base load. The physics is the Numba kernel
+:func:`sandsteer.kernels.motor.motor_supply_power`, which takes :meth:`MotorSpec.params`
+(the run loop takes :meth:`MotorSpec.kernel_params`); :func:`total_supply_power` maps that
+kernel over whole arrays of recorded wheel torques and speeds for post-processing, so the
+formula exists once.
 """
 
 import math
@@ -14,6 +15,7 @@ from dataclasses import asdict, dataclass, fields, replace
 import numpy as np
 
 from ..errors import InputError
+from ..kernels.motor import MotorParams, mechanical_powers, supply_powers
 
 _DEFAULT_SOURCE = (
     "Typical 25 mm 12 V brushed DC spur gearmotor of the Pololu 25D LP 12V class (datasheet, "
@@ -90,6 +92,11 @@ class MotorSpec:
             self.driver_efficiency,
         )
 
+    def kernel_params(self):
+        """The motor and the base load as the kernels' record,
+        :class:`~sandsteer.kernels.motor.MotorParams` (:meth:`params` and P_base)."""
+        return MotorParams(*self.params(), self.base_load_W)
+
     def to_dict(self):
         """Field name (units in the name) -> value, as written in a rover TOML's [motor] table."""
         return asdict(self)
@@ -129,22 +136,21 @@ def _checked(name, value, rule):
 
 
 def wheel_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s):
-    """Supply power of each motor [W], array form of SPEC §6 (same equations as the kernel
-    :func:`~sandsteer.kernels.motor.motor_supply_power`, same sign conventions).
+    """Supply power of each motor [W], SPEC §6: the kernel
+    :func:`~sandsteer.kernels.motor.motor_supply_power` on every element.
 
     wheel_torque_Nm, wheel_speed_rad_s: broadcastable arrays, (...) torque the motor applies to
     its wheel [N m] and wheel spin rate [rad/s], both about +y_w. Returns (...) P_m / eta_d >= 0 [W],
     without the base load.
     """
-    tau = np.asarray(wheel_torque_Nm, dtype=float)
-    omega = np.asarray(wheel_speed_rad_s, dtype=float)
-    gear, eta_g, k_t, r_w, i_0, eta_d = motor.params()
-    back_driven = ((tau > 0.0) & (omega < 0.0)) | ((tau < 0.0) & (omega > 0.0))
-    motor_torque = np.where(back_driven, tau * eta_g / gear, tau / (gear * eta_g))
-    motor_speed = gear * omega
-    current = motor_torque / k_t + i_0 * np.sign(motor_speed)
-    power = current * current * r_w + k_t * motor_speed * current
-    return np.maximum(power, 0.0) / eta_d
+    tau, omega = _flat_pairs(wheel_torque_Nm, wheel_speed_rad_s)
+    return supply_powers(tau.ravel(), omega.ravel(), *motor.params()).reshape(tau.shape)
+
+
+def _flat_pairs(wheel_torque_Nm, wheel_speed_rad_s):
+    """The two arrays broadcast to one shape, float64 and C-ordered (so ``ravel`` is a view)."""
+    tau, omega = np.broadcast_arrays(np.asarray(wheel_torque_Nm, dtype=float), np.asarray(wheel_speed_rad_s, dtype=float))
+    return np.ascontiguousarray(tau), np.ascontiguousarray(omega)
 
 
 def total_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s):
@@ -165,6 +171,5 @@ def total_supply_current(motor, wheel_torque_Nm, wheel_speed_rad_s):
 def total_mechanical_power(wheel_torque_Nm, wheel_speed_rad_s):
     """Mechanical drive power [W], SPEC §6: sum_i max(tau_i omega_i, 0) over the last axis
     (no regeneration). Arrays (..., n_wheels) [N m], [rad/s]; returns (...)."""
-    tau = np.asarray(wheel_torque_Nm, dtype=float)
-    omega = np.asarray(wheel_speed_rad_s, dtype=float)
-    return np.sum(np.maximum(tau * omega, 0.0), axis=-1)
+    tau, omega = _flat_pairs(wheel_torque_Nm, wheel_speed_rad_s)
+    return np.sum(mechanical_powers(tau.ravel(), omega.ravel()).reshape(tau.shape), axis=-1)

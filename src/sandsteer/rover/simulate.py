@@ -1,8 +1,9 @@
 """Simulate the rover driving a steering command on sand and score it on the arc (SPEC §5–§7).
 
 :func:`simulate` is the one evaluation the optimiser repeats: it prepares the wheel meshes,
-solves the static equilibrium, runs the compiled time loop (kernels.rover) and computes the
-arc metrics with :mod:`sandsteer.task`. A failed run is a result with a status, not an
+solves the static equilibrium, builds the kernels' records (:func:`kernel_inputs`), runs the
+compiled time loop (``kernels.run.run_rover``, which steps ``kernels.rover.rover_step``) and
+computes the arc metrics with :mod:`sandsteer.task`. A failed run is a result with a status, not an
 exception; bad inputs raise :class:`InputError` before anything runs.
 """
 
@@ -10,6 +11,7 @@ import contextlib
 import math
 import threading
 import time
+from collections import namedtuple
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -18,6 +20,8 @@ from scipy.optimize import least_squares
 from ..errors import InputError
 from ..force import DEFAULT_QUADRATURE, PreparedWheel, quadrature_id
 from ..kernels import rover as kr
+from ..kernels import run as krun
+from ..kernels.constants import GRAVITY_M_S2
 from ..kernels.wrench import new_wrench_buffer, wheel_wrench
 from ..limits import MAX_DURATION_S, MAX_STEER_DEG, MAX_WHEEL_RPM
 from ..task import arc_metrics
@@ -33,13 +37,13 @@ RPM = 2.0 * math.pi / 60.0
 EQUILIBRIUM_TOLERANCE = 1e-3
 
 STATUS_TEXT = {
-    kr.STATUS_OK: "ok",
-    kr.STATUS_NON_FINITE: "failed: non-finite state",
-    kr.STATUS_SUNK: "failed: a wheel centre sank below the surface",
-    kr.STATUS_CHATTER: "failed: contact chatter detected (step-to-step rms of the vertical sand force above the limit)",
-    kr.STATUS_DOMAIN: "failed: left the simulated domain",
-    kr.STATUS_SPEED: "failed: speed beyond sense",
-    kr.STATUS_PRUNED: "pruned",
+    krun.STATUS_OK: "ok",
+    krun.STATUS_NON_FINITE: "failed: non-finite state",
+    krun.STATUS_SUNK: "failed: a wheel centre sank below the surface",
+    krun.STATUS_CHATTER: "failed: contact chatter detected (step-to-step rms of the vertical sand force above the limit)",
+    krun.STATUS_DOMAIN: "failed: left the simulated domain",
+    krun.STATUS_SPEED: "failed: speed beyond sense",
+    krun.STATUS_PRUNED: "pruned",
 }
 #: Slack on the pruning bound: the distance to the continuous arc and the distance to the
 #: nearest sampled arc point are computed by different round-offs (about 1e-16 relative).
@@ -216,7 +220,7 @@ def _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature=DEFA
 def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0), quadrature=DEFAULT_QUADRATURE):
     """Solve heave, pitch and roll so that the sand carries the weight with no net roll or
     pitch moment about the CoM, all wheels pressing straight down (SPEC §5)."""
-    weight = rover.mass_kg * kr.GRAVITY_M_S2
+    weight = rover.mass_kg * GRAVITY_M_S2
 
     def residual(pose):
         forces, moment = _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature)
@@ -370,11 +374,12 @@ def equilibrium_from_sinkage(rover, wheels, medium, sinkage_m, model="drfm", ste
 
 
 def default_duration_s(task, command, wheel_radius_m):
-    """T_max: twice the time the arc takes at the FL wheel's rim speed without slip (SPEC §7)."""
-    rim = abs(command.wheel_rpm[0]) * RPM * wheel_radius_m
-    if rim <= 0:
+    """T_max: twice the time the arc takes at the FL wheel's rim speed without slip (SPEC §7),
+    :meth:`ArcTask.default_t_max_s` of the command's FL speed; refused (``InputError``) when
+    that wheel stands still or T_max would exceed MAX_DURATION_S."""
+    if command.wheel_rpm[0] == 0.0:
         raise InputError("the front-left wheel speed is zero: give --duration")
-    duration = 2.0 * task.radius_m * task.sector_rad / rim
+    duration = task.default_t_max_s(abs(command.wheel_rpm[0]), wheel_radius_m)
     if not duration <= MAX_DURATION_S:
         raise InputError(f"the default T_max, {duration:.4g} s at {abs(command.wheel_rpm[0]):g} RPM on R = "
                          f"{task.radius_m:g} m, is above {MAX_DURATION_S:g} s: give --duration")
@@ -411,15 +416,72 @@ def _watching(samples, duration, progress):
 
 def max_samples(duration_s, dt_s, sample_every):
     """The most trajectory samples a run of T_max = ``duration_s`` can have, M_max: the kernel
-    takes at most N = ceil(T_max / dt) steps (rounded as ``kernels.rover.run_rover`` rounds),
+    takes at most N = ceil(T_max / dt) steps (``kernels.run.step_count``),
     samples steps 0, k, 2k, ... and always the last one, so a run that ends at step n <= N has
     ceil(n / k) + 1 <= ceil(N / k) + 1 samples; a run that lasts to T_max has exactly that many.
 
     This is the bound pruning divides by. The sector stop ends a run early but bounds nothing
     before it happens: a rover creeping along the arc (distance 0) may reach the sector's end
     only at T_max, so no smaller count is provable while the run goes on."""
-    steps = int(math.ceil(duration_s / dt_s - 1e-9))
+    steps = krun.step_count(duration_s, dt_s)
     return -(-steps // sample_every) + 1
+
+
+#: The arguments of ``kernels.run.run_rover`` but the samples buffer, in its order: the initial
+#: ``RoverState``, the mesh pair, the chassis, drive, sand and step records (kernels.rover) and
+#: the loop's ``RunRules`` (kernels.run).
+KernelInputs = namedtuple("KernelInputs", ("state0", "wheels", "chassis", "drive", "sand", "settings", "rules"))
+
+
+def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t_max_s, sample_every, sample_bound):
+    """The kernels' records for one run (:class:`KernelInputs`): the rover at rest at the arc's
+    start at the static pose ``equilibrium``, driving ``command`` on ``medium`` under
+    ``settings`` until t_max_s [s], sampled every ``sample_every`` steps; sample_bound is M_max
+    (:func:`max_samples`), the count the pruning bound divides by. Every field has one fixed
+    type (floats as float, counts as int, arrays float64 and C-ordered), so the compiled loop
+    has one specialisation (see :func:`warm_up_loop`)."""
+    steer_rad = tuple(math.radians(a) for a in command.steer_deg)
+    B_wheel_centre = np.ascontiguousarray(rover.wheel_centres_m(steer_rad), dtype=float)
+    x0, y0, heading0 = task.start_pose()
+    state0 = kr.RoverState(float(x0), float(y0), float(equilibrium.com_z_m), float(heading0), 0.0, 0.0, 0.0, 0.0,
+                           (0.0, 0.0, 0.0, 0.0))
+    chassis = kr.Chassis(float(rover.mass_kg), float(rover.yaw_inertia), B_wheel_centre,
+                         _steer_rotations(steer_rad + (0.0, 0.0)), _tilt(equilibrium.pitch_rad, equilibrium.roll_rad),
+                         float(kr.hold_reach_m(B_wheel_centre)))
+    drive = kr.Drive(np.array(command.wheel_rpm) * RPM, rover.motor.kernel_params())
+    sand = kr.Sand(0.0, MODELS[settings.model], np.ascontiguousarray(medium.model_params(settings.model), dtype=float),
+                   float(medium.dynamic_coefficient()) if settings.dynamic else 0.0)
+    step = kr.StepSettings(float(settings.dt_s), float(settings.contact_filter_s), INTEGRATORS[settings.integrator],
+                           int(settings.jacobian_every), float(settings.rest_hold_m_s))
+    rules = krun.RunRules(
+        float(t_max_s), int(sample_every), bool(settings.stop_at_sector), float(task.radius_m), float(task.sector_rad),
+        float(settings.chatter_after_s), float(settings.chatter_fraction * rover.mass_kg * GRAVITY_M_S2),
+        float(settings.domain_m),
+        # the true M_max, not the buffer's length (which keeps a row to spare)
+        float(settings.prune_eps_m**2 * sample_bound * (1.0 + PRUNE_SLACK)))
+    mesh_pair = kr.Wheels(wheels[0].kernel_mesh_args(settings.quadrature), wheels[1].kernel_mesh_args(settings.quadrature))
+    return KernelInputs(state0, mesh_pair, chassis, drive, sand, step, rules)
+
+
+# Whether this process has run the compiled loop (see warm_up_loop).
+_loop_warm = False
+
+
+def warm_up_loop(inputs):
+    """Compile the run loop, or load it from Numba's cache, on a one-step run of ``inputs``
+    (:class:`KernelInputs`), the first time a process calls it; returns the seconds that took,
+    0.0 on every later call. :func:`simulate` calls it before it starts the clock of
+    wall_time_s, so that wall time measures the simulation and compile_time_s the rest. One
+    warm-up per process covers every run because :func:`kernel_inputs` gives each argument the
+    same type every time (a caller that hands the loop other types compiles on its own call)."""
+    global _loop_warm
+    if _loop_warm:
+        return 0.0
+    start = time.perf_counter()
+    short = inputs._replace(rules=inputs.rules._replace(t_max_s=inputs.settings.dt_s))
+    krun.run_rover(*short, np.zeros((4, krun.N_SAMPLE_COLUMNS)))
+    _loop_warm = True
+    return time.perf_counter() - start
 
 
 def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels=None, equilibrium=None,
@@ -441,56 +503,22 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     dt = settings.dt_s
     sample_every = max(1, int(round(1.0 / (settings.sample_hz * dt))))
     n_samples = int(math.ceil(duration / (dt * sample_every))) + 2
-    sets = np.zeros(kr.SETTINGS_SIZE)
-    sets[kr.SET_DT] = dt
-    sets[kr.SET_T_MAX] = 0.0 if unbalanced else duration
-    sets[kr.SET_MASS] = rover.mass_kg
-    sets[kr.SET_IZZ] = rover.yaw_inertia
-    sets[kr.SET_FILTER_TAU] = settings.contact_filter_s
-    sets[kr.SET_ARC_RADIUS] = task.radius_m
-    sets[kr.SET_SECTOR] = task.sector_rad
-    sets[kr.SET_STOP_AT_SECTOR] = 1.0 if settings.stop_at_sector else 0.0
-    sets[kr.SET_SAMPLE_EVERY] = sample_every
-    sets[kr.SET_SURFACE_Z] = 0.0
-    sets[kr.SET_DYN] = medium.dynamic_coefficient() if settings.dynamic else 0.0
-    sets[kr.SET_CHATTER_AFTER] = settings.chatter_after_s
-    sets[kr.SET_CHATTER_LIMIT] = settings.chatter_fraction * rover.mass_kg * kr.GRAVITY_M_S2
-    sets[kr.SET_DOMAIN] = settings.domain_m
-    sets[kr.SET_REST_HOLD] = settings.rest_hold_m_s
-    # the true M_max, not the buffer's length (which keeps a row to spare)
-    sets[kr.SET_PRUNE_SSE] = settings.prune_eps_m**2 * max_samples(duration, dt, sample_every) * (1.0 + PRUNE_SLACK)
-    sets[kr.SET_INTEGRATOR] = INTEGRATORS[settings.integrator]
-    sets[kr.SET_JACOBIAN_EVERY] = settings.jacobian_every
-    x0, y0, heading0 = task.start_pose()
-    state0 = np.array([x0, y0, eq.com_z_m, heading0, 0.0, 0.0, 0.0, 0.0])
-    samples = np.zeros((n_samples, kr.N_SAMPLE_COLUMNS))
-    result = np.zeros(kr.RESULT_SIZE)
-    args = (wheels[0].kernel_mesh_args(settings.quadrature), wheels[1].kernel_mesh_args(settings.quadrature),
-            rover.wheel_centres_m(steer_rad),
-            _steer_rotations(steer_rad + (0.0, 0.0)), np.array(command.wheel_rpm) * RPM,
-            _tilt(eq.pitch_rad, eq.roll_rad), state0, sets, MODELS[settings.model],
-            medium.model_params(settings.model), np.array(rover.motor.params() + (rover.motor.base_load_W,)))
-    assert args[-1].shape == (7,), "motor parameters: (G, eta_g, k_t, R_w, I_0, eta_d, P_base)"
-    compile_start = time.perf_counter()
-    compiled = bool(kr.run_rover.signatures)
-    if not compiled:
-        # compile (or load from cache) on a one-step run, so wall time measures the simulation
-        short = sets.copy()
-        short[kr.SET_T_MAX] = dt
-        kr.run_rover(*args[:7], short, *args[8:], np.zeros((4, kr.N_SAMPLE_COLUMNS)), np.zeros(kr.RESULT_SIZE))
-    compile_time = time.perf_counter() - compile_start if not compiled else 0.0
+    inputs = kernel_inputs(rover, medium, command, task, settings, wheels, eq, 0.0 if unbalanced else duration,
+                           sample_every, max_samples(duration, dt, sample_every))
+    samples = np.zeros((n_samples, krun.N_SAMPLE_COLUMNS))
+    compile_time = warm_up_loop(inputs)
     start = time.perf_counter()
     with _watching(samples, duration, progress):
-        kr.run_rover(*args, samples, result)
+        result = krun.run_rover(*inputs, samples)
     wall = time.perf_counter() - start
     if progress is not None:
-        progress(float(result[kr.RESULT_TIME]), duration, True)
-    n = int(result[kr.RESULT_SAMPLES])
-    traj = {name: samples[:n, j].copy() for j, name in enumerate(kr.SAMPLE_COLUMNS)}
+        progress(float(result.time_s), duration, True)
+    n = int(result.samples)
+    traj = {name: samples[:n, j].copy() for j, name in enumerate(krun.SAMPLE_COLUMNS)}
     traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
     traj.update(wheel_states(rover, wheels, steer_rad, np.array(command.wheel_rpm) * RPM, eq, traj))
-    status = STATUS_TEXT[int(result[kr.RESULT_STATUS])]
-    steps = int(result[kr.RESULT_STEPS])
+    status = STATUS_TEXT[int(result.status)]
+    steps = int(result.steps)
     # sand-wrench evaluations of the run (four wheels each): one per step and the last pose, and
     # four per refresh of the velocity sensitivity
     evaluations = steps + 1
@@ -500,7 +528,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         status = (f"failed: the sand cannot carry the rover at rest (static equilibrium off by "
                   f"{100 * eq.residual:.2g} % of the weight)")
     xy = np.column_stack([traj["x_m"], traj["y_m"]])
-    metrics = arc_metrics(task, xy, float(result[kr.RESULT_E_MECH]), float(result[kr.RESULT_E_ELEC]))
+    metrics = arc_metrics(task, xy, float(result.energy_mech_J), float(result.energy_elec_J))
     summary = {
         "status": status,
         "radius_m": task.radius_m,
@@ -511,13 +539,13 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "distance_m": metrics.distance_m,
         "e_dist_mech_J_per_m": metrics.e_dist_mech_J_per_m,
         "e_dist_elec_J_per_m": metrics.e_dist_elec_J_per_m,
-        "energy_mech_J": float(result[kr.RESULT_E_MECH]),
-        "energy_elec_J": float(result[kr.RESULT_E_ELEC]),
+        "energy_mech_J": float(result.energy_mech_J),
+        "energy_elec_J": float(result.energy_elec_J),
         "completed": bool(metrics.completed),
         "swept_angle_deg": math.degrees(metrics.swept_angle_rad),
-        "sim_time_s": float(result[kr.RESULT_TIME]),
+        "sim_time_s": float(result.time_s),
         "duration_s": duration,
-        "steps": int(result[kr.RESULT_STEPS]),
+        "steps": steps,
         "dt_s": dt,
         "initial_sinkage_m": float(np.mean(eq.sinkage_m)),
         "initial_sinkage_per_wheel_m": list(eq.sinkage_m),
@@ -540,8 +568,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
         # the wheels are evaluated once per step and once more at the end: steps + 1 times
-        "evaluated_triangles_per_wheel_step": float(result[kr.RESULT_EVALUATED])
-        / (4.0 * (result[kr.RESULT_STEPS] + 1)),
+        "evaluated_triangles_per_wheel_step": float(result.evaluated) / (4.0 * (steps + 1)),
     }
     # JSON has no infinity or NaN: a quantity that does not exist (energy per metre of a rover
     # that did not move) is null

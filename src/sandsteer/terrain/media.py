@@ -18,6 +18,7 @@ import numpy as np
 from ..config import read_toml
 from ..errors import InputError
 from ..kernels import stress
+from ..kernels.constants import GRAVITY_M_S2
 
 #: Order of Li's coefficients everywhere in sandsteer (SPEC §4.1).
 LI_NAMES = ("A00", "A10", "B11", "B01", "B-11", "C11", "C01", "C-11", "D10")
@@ -43,7 +44,6 @@ RFT3D_COEFFICIENTS = np.array(
 )
 RFT3D_COEFFICIENTS.setflags(write=False)
 
-GRAVITY_M_S2 = 9.81
 N_PER_CM3 = 1e6  # 1 N/cm^3 in N/m^3
 
 #: theta_0 of the leading ramp (SPEC §4 step 3) of every preset [deg], chosen by measurement
