@@ -6,6 +6,10 @@ centroids' angle, radius and axial position, which bounds from below the height 
 its centroids for a given wheel orientation. Only bins whose bound reaches below the surface
 are visited, so the cost follows the number of buried triangles, not the size of the mesh.
 
+Frames (SPEC §1): a ``_b`` suffix is the wheel's own mesh frame (its "body", as force.py calls
+it: the wheel frame W turned by the spin angle about the axle y_w, origin at the wheel
+centre); an ``I_`` prefix is the world frame I; ``I_R_mesh`` turns mesh coordinates into I.
+
 Array conventions (all float64, SI; the mesh arrays C-contiguous):
     centroids_b (N, 3)  triangle centroids in the wheel body frame, about the wheel centre [m]
     normals_b   (N, 3)  outward unit normals in the wheel body frame [-]
@@ -87,7 +91,7 @@ QUADRATURE_CLIPPED = 1
 
 @jit
 def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, vertices_b, quadrature, limit, at_rest,
-                  rot_wb, v_centre_w, omega_w, model, params, dyn_coef, out):
+                  I_R_mesh, I_v_centre, I_omega, model, params, dyn_coef, out):
     """Add to out[0:6] the force and moment of the ``count`` gathered triangles ``index[:count]``
     (their centroid depths in the depth row of ``work``), summed in the order given.
 
@@ -110,9 +114,9 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, vertices_b,
         work[_AZ * CHUNK + i] = normals_b[j, 2]
         work[_AREA * CHUNK + i] = areas[j]
     if quadrature == QUADRATURE_CLIPPED:
-        count = _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre_w, omega_w)
+        count = _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_centre, I_omega)
     # kinematics and forces in two loops: fused into one they measured 15 % slower
-    _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w)
+    _chunk_kinematics(count, work, I_R_mesh, I_v_centre, I_omega)
     # one loop per model, each free of the model test
     ramp_inverse = leading_ramp_inverse(model, params)
     if model == MODEL_DRFM:
@@ -215,7 +219,7 @@ def clipped_moments(d0, d1, d2, l0, l1, l2):
 
 
 @jit_inline
-def _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre_w, omega_w):
+def _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_centre, I_omega):
     """Pass 1b of the clipped rule: of rows 0..count-1, those with a buried, leading part are
     moved, in order, to the first rows (their number is returned), the centroid row becoming the
     body-frame depth-weighted centroid r* = sum mu_k b_k of that part, the depth row its mean
@@ -231,11 +235,11 @@ def _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre
     / 4S with S the sum of the corner depths); the second clips, in scalar code, only the
     triangles cut by the surface or by l = 0; the third keeps those with a part.
     """
-    r00, r01, r02 = rot_wb[0, 0], rot_wb[0, 1], rot_wb[0, 2]
-    r10, r11, r12 = rot_wb[1, 0], rot_wb[1, 1], rot_wb[1, 2]
-    r20, r21, r22 = rot_wb[2, 0], rot_wb[2, 1], rot_wb[2, 2]
-    vcx, vcy, vcz = v_centre_w[0], v_centre_w[1], v_centre_w[2]
-    wx, wy, wz = omega_w[0], omega_w[1], omega_w[2]
+    r00, r01, r02 = I_R_mesh[0, 0], I_R_mesh[0, 1], I_R_mesh[0, 2]
+    r10, r11, r12 = I_R_mesh[1, 0], I_R_mesh[1, 1], I_R_mesh[1, 2]
+    r20, r21, r22 = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
+    vcx, vcy, vcz = I_v_centre[0], I_v_centre[1], I_v_centre[2]
+    wx, wy, wz = I_omega[0], I_omega[1], I_omega[2]
     for i in range(count):
         j = index[i]
         ax = work[_AX * CHUNK + i]
@@ -310,14 +314,14 @@ def _chunk_clip(count, index, work, vertices_b, limit, at_rest, rot_wb, v_centre
 
 
 @jit_inline
-def _chunk_kinematics(count, work, rot_wb, v_centre_w, omega_w):
+def _chunk_kinematics(count, work, I_R_mesh, I_v_centre, I_omega):
     """SPEC §4 steps 1-2 for rows 0..count-1: p - c = R r_b, n = R n_b, v = v_c + Omega x (p - c),
     its direction (-z below the rest speed, where the speed is taken as 0) and speed."""
-    r00, r01, r02 = rot_wb[0, 0], rot_wb[0, 1], rot_wb[0, 2]
-    r10, r11, r12 = rot_wb[1, 0], rot_wb[1, 1], rot_wb[1, 2]
-    r20, r21, r22 = rot_wb[2, 0], rot_wb[2, 1], rot_wb[2, 2]
-    vcx, vcy, vcz = v_centre_w[0], v_centre_w[1], v_centre_w[2]
-    wx, wy, wz = omega_w[0], omega_w[1], omega_w[2]
+    r00, r01, r02 = I_R_mesh[0, 0], I_R_mesh[0, 1], I_R_mesh[0, 2]
+    r10, r11, r12 = I_R_mesh[1, 0], I_R_mesh[1, 1], I_R_mesh[1, 2]
+    r20, r21, r22 = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
+    vcx, vcy, vcz = I_v_centre[0], I_v_centre[1], I_v_centre[2]
+    wx, wy, wz = I_omega[0], I_omega[1], I_omega[2]
     for i in range(count):
         bx = work[_BX * CHUNK + i]
         by = work[_BY * CHUNK + i]
@@ -399,14 +403,14 @@ def _run_depths(centroids_flat, first, length, gx, gy, gz, limit, work):
 @jit
 def wheel_wrench(
     centroids_b, normals_b, areas, vertices_b, reach_b, bin_start, bin_bounds, bin_y, n_psi, n_rho,
-    rho_max, y_abs_max, reach_max, quadrature, rot_wb, centre_w, v_centre_w, omega_w, surface_z,
+    rho_max, y_abs_max, reach_max, quadrature, I_R_mesh, I_centre, I_v_centre, I_omega, surface_z,
     model, params, dyn_coef, out, cull=True,
 ):
     """Force and moment of the sand on one wheel, visiting only bins that may be buried.
 
-    Inputs: the binned mesh (module docstring) and its quadrature (``QUADRATURE_*``), rot_wb
-    (3, 3) rotation body -> world, centre_w (3,) wheel centre [m], v_centre_w (3,) its velocity
-    [m/s], omega_w (3,) wheel angular velocity [rad/s], surface_z the flat sand surface height
+    Inputs: the binned mesh (module docstring) and its quadrature (``QUADRATURE_*``), I_R_mesh
+    (3, 3) rotation mesh -> world I, I_centre (3,) wheel centre [m], I_v_centre (3,) its velocity
+    [m/s], I_omega (3,) wheel angular velocity [rad/s], surface_z the flat sand surface height
     [m], model id and params (see ``stress``), dyn_coef = lambda rho_c [kg/m^3] (0 switches the
     dynamic term off); cull=False visits every bin (the full scan the cull must reproduce).
     Writes out[0:3] = sum F_j [N] and out[3:6] = sum (p_j - c) x F_j [N m] in the world frame,
@@ -425,10 +429,10 @@ def wheel_wrench(
     the stress only where there is one; its cull
     bounds are lowered by the mesh's largest reach (reach_max; pass 0 for the centroid rule).
     """
-    gx = rot_wb[2, 0]
-    gy = rot_wb[2, 1]
-    gz = rot_wb[2, 2]
-    cz = centre_w[2]
+    gx = I_R_mesh[2, 0]
+    gy = I_R_mesh[2, 1]
+    gz = I_R_mesh[2, 2]
+    cz = I_centre[2]
     limit = surface_z - cz
     clipped = quadrature == QUADRATURE_CLIPPED
     # a corner is buried only if its centroid lies less than reach_max above the surface
@@ -452,8 +456,8 @@ def wheel_wrench(
     # the rest rule of the clipped rule (see _chunk_clip): no point of the wheel, all of which
     # lie within |y| + rho + reach of the centre, moves as fast as the rest speed
     far = math.sqrt((rho_max + reach_max) ** 2 + (y_abs_max + reach_max) ** 2)
-    v_c = math.sqrt(v_centre_w[0] ** 2 + v_centre_w[1] ** 2 + v_centre_w[2] ** 2)
-    spin = math.sqrt(omega_w[0] ** 2 + omega_w[1] ** 2 + omega_w[2] ** 2)
+    v_c = math.sqrt(I_v_centre[0] ** 2 + I_v_centre[1] ** 2 + I_v_centre[2] ** 2)
+    spin = math.sqrt(I_omega[0] ** 2 + I_omega[1] ** 2 + I_omega[2] ** 2)
     at_rest = v_c + spin * far < REST_SPEED_M_S
     for r in range(WRENCH_SIZE):
         out[r] = 0.0
@@ -491,11 +495,11 @@ def wheel_wrench(
                     gathered += 1
                     if gathered == CHUNK:
                         evaluated += _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b,
-                                                   quadrature, limit, at_rest, rot_wb, v_centre_w, omega_w, model,
+                                                   quadrature, limit, at_rest, I_R_mesh, I_v_centre, I_omega, model,
                                                    params, dyn_coef, out)
                         gathered = np.int64(0)
     evaluated += _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b, quadrature, limit,
-                               at_rest, rot_wb, v_centre_w, omega_w, model, params, dyn_coef, out)
+                               at_rest, I_R_mesh, I_v_centre, I_omega, model, params, dyn_coef, out)
     return evaluated
 
 

@@ -313,7 +313,7 @@ def wheel_states(rover, wheels, steer_rad, wheel_speed_rad_s, equilibrium, traje
     t = np.asarray(trajectory["time_s"], dtype=float)
     heading = np.asarray(trajectory["heading_rad"], dtype=float)
     z = np.asarray(trajectory["z_m"], dtype=float)
-    W_v = np.stack([np.asarray(trajectory[k], dtype=float) for k in ("vx_m_s", "vy_m_s", "vz_m_s")])
+    I_v = np.stack([np.asarray(trajectory[k], dtype=float) for k in ("vx_m_s", "vy_m_s", "vz_m_s")])
     yaw_rate = np.asarray(trajectory["yaw_rate_rad_s"], dtype=float)
     cos_h, sin_h = np.cos(heading), np.sin(heading)
     tilt = _tilt(equilibrium.pitch_rad, equilibrium.roll_rad)
@@ -323,31 +323,31 @@ def wheel_states(rover, wheels, steer_rad, wheel_speed_rad_s, equilibrium, traje
     out = {}
     for i, w in enumerate(WHEELS):
         H_r = tilt @ B_centres[i]  # the centre in the heading frame H (the world turned by the heading)
-        W_rx, W_ry = cos_h * H_r[0] - sin_h * H_r[1], sin_h * H_r[0] + cos_h * H_r[1]
-        W_vc = W_v + np.stack([-yaw_rate * W_ry, yaw_rate * W_rx, np.zeros_like(t)])
-        H_vc = np.stack([cos_h * W_vc[0] + sin_h * W_vc[1], -sin_h * W_vc[0] + cos_h * W_vc[1], W_vc[2]])
-        H_R_C = tilt @ B_R_steer[i]  # the wheel frame C in H
-        C_vc = H_R_C.T @ H_vc
+        I_rx, I_ry = cos_h * H_r[0] - sin_h * H_r[1], sin_h * H_r[0] + cos_h * H_r[1]
+        I_vc = I_v + np.stack([-yaw_rate * I_ry, yaw_rate * I_rx, np.zeros_like(t)])
+        H_vc = np.stack([cos_h * I_vc[0] + sin_h * I_vc[1], -sin_h * I_vc[0] + cos_h * I_vc[1], I_vc[2]])
+        H_R_W = tilt @ B_R_steer[i]  # the wheel frame W in H
+        W_vc = H_R_W.T @ H_vc
         omega = float(wheel_speed_rad_s[i])
         rim = omega * radius
         out[f"{w}_sinkage_m"] = -(z + H_r[2] + _lowest_below_centre(_lowest_points(wheels[i % 2].mesh),
-                                                                      H_R_C[2], omega * t))
+                                                                      H_R_W[2], omega * t))
         with np.errstate(divide="ignore", invalid="ignore"):
-            out[f"{w}_slip_ratio"] = 1.0 - C_vc[0] / rim if rim != 0.0 else np.full_like(t, np.nan)
-        out[f"{w}_slip_angle_rad"] = np.arctan2(C_vc[1], C_vc[0])
+            out[f"{w}_slip_ratio"] = 1.0 - W_vc[0] / rim if rim != 0.0 else np.full_like(t, np.nan)
+        out[f"{w}_slip_angle_rad"] = np.arctan2(W_vc[1], W_vc[0])
         out[f"{w}_omega_rad_s"] = np.full_like(t, omega)
     return out
 
 
-def _lowest_below_centre(points, H_z_of_C, spin_rad, chunk=4096):
+def _lowest_below_centre(points, H_z_of_W, spin_rad, chunk=4096):
     """(n,) lowest height [m] of ``points`` (k, 3) (wheel frame, about the centre) relative to
     the centre, the wheel turned by R_y(spin_rad) (n,) inside a frame whose z row in H is
-    ``H_z_of_C`` (3,)."""
-    a, b, c = H_z_of_C
+    ``H_z_of_W`` (3,)."""
+    a, b, c = H_z_of_W
     lowest = np.empty(len(spin_rad))
     for start in range(0, len(spin_rad), chunk):
         phi = spin_rad[start:start + chunk]
-        # z row of H_R_C R_y(phi)
+        # z row of H_R_W R_y(phi)
         rows = np.stack([a * np.cos(phi) - c * np.sin(phi), np.full_like(phi, b), a * np.sin(phi) + c * np.cos(phi)])
         lowest[start:start + chunk] = (points @ rows).min(axis=0)
     return lowest
