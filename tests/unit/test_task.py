@@ -356,3 +356,18 @@ def test_bad_speeds():
         task.default_t_max_s(-6, 0.06)
     with pytest.raises(InputError, match="wheel_radius"):
         task.default_t_max_s(6, math.nan)
+
+
+@pytest.mark.parametrize("rpm", [6.0, 0.2, 1.2, 7.2, 600.0])
+@pytest.mark.parametrize("radius_m", [0.45, 0.6, 0.9])
+def test_t_max_is_defined_once_with_the_simulators_arithmetic(rpm, radius_m):
+    """simulate's default T_max is ArcTask.default_t_max_s, bit for bit the arithmetic the
+    simulator has always used: rpm times the constant 2 pi / 60 (rpm * 2 pi / 60 left to right
+    differs in the last bit for 0.2, 1.2 and many more), 2 R sector / rim."""
+    from sandsteer.rover.simulate import Command, default_duration_s
+
+    task = ArcTask(radius_m)
+    rim = rpm * (2.0 * math.pi / 60.0) * 0.06
+    expected = 2.0 * task.radius_m * task.sector_rad / rim
+    assert task.default_t_max_s(rpm, 0.06) == expected
+    assert default_duration_s(task, Command(wheel_rpm=(-rpm, 1.0, 1.0, 1.0)), 0.06) == expected
