@@ -359,7 +359,7 @@ def linearly_implicit_euler(state, wrench, damping, mass, izz, dt, wheel_speed_r
     return hold_and_advance(state, vx, vy, vz, omega, dt, wheel_speed_rad_s, hold_horizontal, hold_vertical)
 
 
-@jit
+@jit_inline
 def rover_step(n, state, wheels, chassis, drive, sand, settings, buffers):
     """Step n (0 the first) of SPEC §5 from ``state`` (a :class:`RoverState` at t = n dt) to
     the next: returns a :class:`StepOutput` with the new state, and writes the per-wheel
