@@ -111,7 +111,10 @@ class SimulationSettings:
     integrator names the velocity update (:data:`INTEGRATORS`); "linearly-implicit" refreshes
     the diagonal of the wrench's velocity Jacobian (four extra wrench evaluations) every
     jacobian_every steps, and is meant with contact_filter_s = 0 (README: measured at 5 ms,
-    jacobian_every 8)."""
+    jacobian_every 8). The failure rules' numbers are SPEC §5's: chatter_fraction 10 % of m g
+    for the step-to-step rms of the vertical sand force, judged after chatter_after_s 2 s;
+    domain_m 10 m around the start; rest_hold_m_s 1 mm/s (the limits SPEC §5 gives no number
+    for are named in ``kernels.run``)."""
 
     dt_s: float = 0.002
     duration_s: float | None = None
