@@ -76,8 +76,8 @@ def _check_step(inputs, rover, sand, state, n, buffers, memory, implicit=False, 
     dv = REL * force_scale * settings.dt_s / COARSE.mass_kg
     new_state = out.state
     np.testing.assert_allclose([new_state.vx_m_s, new_state.vy_m_s, new_state.vz_m_s], new.velocity, rtol=0, atol=dv)
-    assert new_state.yaw_rate_rad_s == pytest.approx(new.yaw_rate, rel=0,
-                                                     abs=REL * torque_scale * settings.dt_s / COARSE.yaw_inertia + 1e-15)
+    domega = REL * torque_scale * settings.dt_s / COARSE.yaw_inertia
+    assert new_state.yaw_rate_rad_s == pytest.approx(new.yaw_rate, rel=0, abs=domega + 1e-15)
     np.testing.assert_allclose([new_state.x_m, new_state.y_m, new_state.z_m], new.position, rtol=1e-14, atol=dv)
     assert new_state.heading_rad == pytest.approx(new.heading, rel=1e-14)
     np.testing.assert_allclose(new_state.spin_rad, new.spin, rtol=1e-15)

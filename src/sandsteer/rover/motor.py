@@ -149,7 +149,8 @@ def wheel_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s):
 
 def _flat_pairs(wheel_torque_Nm, wheel_speed_rad_s):
     """The two arrays broadcast to one shape, float64 and C-ordered (so ``ravel`` is a view)."""
-    tau, omega = np.broadcast_arrays(np.asarray(wheel_torque_Nm, dtype=float), np.asarray(wheel_speed_rad_s, dtype=float))
+    tau, omega = np.broadcast_arrays(np.asarray(wheel_torque_Nm, dtype=float),
+                                     np.asarray(wheel_speed_rad_s, dtype=float))
     return np.ascontiguousarray(tau), np.ascontiguousarray(omega)
 
 

@@ -462,7 +462,8 @@ def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t
         float(settings.domain_m),
         # the true M_max, not the buffer's length (which keeps a row to spare)
         float(settings.prune_eps_m**2 * sample_bound * (1.0 + PRUNE_SLACK)))
-    mesh_pair = kr.Wheels(wheels[0].kernel_mesh_args(settings.quadrature), wheels[1].kernel_mesh_args(settings.quadrature))
+    mesh_pair = kr.Wheels(wheels[0].kernel_mesh_args(settings.quadrature),
+                          wheels[1].kernel_mesh_args(settings.quadrature))
     return KernelInputs(state0, mesh_pair, chassis, drive, sand, step, rules)
 
 
