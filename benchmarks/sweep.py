@@ -25,7 +25,10 @@ import time
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
-from sandsteer.sweep.run import LocalExecutor, RunContext, SweepConfig, run_sweep
+from sandsteer.sweep.config import SweepConfig
+from sandsteer.sweep.context import RunContext
+from sandsteer.sweep.executors.local import LocalExecutor
+from sandsteer.sweep.run import run_sweep
 
 
 def _sweep(config, workers, executor=None):
@@ -62,7 +65,7 @@ def main():
 def _dask(args, config):
     from dataclasses import replace
 
-    from sandsteer.sweep.cluster import DaskExecutor
+    from sandsteer.sweep.executors.dask import DaskExecutor
 
     small = replace(config, samples=args.dask_samples)
     start = time.perf_counter()

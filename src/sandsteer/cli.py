@@ -644,7 +644,7 @@ EXIT_NO_FEASIBLE = 3
 
 
 def _selection_options(opts):
-    from .select import OBJECTIVES
+    from .optimize.select import OBJECTIVES
 
     if opts.get("objective", "elec") not in OBJECTIVES:  # checked before any run, not after
         raise InputError(f"unknown objective {opts['objective']!r} (choose from {', '.join(OBJECTIVES)})")
@@ -656,7 +656,7 @@ def _selection_options(opts):
 
 
 def _report_selection(store, eps, choice, as_json, runs=None):
-    from .sweep.outputs import previous_selection, summary_lines, write_selection
+    from .optimize.outputs import previous_selection, summary_lines, write_selection
 
     record, refined, message = write_selection(store, eps, runs=runs, **choice)
     if as_json:
@@ -678,26 +678,19 @@ def _report_selection(store, eps, choice, as_json, runs=None):
 
 def _executor(opts):
     """The executor the options name (this machine's cores, or a Dask cluster)."""
-    from .sweep.run import open_executor
+    from .sweep.executors import open_executor
 
-    if opts.get("scheduler") or opts.get("cluster"):
-        import logging
-
-        import distributed  # noqa: F401 - sets up its loggers, which are quietened next
-
-        # the client's own log (reconnect attempts, cancelled keys) would bury the one line
-        # sandsteer prints; the workers and the scheduler keep their logs
-        for name in ["distributed", *logging.root.manager.loggerDict]:
-            if name.startswith("distributed"):
-                logging.getLogger(name).setLevel(logging.CRITICAL)
-    return open_executor(opts.get("workers"), opts.get("scheduler"), opts.get("cluster"))
+    # a Dask client's own log (reconnect attempts, cancelled keys) would bury the one line
+    # sandsteer prints: quiet while the executor is open
+    return open_executor(opts.get("workers"), opts.get("scheduler"), opts.get("cluster"), quiet_logs=True)
 
 
 
 
 def _cmd_optimize(args):
     from .sweep import options as so
-    from .sweep.run import SweepConfig, run_sweep
+    from .sweep.config import SweepConfig
+    from .sweep.run import run_sweep
     from .sweep.store import read_manifest, sweep_folder
 
     opts = so.options_from(args)
@@ -718,18 +711,16 @@ def _cmd_optimize(args):
 
 def _say_how_many(store, config, base, where="sandsteer"):
     """One stderr line where the runs asked for are not the whole design the folder had."""
-    runs = int(store.manifest["runs"])
-    if config.samples < runs:
-        print(f"{where}: selection over the first {config.samples} of the {runs} runs of {store.dir} "
-              "(the others stay stored)", file=sys.stderr)
-    elif base is not None and base.samples < config.samples:
-        print(f"{where}: sweep grown from {base.samples} to {config.samples} runs "
-              f"(the first {base.samples} kept)", file=sys.stderr)
+    from .optimize.outputs import runs_note
+
+    note = runs_note(store, config, base)
+    if note:
+        print(f"{where}: {note}", file=sys.stderr)
 
 
 def _cmd_select(args):
     from .sweep import options as so
-    from .sweep.run import SweepConfig
+    from .sweep.config import SweepConfig
     from .sweep.store import SweepStore, folder_lock
 
     opts = so.options_from(args)
@@ -751,68 +742,25 @@ def _warn_if_pruned_tighter(config, eps):
 
 
 def _cmd_compare(args):
+    from .optimize.compare import DEFAULT_RADII_M, compare_strategies, plan_comparison
     from .sweep import options as so
-    from .sweep.run import SweepConfig, check_workers
-    from .sweep.store import different_sweep, folder_lock, read_manifest
+    from .sweep.executors import check_workers
 
     opts = so.options_from(args)
-    radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]
+    radii = args.radii or opts.get("radii") or list(DEFAULT_RADII_M)
     choice = _selection_options(opts)
     check_workers(opts.get("workers"))  # a bad count is refused before any folder is read
-    out = Path(args.out)
-    plans = []
-    for radius in radii:  # every configuration is resolved and checked before any run starts
-        for strategy in ("fs", "ds"):
-            folder = out / f"r{radius:.12g}_{strategy}"  # 0.6 -> r0.6; near-equal radii stay apart
-            manifest = read_manifest(folder) if folder.is_dir() else None
-            base = SweepConfig.from_manifest(manifest) if manifest else None
-            config = so.sweep_config(opts, base, radius_m=float(radius), strategy=strategy)
-            key = different_sweep(manifest, config.identity()) if manifest is not None else None
-            if key is not None:
-                raise InputError(f"--out {out}: {folder.name} holds a different sweep ({key} differs); "
-                                 "use another --out")
-            plans.append((radius, strategy, folder, config, so.selection_eps_m(opts, config), base))
-    with folder_lock(out, create=True):  # the study folder for the whole command
-        return _compare(args, opts, choice, radii, out, plans)
-
-
-def _compare(args, opts, choice, radii, out, plans):
-    from . import select as sel
-    from .files import atomic_write
-    from .sweep.outputs import write_selection
-    from .sweep.run import run_sweep
-    from .sweep.store import sweep_folder
-
-    records = {}
-    with _executor(opts) as executor:
-        for radius, strategy, folder, config, eps, base in plans:
-            print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
-            with sweep_folder(folder):
-                store = run_sweep(config, folder, executor=executor)
-                _say_how_many(store, config, base, f"sandsteer: R = {radius:g} m, {strategy.upper()}")
-                record, _, message = write_selection(store, eps, runs=config.samples, **choice)
-            if message:
-                print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {message}", file=sys.stderr)
-            records[radius, strategy] = record
-    rows = sel.comparison_rows([(r, records[r, "fs"], records[r, "ds"]) for r in radii])
-    markdown, frame = sel.comparison_table(rows)
-    atomic_write(out / "comparison.md", lambda p: Path(p).write_text(markdown + "\n", encoding="utf-8"))
-    atomic_write(out / "comparison.csv", lambda p: frame.to_csv(p, index=False))
-    if choice["figures"]:
-        import matplotlib.pyplot as plt
-
-        from .plots import comparison_figure
-
-        fig = comparison_figure(rows)
-        atomic_write(out / "comparison.png", lambda p: fig.savefig(p, format="png", dpi=110))
-        plt.close(fig)
+    sweeps = plan_comparison(args.out, radii, opts)  # every configuration checked before any run starts
+    executor_options = {"workers": opts.get("workers"), "scheduler": opts.get("scheduler"),
+                        "cluster": opts.get("cluster"), "quiet_logs": True}
+    comparison = compare_strategies(sweeps, args.out, executor_options=executor_options, **choice)
     if args.json:
-        print(dumps({"rows": rows, "objective": choice["objective"]}))
+        print(dumps({"rows": comparison.rows, "objective": comparison.objective}))
     else:
-        print(markdown)
-        print(f"written       {out}/ (comparison.md, comparison.csv" + (", comparison.png" if choice["figures"] else "")
-              + ", one sweep folder per radius and strategy)")
-    if all(record["run_id"] is None for record in records.values()):
+        print(comparison.markdown)
+        print(f"written       {comparison.out_dir}/ ({', '.join(comparison.files)}, one sweep folder per radius "
+              "and strategy)")
+    if not comparison.any_feasible:
         print("sandsteer: no feasible run for any strategy at any radius: nothing to compare", file=sys.stderr)
         return EXIT_NO_FEASIBLE
     return 0

@@ -5,7 +5,7 @@ import os
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from sandsteer.sweep.run import failed_row
+from sandsteer.sweep.context import failed_row
 
 #: The run whose worker kills itself, as a segfault or the out-of-memory killer would.
 DEADLY_RUN = 5
@@ -35,13 +35,13 @@ class DeadlyRunPlugin(WorkerPlugin):
         self.steer_fl_deg = steer_fl_deg
 
     def setup(self, worker):
-        from sandsteer.sweep import run
+        from sandsteer.sweep import context
 
-        real = run.simulate
+        real = context.simulate
 
         def deadly(rover, medium, command, *args, **kwargs):
             if command.steer_deg[0] == self.steer_fl_deg:
                 os._exit(1)
             return real(rover, medium, command, *args, **kwargs)
 
-        run.simulate = deadly
+        context.simulate = deadly

@@ -18,7 +18,8 @@ import pytest
 from sandsteer.cli import main
 from sandsteer.geometry.wheels import SmoothWheel
 from sandsteer.rover.spec import RoverSpec
-from sandsteer.sweep.run import SweepConfig, run_sweep
+from sandsteer.sweep.config import SweepConfig
+from sandsteer.sweep.run import run_sweep
 from sandsteer.sweep.store import SweepStore
 
 BIN = Path(sys.executable).parent
@@ -259,17 +260,17 @@ def test_scheduler_and_cluster_together_are_a_usage_error(tmp_path, capsys):
 def test_a_run_that_raises_on_a_worker_is_recorded_with_its_reason(local_small, tmp_path, monkeypatch):
     from distributed import Client, LocalCluster
 
-    from sandsteer.sweep import run as sweep_run
-    from sandsteer.sweep.cluster import DaskExecutor
+    from sandsteer.sweep import context as sweep_context
+    from sandsteer.sweep.executors.dask import DaskExecutor
 
-    real = sweep_run.simulate
+    real = sweep_context.simulate
 
     def flaky(rover, medium, command, *args, **kwargs):
         if command.steer_deg[0] == pytest.approx(local_small.loc[3, "steer_fl_deg"], abs=0):
             raise FloatingPointError("overflow in run 3")
         return real(rover, medium, command, *args, **kwargs)
 
-    monkeypatch.setattr(sweep_run, "simulate", flaky)  # workers are threads of this process here
+    monkeypatch.setattr(sweep_context, "simulate", flaky)  # workers are threads of this process here
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=False, dashboard_address=":0") as cluster, \
             Client(cluster, set_as_default=False) as client:
         store = run_sweep(SMALL, tmp_path / "s", executor=DaskExecutor(client), progress=False)
@@ -284,8 +285,8 @@ def test_a_run_that_kills_every_worker_it_meets_is_found_and_recorded_as_failed(
     import dask
     from distributed import Client, LocalCluster
 
-    from sandsteer.sweep.cluster import DaskExecutor
-    from sandsteer.sweep.run import WORKER_DIED
+    from sandsteer.sweep.context import WORKER_DIED
+    from sandsteer.sweep.executors.dask import DaskExecutor
 
     from . import dying_worker
 
@@ -340,8 +341,8 @@ def test_workers_never_read_the_mesh_file_and_each_task_carries_only_its_runs(tm
     from distributed import Client, LocalCluster
 
     from sandsteer.geometry.io import FileWheel, export_stl
-    from sandsteer.sweep import cluster as sweep_cluster
-    from sandsteer.sweep.run import RunContext
+    from sandsteer.sweep.context import RunContext
+    from sandsteer.sweep.executors import dask as sweep_dask
 
     mesh = tmp_path / "wheel.stl"
     export_stl(SmoothWheel().mesh(), mesh)
@@ -363,7 +364,7 @@ def test_workers_never_read_the_mesh_file_and_each_task_carries_only_its_runs(tm
             return real_submit(fn, *args, **kwargs)
 
         client.submit = spy
-        sweep_cluster.DaskExecutor(client).run(context, store, pending, None)
+        sweep_dask.DaskExecutor(client).run(context, store, pending, None)
     frame = _frame(store)
     assert (frame["status"] == "ok").all()
     pd.testing.assert_frame_equal(frame, expected, check_like=True)  # the same runs as in this process

@@ -94,7 +94,7 @@ def test_manifest_records_the_leading_ramp_and_quadrature():
     import dataclasses
 
     from sandsteer.sweep.options import sweep_config
-    from sandsteer.sweep.run import SweepConfig
+    from sandsteer.sweep.config import SweepConfig
     from sandsteer.sweep.store import config_hash
     from sandsteer.terrain.media import PRESETS
 

@@ -17,8 +17,10 @@ import pytest
 
 from sandsteer.geometry.wheels import SmoothWheel
 from sandsteer.rover.spec import RoverSpec
-from sandsteer.sweep.outputs import write_selection
-from sandsteer.sweep.run import RunContext, SweepConfig, run_sweep
+from sandsteer.optimize.outputs import write_selection
+from sandsteer.sweep.config import SweepConfig
+from sandsteer.sweep.context import RunContext
+from sandsteer.sweep.run import run_sweep
 from sandsteer.sweep.store import SweepStore
 
 ROVER = RoverSpec(wheel=SmoothWheel())
@@ -148,16 +150,16 @@ def test_pruning_never_discards_a_feasible_run(tmp_path):
 
 
 def test_a_failing_run_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypatch):
-    from sandsteer.sweep import run as sweep_run
+    from sandsteer.sweep import context as sweep_context
 
-    real = sweep_run.simulate
+    real = sweep_context.simulate
 
     def flaky(rover, medium, command, *args, **kwargs):
         if command.wheel_rpm[1] == SMALL.design().loc[2, "ratio_fr"] * 6.0:
             raise RuntimeError("solver\nexploded")
         return real(rover, medium, command, *args, **kwargs)
 
-    monkeypatch.setattr(sweep_run, "simulate", flaky)
+    monkeypatch.setattr(sweep_context, "simulate", flaky)
     frame = run_sweep(SMALL, tmp_path / "flaky", workers=1, progress=False).results()
     assert frame.loc[2, "status"] == "failed: RuntimeError: solver exploded"
     assert not frame.loc[2, "completed"] and math.isnan(frame.loc[2, "eps_rms_m"])
@@ -201,7 +203,7 @@ def test_refine_improves_or_keeps_the_best_sample_within_its_budget(one_worker):
 def test_a_worker_that_dies_fails_only_its_own_run(tmp_path):
     """The pool breaks when a worker dies; the runs in flight are rerun alone, so only the run
     that killed its worker is recorded as failed and every other run is done exactly once."""
-    from sandsteer.sweep import run as sweep_run
+    from sandsteer.sweep.executors.local import PoolWorker, run_pool
     from sandsteer.sweep.space import PARAMETERS
     from sandsteer.sweep.store import SweepStore
     from tests.sweep import dying_worker
@@ -212,7 +214,7 @@ def test_a_worker_that_dies_fails_only_its_own_run(tmp_path):
     values = design[list(PARAMETERS)].to_numpy()
     pending = [(int(i), tuple(values[i])) for i in design["run_id"]]
     batches = [pending[i:i + 3] for i in range(0, 12, 3)]  # the deadly run shares a batch
-    sweep_run._run_pool(config, store, batches, 2, None, batch_fn=dying_worker.batch, init_fn=dying_worker.init)
+    run_pool(config.identity(), store, batches, 2, worker=PoolWorker(dying_worker.init, dying_worker.batch))
     frame = store.results()
     assert frame["run_id"].tolist() == list(range(12))
     dead = frame.set_index("run_id").loc[dying_worker.DEADLY_RUN]
@@ -230,17 +232,15 @@ def test_a_dask_cluster_gives_the_same_results(one_worker, tmp_path):
 
 
 def test_ctrl_c_in_one_process_keeps_the_runs_already_done(tmp_path, monkeypatch):
-    from sandsteer.sweep import run as sweep_run
-
     config = SweepConfig(0.6, samples=64, rover=ROVER, duration_s=0.5)
-    real = sweep_run.RunContext.run
+    real = RunContext.run
 
     def interrupted(self, run_id, params):
         if run_id == 5:
             raise KeyboardInterrupt
         return real(self, run_id, params)
 
-    monkeypatch.setattr(sweep_run.RunContext, "run", interrupted)
+    monkeypatch.setattr(RunContext, "run", interrupted)
     with pytest.raises(KeyboardInterrupt):
         run_sweep(config, tmp_path / "c", workers=1, progress=False)
     assert SweepStore.open(tmp_path / "c").done_ids() == {0, 1, 2, 3, 4}

@@ -90,7 +90,7 @@ def test_select_refuses_bad_thresholds_and_missing_sweeps(sweep, tmp_path, capsy
 def test_select_on_a_sweep_with_no_finished_run_says_so(tmp_path, capsys):
     from sandsteer.geometry.wheels import SmoothWheel
     from sandsteer.rover.spec import RoverSpec
-    from sandsteer.sweep.run import SweepConfig
+    from sandsteer.sweep.config import SweepConfig
     from sandsteer.sweep.store import SweepStore
 
     config = SweepConfig(0.6, samples=4, rover=RoverSpec(wheel=SmoothWheel()))

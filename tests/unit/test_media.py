@@ -195,7 +195,7 @@ def test_medium_is_frozen():
 def test_a_ramp_of_minus_zero_is_the_sharp_rule_in_the_toml_and_a_sweeps_hash():
     """-0.0 passes the range check (it equals 0): it is stored as +0.0, so the medium's TOML and
     a sweep manifest (which leaves the sharp rule's key out) read as the sharp rule's."""
-    from sandsteer.sweep.run import SweepConfig
+    from sandsteer.sweep.config import SweepConfig
 
     quartz = PRESETS["quartz_sand"]
     minus = dataclasses.replace(quartz, leading_ramp_deg=-0.0)

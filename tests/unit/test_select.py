@@ -14,22 +14,21 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sandsteer import plots
 from sandsteer.errors import InputError
-from sandsteer.select import (
+from sandsteer.optimize import figures as plots
+from sandsteer.optimize.compare import comparison_rows, comparison_table
+from sandsteer.optimize.pareto import pareto_front
+from sandsteer.optimize.select import (
     OBJECTIVES,
-    PARAMETERS,
     RUN_KEYS,
     Selection,
     best_record,
-    comparison_rows,
-    comparison_table,
     feasible_runs,
     no_feasible_message,
-    pareto_front,
     select,
     study_table,
 )
+from sandsteer.sweep.space import PARAMETERS
 
 PROPERTY = settings(max_examples=60, deadline=None)
 BEST_JSON_KEYS = {"run_id", "steer_deg", "rpm", "ratios", "eps_rms_m", "eps_rms_rel", "e_dist_J_per_m",
@@ -347,10 +346,18 @@ def test_comparison_refuses_mixed_objectives_and_misfiled_radii():
 
 
 @pytest.fixture
-def close_figures():
-    plt = plots._pyplot()
+def close_figures(monkeypatch):
+    """The figures are made without pyplot and choose no backend (a notebook's stays as it was):
+    none is left open in pyplot, and matplotlib.use is never called."""
+    import matplotlib
+    import matplotlib.pyplot as plt
+
+    def use(*args, **kwargs):
+        raise AssertionError("a figure function chose a Matplotlib backend")
+
+    monkeypatch.setattr(matplotlib, "use", use)
     yield
-    plt.close("all")
+    assert plt.get_fignums() == []
 
 
 def sweep_table(n, seed=0):
@@ -410,8 +417,10 @@ def test_parameter_panels_show_each_parameter_against_both_metrics(n):
 
 @pytest.mark.usefixtures("close_figures")
 def test_parameter_panels_draw_into_given_axes_and_refuse_the_wrong_number():
-    plt = plots._pyplot()
-    fig, axes = plt.subplots(2, 5)
+    from matplotlib.figure import Figure
+
+    fig = Figure()
+    axes = fig.subplots(2, 5)
     assert plots.parameter_panels(sweep_table(10), ax=axes) is fig
     with pytest.raises(ValueError, match="expected 10 axes"):
         plots.parameter_panels(sweep_table(10), ax=axes[0])

@@ -3,7 +3,7 @@
 
 import numpy as np
 
-from ..plots import _pyplot
+from ..plots import new_figure
 from ..task import ArcTask
 
 
@@ -13,8 +13,8 @@ def paths_figure(paths, radius_of, simulated=None, ax=None):
     (M, 2) simulated xy [m] drawn dashed beside the measured ones. Returns the figure."""
     radii = sorted({radius_of[g] for _, g, _ in paths})
     if ax is None:
-        fig, axes = _pyplot().subplots(1, len(radii), figsize=(5 * len(radii), 5), constrained_layout=True,
-                                       squeeze=False)
+        fig = new_figure((5 * len(radii), 5))
+        axes = fig.subplots(1, len(radii), squeeze=False)
         axes = axes[0]
     else:
         axes = np.atleast_1d(ax)
@@ -48,7 +48,7 @@ def error_bands_figure(bands, series=None, simulated=None, ax=None):
     (time_s, error_m)) and the simulated configurations dotted (simulated: group -> (time_s,
     error_m)). Returns the figure."""
     if ax is None:
-        ax = _pyplot().subplots(figsize=(8, 5), constrained_layout=True)[1]
+        ax = new_figure((8, 5)).subplots()
     for k, (group, b) in enumerate(bands.items()):
         colour = f"C{k % 10}"
         for t, e in (series or {}).get(group, []):
@@ -72,7 +72,7 @@ def current_fit_figure(names, measured, before, after, ax=None):
     """Measured and modelled bin-mean supply currents [A], before and after the motor fit,
     trial after trial (names: one label per bin). Returns the figure."""
     if ax is None:
-        ax = _pyplot().subplots(figsize=(9, 4.5), constrained_layout=True)[1]
+        ax = new_figure((9, 4.5)).subplots()
     x = np.arange(len(measured))
     ax.plot(x, measured, "k.", ms=3, label="measured")
     ax.plot(x, before, lw=1, label="model before")

@@ -33,10 +33,7 @@ def _text(out, name, text):
 
 
 def _figure(out, name, fig):
-    import matplotlib.pyplot as plt
-
     atomic_write(out / name, lambda p: fig.savefig(p, format="png", dpi=110))
-    plt.close(fig)
 
 
 def _fmt(mean, std, scale=1.0, digits=".1f"):

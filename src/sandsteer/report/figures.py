@@ -13,7 +13,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..plots import _pyplot, force_figure, sweep_scatter
+from ..optimize.figures import sweep_scatter
+from ..plots import force_figure, new_figure
 from ..task import ArcTask, error_along_path_m
 from .sources import toml_table, wheel_text
 from .tables import _sweeps
@@ -89,8 +90,8 @@ def results_figure(sources):
     if not radii:
         return Figure("results", "Paths and tracking error", "", None,
                       "no simulation, sweep optimum or trial among the inputs: no path to draw")
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, len(radii), figsize=(5.5 * len(radii), 9.5), constrained_layout=True, squeeze=False)
+    fig = new_figure((5.5 * len(radii), 9.5))
+    axes = fig.subplots(2, len(radii), squeeze=False)
     for j, radius in enumerate(radii):
         top, bottom = axes[0, j], axes[1, j]
         arc = ArcTask(radius).points(1e-3)
@@ -130,7 +131,7 @@ def results_figure(sources):
 
 def scatter_figures(sources):
     """Each sweep's eps_RMS against E_dist with the feasible set, threshold and optimum."""
-    from .. import select as sel
+    from ..optimize import select as sel
 
     out = []
     for w in _sweeps(sources):
@@ -201,8 +202,7 @@ def _wrap_items(text, width):
 def _mesh_figure(mesh, title):
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
 
-    plt = _pyplot()
-    fig = plt.figure(figsize=(6, 5.5))
+    fig = new_figure((6, 5.5), layout=None)
     ax = fig.add_subplot(projection="3d")
     corners = mesh.vertices[mesh.faces]
     normals = np.cross(corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0])

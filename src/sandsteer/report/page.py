@@ -90,13 +90,6 @@ def build_report(paths, out_dir):
         if isinstance(exc, OSError) and (exc.filename is None or str(tmp) in str(exc.filename)):
             exc.filename = str(out)  # a full disk: the one-line message names the report, not its draft
         raise
-    finally:
-        import matplotlib.pyplot as plt
-
-        for group in figures.values():
-            for f in group:
-                if f.fig is not None:
-                    plt.close(f.fig)
     return record
 
 

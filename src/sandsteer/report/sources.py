@@ -230,7 +230,7 @@ def _simulation(path, label, rover_toml=None):
 def _sweep(path, label):
     import pandas as pd
 
-    from .. import select as sel
+    from ..optimize import select as sel
     from ..sweep.store import SweepStore
 
     store = SweepStore.open(path)  # checks the manifest's format and hash

@@ -107,14 +107,8 @@ def _write_run(result, task, out, extra):
     fig = force_figure(result.trajectory, task)
     xy = frame[["x_m", "y_m"]].to_numpy()
     fig2 = trajectory_figure(result.trajectory, task, error_along_path_m(task, xy))
-    try:
-        # all four or none: a disk that fills up at the figures leaves no run without them
-        atomic_writes([(out / "trajectory.parquet", lambda p: frame.to_parquet(p, index=False)),
-                       (out / "summary.json", lambda p: Path(p).write_text(text, encoding="utf-8")),
-                       (out / "forces.png", lambda p: fig.savefig(p, format="png", dpi=110)),
-                       (out / "trajectory.png", lambda p: fig2.savefig(p, format="png", dpi=110))])
-    finally:
-        import matplotlib.pyplot as plt
-
-        plt.close(fig)
-        plt.close(fig2)
+    # all four or none: a disk that fills up at the figures leaves no run without them
+    atomic_writes([(out / "trajectory.parquet", lambda p: frame.to_parquet(p, index=False)),
+                   (out / "summary.json", lambda p: Path(p).write_text(text, encoding="utf-8")),
+                   (out / "forces.png", lambda p: fig.savefig(p, format="png", dpi=110)),
+                   (out / "trajectory.png", lambda p: fig2.savefig(p, format="png", dpi=110))])

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..config import read_toml
 from ..errors import InputError
-from .run import SweepConfig
+from .config import SweepConfig
 from .space import PARAMETERS, ParameterSpace
 
 _NUMBER = (int, float)

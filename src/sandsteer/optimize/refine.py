@@ -13,9 +13,9 @@ import math
 import numpy as np
 from scipy.optimize import minimize
 
-from ..select import OBJECTIVES
-from .run import RunContext
-from .space import PARAMETERS
+from ..sweep.context import RunContext
+from ..sweep.space import PARAMETERS
+from .select import OBJECTIVES
 
 
 class _Budget(Exception):

@@ -1,5 +1,5 @@
-"""Selection of the optimum from a sweep's results, the Pareto front and the FS-vs-DS comparison
-(SPEC §7, the study's Algorithm 2).
+"""Selection of the optimum from a sweep's results (SPEC §7, the study's Algorithm 2) and the
+study's table of optima.
 
 A results table has one row per run: ``run_id``, the five parameters alpha_1..alpha_5
 (``steer_fl_deg``, ``steer_fr_deg``, ``ratio_fr``, ``ratio_rl``, ``ratio_rr``), ``status`` ("ok",
@@ -15,8 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .errors import InputError
-from .sweep.space import PARAMETERS, STRATEGIES
+from ..errors import InputError
+from ..sweep.space import PARAMETERS
 
 #: Objective name -> results column minimised by the selection.
 OBJECTIVES = {"elec": "e_dist_elec_J_per_m", "mech": "e_dist_mech_J_per_m"}
@@ -229,32 +229,6 @@ def no_feasible_message(selection):
     return f"{head}; the most accurate has eps_RMS {_mm(acc['eps_rms_m'])} mm (run {acc['run_id']}{reason})"
 
 
-# --- the Pareto front --------------------------------------------------------------------------
-
-
-def pareto_front(results, objective="elec", allow_incomplete=False):
-    """The runs not dominated in (eps_RMS, objective), both minimised, among those with status
-    "ok", completed (unless ``allow_incomplete``) and finite values; sorted by eps_RMS, then the
-    objective, then run_id. A run dominates another when it is no worse in both and better in one,
-    so runs at the very same point do not dominate each other: all of them are kept.
-
-    Sort then sweep, O(n log n): in eps_RMS order a run is on the front when its objective is
-    below every earlier run's; runs repeating a point share the verdict of the first of them."""
-    column = _check_objective(objective)
-    _check_columns(results)
-    ranked = results[_eligible(results, column, allow_incomplete)]
-    ranked = ranked.sort_values(["eps_rms_m", column, "run_id"], kind="mergesort").reset_index(drop=True)
-    eps = ranked["eps_rms_m"].to_numpy(dtype=float)
-    energy = ranked[column].to_numpy(dtype=float)
-    lowest_before = np.concatenate(([math.inf], np.minimum.accumulate(energy)[:-1]))
-    below = energy < lowest_before
-    # identical points are consecutive after the sort; each group takes its first member's verdict
-    first = np.ones(len(ranked), dtype=bool)
-    first[1:] = (eps[1:] != eps[:-1]) | (energy[1:] != energy[:-1])
-    keep = below[np.flatnonzero(first)[np.cumsum(first) - 1]] if len(ranked) else below
-    return ranked[keep].reset_index(drop=True)
-
-
 # --- tables for reports ------------------------------------------------------------------------
 
 
@@ -310,81 +284,3 @@ def study_table(rows, ref_rpm=6.0, radius_m=None):
                   _fmt(r.get("e_dist_elec_J_per_m"), ".1f"), _fmt(r.get("e_dist_mech_J_per_m"), ".2f")]
         lines.append(cells)
     return _markdown(header, lines)
-
-
-# --- front steering against differential steering ----------------------------------------------
-
-
-def saving_rel(e_fs_J_per_m, e_ds_J_per_m):
-    """The relative energy saving of FS over DS, (E_DS - E_FS) / E_DS, or None when either energy
-    is undefined or E_DS is not positive (no meaningful base to compare with)."""
-    e_fs, e_ds = _plain(e_fs_J_per_m), _plain(e_ds_J_per_m)
-    if e_fs is None or e_ds is None or e_ds <= 0.0:
-        return None
-    return (e_ds - e_fs) / e_ds
-
-
-COMPARISON_KEYS = ("radius_m", "strategy", "run_id", "steer_deg", "rpm", "eps_rms_m", "eps_rms_rel",
-                   "e_dist_J_per_m", "objective", "feasible_runs", "total_runs", "saving_rel")
-
-
-def comparison_rows(pairs):
-    """Rows of the FS-vs-DS comparison (SPEC §7: optimise both strategies per radius, report both
-    and the saving). ``pairs``: a sequence of ``(radius_m, fs_record, ds_record)``, the records from
-    ``best_record`` (either may have run_id None: no feasible run). Returns, in input order, one dict
-    per radius and strategy (FS first) with ``COMPARISON_KEYS``; ``saving_rel`` = (E_DS - E_FS) /
-    E_DS on the FS row (None where not computable), None on DS rows. Raises InputError for a bad
-    radius, a record whose radius disagrees, or FS and DS optimised for different objectives."""
-    rows = []
-    for radius_m, fs, ds in pairs:
-        radius_m = _check_positive("radius_m", radius_m)
-        if fs["objective"] != ds["objective"]:
-            raise InputError(f"R = {radius_m:g} m: FS optimised {fs['objective']} energy but DS "
-                             f"{ds['objective']}; compare the same objective")
-        for strategy, record in zip(STRATEGIES, (fs, ds)):
-            r = record.get("radius_m")
-            if r is not None and not math.isclose(r, radius_m, rel_tol=1e-9):
-                raise InputError(f"the {strategy.upper()} record is for R = {r:g} m, listed under R = {radius_m:g} m")
-            row = {k: record.get(k) for k in COMPARISON_KEYS}
-            row.update(radius_m=radius_m, strategy=strategy, saving_rel=None)
-            rows.append(row)
-        rows[-2]["saving_rel"] = saving_rel(fs.get("e_dist_J_per_m"), ds.get("e_dist_J_per_m"))
-    return rows
-
-
-def comparison_table(rows):
-    """The comparison rows (from ``comparison_rows``) as (Markdown table, DataFrame for CSV). The
-    DataFrame has one column per scalar: the lists become steer_fl_deg, steer_fr_deg and
-    rpm_fl..rpm_rr; undefined values are NaN (or None for run_id)."""
-    header = ["R [m]", "strategy", "run", "steering FL/FR [deg]", "FL, FR, RL, RR [RPM]", "eps_RMS [mm]",
-              "eps_RMS/R [%]", "E_dist [J/m]", "objective", "feasible/total", "FS saving [%]"]
-    lines, flat = [], []
-    for r in rows:
-        steer = r.get("steer_deg") or [None] * 2
-        rpm = r.get("rpm") or [None] * 4
-        lines.append([
-            _fmt(r["radius_m"], ".2f"), r["strategy"].upper(),
-            "n/a" if r.get("run_id") is None else str(r["run_id"]),
-            "n/a" if r.get("steer_deg") is None else "/".join(_fmt(v, ".1f") for v in steer),
-            "n/a" if r.get("rpm") is None else ", ".join(_fmt(v, ".2f") for v in rpm),
-            _fmt(r.get("eps_rms_m"), ".1f", 1e3), _fmt(r.get("eps_rms_rel"), ".2f", 1e2),
-            _fmt(r.get("e_dist_J_per_m"), ".1f"), str(r.get("objective")),
-            f"{r.get('feasible_runs')}/{r.get('total_runs')}",
-            "" if r["strategy"] != "fs" else _fmt(r.get("saving_rel"), ".1f", 1e2),
-        ])
-        flat.append({
-            "radius_m": r["radius_m"], "strategy": r["strategy"], "run_id": r.get("run_id"),
-            "steer_fl_deg": steer[0], "steer_fr_deg": steer[1],
-            **{f"rpm_{w}": v for w, v in zip(("fl", "fr", "rl", "rr"), rpm)},
-            **{k: r.get(k) for k in ("eps_rms_m", "eps_rms_rel", "e_dist_J_per_m", "objective",
-                                     "feasible_runs", "total_runs", "saving_rel")},
-        })
-    frame = pd.DataFrame(flat, columns=["radius_m", "strategy", "run_id", "steer_fl_deg", "steer_fr_deg",
-                                        "rpm_fl", "rpm_fr", "rpm_rl", "rpm_rr", "eps_rms_m", "eps_rms_rel",
-                                        "e_dist_J_per_m", "objective", "feasible_runs", "total_runs",
-                                        "saving_rel"])
-    float_columns = ["steer_fl_deg", "steer_fr_deg", "rpm_fl", "rpm_fr", "rpm_rl", "rpm_rr", "eps_rms_m",
-                     "eps_rms_rel", "e_dist_J_per_m", "saving_rel"]
-    frame[float_columns] = frame[float_columns].astype(float)
-    frame["run_id"] = frame["run_id"].astype("Int64")
-    return _markdown(header, lines), frame

@@ -1,8 +1,7 @@
 """Sweeps on a Dask cluster (dask.distributed): the executor behind ``--scheduler ADDRESS``
 and ``--cluster local``.
 
-It has the interface of :class:`~sandsteer.sweep.run.LocalExecutor`: ``run(context, store,
-pending, bar)``. The client (this process) submits the pending runs in batches and writes
+It has the interface of every executor (:mod:`.base`): ``run(context, store, pending, bar)``. The client (this process) submits the pending runs in batches and writes
 each batch into the results store as it finishes; workers never see the output folder.
 What every run of a sweep shares (the configuration and the prepared wheel meshes, a mesh
 file's content included) goes to each worker once, as a worker plugin, so a task carries only
@@ -17,14 +16,16 @@ the sweep with one line (exit 1); what was stored stays and rerunning resumes.
 """
 
 import collections
+import contextlib
 import logging
 import sys
 import uuid
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from ..errors import InputError, SweepError
-from .run import WORKER_DIED, RunContext, _batches, failed_row
+from ...errors import InputError, SweepError
+from ..context import WORKER_DIED, RunContext, failed_row
+from .base import batches_of
 
 #: Seconds to wait for a scheduler before giving up (an unreachable address is an input error).
 CONNECT_TIMEOUT_S = 10.0
@@ -59,39 +60,74 @@ def _run_batch(digest, batch):
     return context.run_batch(batch)
 
 
+@contextlib.contextmanager
+def quiet_client_logs():
+    """While inside, this process's Dask loggers (``distributed`` and every ``distributed.*``
+    logger made so far) log only critical messages; on leaving, each has its level back. The
+    client's own log (reconnect attempts, cancelled keys) would bury the one line a command
+    prints; the workers and the scheduler, in their own processes, keep their logs."""
+    names = ["distributed", *(name for name in logging.root.manager.loggerDict if name.startswith("distributed."))]
+    levels = {name: logging.getLogger(name).level for name in names}
+    for name in names:
+        logging.getLogger(name).setLevel(logging.CRITICAL)
+    try:
+        yield
+    finally:
+        for name, level in levels.items():
+            logging.getLogger(name).setLevel(level)
+
+
 class DaskExecutor:
     """Sweeps on the Dask cluster of ``client``. ``cluster``: a cluster this executor started
-    (closed with it). Build with :meth:`connect` or :meth:`local`."""
+    (closed with it). ``logs``: what to leave on closing, after the client and cluster (the
+    :func:`quiet_client_logs` that :meth:`connect` and :meth:`local` enter when asked). Build
+    with :meth:`connect` or :meth:`local`."""
 
-    def __init__(self, client, cluster=None):
+    def __init__(self, client, cluster=None, logs=None):
         self.client = client
         self.cluster = cluster
+        self.logs = logs or contextlib.ExitStack()
 
     @classmethod
-    def connect(cls, address, timeout_s=CONNECT_TIMEOUT_S):
+    def connect(cls, address, timeout_s=CONNECT_TIMEOUT_S, quiet_logs=False):
         """The cluster whose scheduler listens at ``address`` (tcp://host:port); an address
-        that does not answer within ``timeout_s`` is refused in one line."""
+        that does not answer within ``timeout_s`` is refused in one line. ``quiet_logs``: the
+        client's loggers quiet (:func:`quiet_client_logs`) until the executor is closed."""
         from distributed import Client
 
+        logs = _logs(quiet_logs)
         try:
             client = Client(address, timeout=timeout_s, set_as_default=False)
         except (OSError, TimeoutError, ValueError, TypeError) as exc:
+            logs.close()
             raise InputError(f"--scheduler {address}: cannot connect ({' '.join(str(exc).split())})") from None
-        return cls(client)
+        except BaseException:
+            logs.close()
+            raise
+        return cls(client, logs=logs)
 
     @classmethod
-    def local(cls, workers):
-        """A LocalCluster of ``workers`` processes of one thread each on this machine."""
+    def local(cls, workers, quiet_logs=False):
+        """A LocalCluster of ``workers`` processes of one thread each on this machine;
+        ``quiet_logs`` as for :meth:`connect`."""
         from distributed import Client, LocalCluster
 
-        # ":0": a free port for the HTTP server, which distributed opens on 8787 even with the
-        # dashboard off (and then fails, or warns, when another cluster or test holds 8787)
-        cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
-                               dashboard_address=":0", silence_logs=logging.ERROR)
+        logs = _logs(quiet_logs)
         try:
-            return cls(Client(cluster, set_as_default=False), cluster)
+            # ":0": a free port for the HTTP server, which distributed opens on 8787 even with the
+            # dashboard off (and then fails, or warns, when another cluster or test holds 8787)
+            cluster = LocalCluster(n_workers=int(workers), threads_per_worker=1, processes=True,
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
         except BaseException:
-            cluster.close()
+            logs.close()
+            raise
+        try:
+            return cls(Client(cluster, set_as_default=False), cluster, logs)
+        except BaseException:
+            try:
+                cluster.close()
+            finally:
+                logs.close()
             raise
 
     def __enter__(self):
@@ -104,8 +140,11 @@ class DaskExecutor:
         try:
             self.client.close()
         finally:
-            if self.cluster is not None:
-                self.cluster.close()
+            try:
+                if self.cluster is not None:
+                    self.cluster.close()
+            finally:
+                self.logs.close()
 
     def threads(self):
         return max(1, sum(self.client.nthreads().values()))
@@ -141,7 +180,7 @@ class DaskExecutor:
         stored = 0
         lost = False
         try:
-            queue = as_completed([submit(b, "batch") for b in _batches(pending, self.threads())],
+            queue = as_completed([submit(b, "batch") for b in batches_of(pending, self.threads())],
                                  loop=self.client.loop)
             for future in queue:
                 batch, stage, tries = futures.pop(future)
@@ -183,6 +222,14 @@ class DaskExecutor:
             if not lost:
                 _quietly(self.client.cancel, list(futures))
                 _quietly(self.client.unregister_worker_plugin, name)
+
+
+def _logs(quiet):
+    """An ExitStack holding :func:`quiet_client_logs` when ``quiet``, else an empty one."""
+    logs = contextlib.ExitStack()
+    if quiet:
+        logs.enter_context(quiet_client_logs())
+    return logs
 
 
 def _one_line(exc):

@@ -22,11 +22,13 @@ import shutil
 from pathlib import Path
 
 from .. import __version__
-from .. import select as sel
 from ..files import atomic_write
-from .run import RunContext, SweepConfig
-from .space import PARAMETERS
-from .store import OPTIMUM, OPTIMUM_FILES, STAGING, folder_lock, remove_optimum
+from ..sweep.config import SweepConfig
+from ..sweep.context import RunContext
+from ..sweep.space import PARAMETERS
+from ..sweep.store import OPTIMUM, OPTIMUM_FILES, STAGING, folder_lock, remove_optimum
+from . import select as sel
+from .pareto import pareto_front
 
 
 def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, figures=True, optimum=True,
@@ -76,16 +78,15 @@ def _write_selection(store, eps_acc_m, objective, allow_incomplete, figures, opt
         label = f"{config.space.strategy.upper()} optimum, R = {config.radius_m:g} m"
         table = sel.study_table([{**record, "label": label}], config.ref_rpm, config.radius_m)
         atomic_write(store.dir / "table.md", lambda p: Path(p).write_text(table + "\n", encoding="utf-8"))
-        front = sel.pareto_front(results, objective, allow_incomplete) if len(results) else None
+        front = pareto_front(results, objective, allow_incomplete) if len(results) else None
         if front is not None:
             atomic_write(store.dir / "pareto.csv", lambda p: front.to_csv(p, index=False))
         if figures and len(results):
-            from .. import plots
+            from .figures import parameter_panels, sweep_scatter
 
-            fig = plots.sweep_scatter(results, selection, front, eps_acc_m, prune_eps_m=config.prune_eps_m or None)
-            _save(fig, store.dir / "scatter.png")
-            fig = plots.parameter_panels(results, objective)
-            _save(fig, store.dir / "parameters.png")
+            fig = sweep_scatter(results, selection, front, eps_acc_m, prune_eps_m=config.prune_eps_m or None)
+            save_figure(fig, store.dir / "scatter.png")
+            save_figure(parameter_panels(results, objective), store.dir / "parameters.png")
         if selection.best is None or not optimum:
             remove_optimum(store.dir)  # no stale optimum beside a new selection
         elif staged is not None:
@@ -160,11 +161,21 @@ def _write_optimum(context, best, out_dir):
     write_run(result, context.task, out_dir)
 
 
-def _save(fig, path):
-    import matplotlib.pyplot as plt
-
+def save_figure(fig, path):
+    """``fig`` written to ``path`` as PNG (110 dpi), atomically."""
     atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=110))
-    plt.close(fig)
+
+
+def runs_note(store, config, base):
+    """One line where the runs asked for (``config.samples``) are not the whole design the
+    folder had (``base``: its configuration before this command, or None), else None."""
+    runs = int(store.manifest["runs"])
+    if config.samples < runs:
+        return (f"selection over the first {config.samples} of the {runs} runs of {store.dir} "
+                "(the others stay stored)")
+    if base is not None and base.samples < config.samples:
+        return f"sweep grown from {base.samples} to {config.samples} runs (the first {base.samples} kept)"
+    return None
 
 
 def summary_lines(record, refined=None):
