@@ -227,7 +227,7 @@ def test_an_old_store_without_an_index_is_read_and_indexed_on_the_next_write(cop
 
 
 def test_select_reuses_an_optimum_made_from_the_same_run_of_the_same_sweep(copy, capsys, monkeypatch):
-    from sandsteer.sweep import outputs
+    from sandsteer.optimize import outputs
 
     made = json.loads((copy / "optimum" / "source.json").read_text())
     manifest = json.loads((copy / "manifest.json").read_text())

@@ -18,6 +18,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..files import atomic_write
+from ..sweep import options as so
 from ..sweep.config import SweepConfig
 from ..sweep.executors import open_executor
 from ..sweep.run import run_sweep
@@ -137,8 +138,6 @@ def plan_comparison(out_dir, radii_m, opts):
     (the options of :func:`sandsteer.sweep.options.options_from`) over what each folder holds;
     every configuration is checked before any run starts. Raises InputError where a folder of
     ``out_dir`` holds a different sweep."""
-    from ..sweep import options as so
-
     out = Path(out_dir)
     sweeps = []
     for radius in radii_m:
