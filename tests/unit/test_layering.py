@@ -203,6 +203,12 @@ def test_every_sandsteer_module_has_a_layer():
     assert rank("sandsteer.sweep.executors.dask") == 3 and rank("sandsteer.__main__") == 6
 
 
+def test_every_folder_of_modules_is_a_package():
+    # setuptools' find() leaves a folder without __init__.py out of an installed sandsteer
+    folders = {p.parent for p in SRC.rglob("*.py") if "__pycache__" not in p.parts}
+    assert sorted(f.relative_to(SRC).as_posix() for f in folders if not (f / "__init__.py").is_file()) == []
+
+
 def _package(tmp_path, files):
     root = tmp_path / PACKAGE
     for rel, text in files.items():
