@@ -16,8 +16,9 @@ from scipy.optimize import brentq
 from .errors import InputError
 from .geometry.mesh import TriMesh
 from .kernels.wrench import QUADRATURE_CENTROID, QUADRATURE_CLIPPED, new_wrench_buffer, wheel_wrench
-from .terrain.media import MODELS, Medium
+from .terrain.media import Medium, model_id
 from .terrain.surface import FlatSurface
+from .units import rpm_to_rad_s
 
 #: Angular sectors and radius bands of the cull (see kernels.wrench). 5.6 degree sectors keep
 #: the partly buried edge sectors small; radius bands separate hub from tread.
@@ -159,7 +160,7 @@ class WheelState:
     def rolling(cls, wheel, sinkage_m, rpm, slip, spin_rad=0.0, surface=None):
         """Rolling straight ahead at ``rpm`` with longitudinal slip s = 1 - v_x / (omega R),
         R the outer radius."""
-        omega = rpm * 2.0 * math.pi / 60.0
+        omega = rpm_to_rad_s(rpm)
         v_x = (1.0 - slip) * omega * wheel.outer_radius_m
         return cls.from_sinkage(wheel, sinkage_m, spin_rad, omega, (v_x, 0.0, 0.0), surface)
 
@@ -179,13 +180,6 @@ class Wrench:
         return -self.moment_Nm[1]
 
 
-def _model_id(model):
-    try:
-        return MODELS[model]
-    except KeyError:
-        raise InputError(f"unknown force model {model!r} (choose from {', '.join(MODELS)})") from None
-
-
 def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=None, cull=True,
                     quadrature=DEFAULT_QUADRATURE):
     """The wrench of the sand on ``wheel`` in ``state`` (SPEC §4).
@@ -196,7 +190,7 @@ def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=No
     """
     if not isinstance(medium, Medium):
         raise TypeError("medium must be a Medium")
-    model_id = _model_id(model)
+    kernel_model = model_id(model)
     surface = surface or FlatSurface()
     params = medium.model_params(model)
     dyn = medium.dynamic_coefficient() if dynamic else 0.0
@@ -205,7 +199,7 @@ def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=No
     velocity = np.array(state.velocity_m_s, dtype=float)
     omega = np.array([0.0, state.spin_rate_rad_s, 0.0])
     out = new_wrench_buffer()
-    buried = wheel_wrench(*wheel.kernel_mesh_args(quadrature), rot, centre, velocity, omega, surface.height_m, model_id,
+    buried = wheel_wrench(*wheel.kernel_mesh_args(quadrature), rot, centre, velocity, omega, surface.height_m, kernel_model,
                           params, dyn, out, cull)
     return Wrench(tuple(out[:3].tolist()), tuple(out[3:6].tolist()), int(buried), wheel.triangle_count)
 

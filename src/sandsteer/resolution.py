@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .force import PreparedWheel, WheelState, lug_period_average
+from .units import rpm_to_rad_s
 
 #: SPEC §3: the default operating point, and the tolerance.
 DEFAULT_SINKAGE_M = 0.008
@@ -54,7 +55,7 @@ def lug_pitch_rad(generator, mesh):
 def _averaged(generator, sinkage_m, medium, model, rpm, slip, phases, side_ratio=0.0, allow_large_mesh=False):
     mesh = generator.mesh(allow_large_mesh)
     wheel = PreparedWheel.from_mesh(mesh)
-    omega = rpm * 2.0 * math.pi / 60.0
+    omega = rpm_to_rad_s(rpm)
     radius = mesh.outer_radius_m
     forward = (1.0 - slip) * omega * radius
     velocity = (forward, side_ratio * forward, 0.0)

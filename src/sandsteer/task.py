@@ -13,7 +13,6 @@ Experiment logs go through the same functions, so simulation and experiment are 
 """
 
 import math
-import numbers
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -22,6 +21,8 @@ from scipy.spatial import cKDTree
 
 from .errors import InputError
 from .limits import RADIUS_RANGE_M
+from .units import rpm_to_rad_s
+from .validate import check_number, is_finite_number
 
 #: Spacing [m] of the dense arc samples the RMS error is measured against. SPEC §7 asks for
 #: <= 1 mm. The nearest *sample* is farther than the arc itself by up to spacing/2 along the
@@ -51,11 +52,11 @@ class ArcTask:
     sector_rad: float = math.pi / 2
 
     def __post_init__(self):
-        _require_positive("radius_m", self.radius_m)
+        check_number("arc task: radius_m", self.radius_m, "positive")
         lo, hi = RADIUS_RANGE_M
         if not lo <= self.radius_m <= hi:
             raise InputError(f"arc task: radius_m {self.radius_m:g} m outside {lo:g}-{hi:g} m")
-        _require_positive("sector_rad", self.sector_rad)
+        check_number("arc task: sector_rad", self.sector_rad, "positive")
         if self.sector_rad > math.pi:
             raise InputError(f"arc task: sector_rad must be at most pi (swept angles lie in (-pi, pi]), "
                              f"got {self.sector_rad!r}")
@@ -75,7 +76,7 @@ class ArcTask:
     def points(self, spacing_m=ARC_SPACING_M):
         """(M, 2) arc points (R sin s, R - R cos s) [m], s evenly spaced over [0, sector] with
         both ends included and a chord of at most spacing_m [m] between neighbours."""
-        _require_positive("spacing_m", spacing_m)
+        check_number("arc task: spacing_m", spacing_m, "positive")
         segments = max(1, math.ceil(self.length_m / spacing_m))
         if segments + 1 > _MAX_ARC_SAMPLES:
             raise InputError(f"arc task: spacing_m {spacing_m!r} needs {segments + 1} samples, "
@@ -99,16 +100,16 @@ class ArcTask:
 
     def nominal_duration_s(self, rim_speed_m_s):
         """Time [s] the arc length takes at rim_speed_m_s [m/s] without slip."""
-        _require_positive("rim_speed_m_s", rim_speed_m_s)
+        check_number("arc task: rim_speed_m_s", rim_speed_m_s, "positive")
         return self.length_m / float(rim_speed_m_s)
 
     def default_t_max_s(self, ref_rpm, wheel_radius_m):
         """Default run limit T_max [s] (SPEC §7): twice the time the arc takes at the front-left
         wheel's rim speed ref_rpm [1/min] * 2 pi / 60 * wheel_radius_m [m] without slip
         (50 s at 6 RPM, R = 0.6 m and a 0.06 m wheel)."""
-        _require_positive("ref_rpm", ref_rpm)
-        _require_positive("wheel_radius_m", wheel_radius_m)
-        rim_speed_m_s = float(ref_rpm) * 2.0 * math.pi / 60.0 * float(wheel_radius_m)
+        check_number("arc task: ref_rpm", ref_rpm, "positive")
+        check_number("arc task: wheel_radius_m", wheel_radius_m, "positive")
+        rim_speed_m_s = rpm_to_rad_s(float(ref_rpm)) * float(wheel_radius_m)
         return 2.0 * self.nominal_duration_s(rim_speed_m_s)
 
 
@@ -138,7 +139,7 @@ def error_along_path_m(task, xy, spacing_m=ARC_SPACING_M):
     """(M,) distance [m] of each position in xy (M, 2) [m] to the nearest arc point sampled at
     spacing_m [m] (SPEC §7): the tracking error over time."""
     xy = _path(xy, "xy")
-    _require_positive("spacing_m", spacing_m)
+    check_number("arc task: spacing_m", spacing_m, "positive")
     distance, _ = _arc_tree(task.radius_m, task.sector_rad, float(spacing_m)).query(xy)
     return distance
 
@@ -166,7 +167,7 @@ def resample_path(xy, spacing_m):
     A path of zero length gives its first and last point.
     """
     xy = _path(xy, "xy")
-    _require_positive("spacing_m", spacing_m)
+    check_number("arc task: spacing_m", spacing_m, "positive")
     step = np.hypot(*np.diff(xy, axis=0).T)
     # drop repeated positions (a rover at rest) so the arc-length coordinate strictly increases
     keep = np.concatenate(([True], step > 0.0))
@@ -189,9 +190,9 @@ def energy_per_distance_J_per_m(energy_J, distance_m):
     A rover that did not move (distance 0) scores inf rather than raising, so one stuck run
     cannot stop a sweep; a negative or non-finite distance is an error.
     """
-    if not _is_finite_number(distance_m) or distance_m < 0:
+    if not is_finite_number(distance_m) or distance_m < 0:
         raise InputError(f"energy per distance: distance_m must be a finite number >= 0, got {distance_m!r}")
-    if not _is_finite_number(energy_J):
+    if not is_finite_number(energy_J):
         raise InputError(f"energy per distance: energy_J must be a finite number, got {energy_J!r}")
     if distance_m == 0:
         return math.inf
@@ -233,15 +234,6 @@ def _energy_per_distance_or_none(energy_J, distance_m):
 def _arc_tree(radius_m, sector_rad, spacing_m):
     # a sweep scores thousands of runs on the same arc: build its tree once per process
     return cKDTree(ArcTask(radius_m, sector_rad).points(spacing_m))
-
-
-def _is_finite_number(value):
-    return not isinstance(value, bool) and isinstance(value, numbers.Real) and math.isfinite(value)
-
-
-def _require_positive(name, value):
-    if not _is_finite_number(value) or not value > 0:
-        raise InputError(f"arc task: {name} must be a finite positive number, got {value!r}")
 
 
 def _path(xy, name):

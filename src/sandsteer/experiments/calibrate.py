@@ -38,7 +38,8 @@ from scipy.optimize import least_squares
 
 from ..errors import InputError
 from ..rover.motor import total_supply_current
-from ..rover.simulate import RPM, prepare_wheels, static_equilibrium
+from ..rover.simulate import prepare_wheels, static_equilibrium
+from ..units import RAD_S_PER_RPM
 from .evaluate import simulate_configuration
 
 #: Width of the bins the current is averaged over before the motor fit [s]: long enough to
@@ -285,15 +286,15 @@ def current_data(evaluated, rover, medium, model, dt_s=0.002, air=()):
         torque = np.column_stack([tr[f"{w}_drive_torque_Nm"] for w in ("fl", "fr", "rl", "rr")])
         keep = tr["time_s"] < n_bins * CURRENT_BIN_S
         _, index = _bin_means(tr["time_s"][keep], tr["time_s"][keep], n_bins)
-        data.append(CurrentData(ev.trial.name, measured, torque[keep], np.array(ev.trial.command.wheel_rpm) * RPM,
-                                index, ev.trial.voltage_V))
+        data.append(CurrentData(ev.trial.name, measured, torque[keep],
+                                np.array(ev.trial.command.wheel_rpm) * RAD_S_PER_RPM, index, ev.trial.voltage_V))
     for trial, log in air:
         t = log.time_s - log.time_s[0]
         n_bins = max(1, math.floor(t[-1] / CURRENT_BIN_S))
         used = t <= n_bins * CURRENT_BIN_S
         measured, _ = _bin_means(t[used], log.current_A[used], n_bins)
-        data.append(CurrentData(trial.name, measured, np.zeros((n_bins, 4)), np.array(trial.command.wheel_rpm) * RPM,
-                                np.arange(n_bins), trial.voltage_V))
+        data.append(CurrentData(trial.name, measured, np.zeros((n_bins, 4)),
+                                np.array(trial.command.wheel_rpm) * RAD_S_PER_RPM, np.arange(n_bins), trial.voltage_V))
     if not data:
         raise InputError("motor fit: no trial has a current log")
     return data, simulations

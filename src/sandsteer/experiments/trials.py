@@ -22,8 +22,6 @@ only ``current`` (and ``rpm``), is never scored on the arc, and calibrates the m
 losses (SPEC §8).
 """
 
-import math
-import numbers
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -31,6 +29,7 @@ from ..config import read_toml
 from ..errors import InputError
 from ..rover.simulate import Command
 from ..task import ArcTask
+from ..validate import is_finite_number, is_positive_number
 from .logs import LENGTH_UNITS, TIME_UNITS
 
 STRATEGIES = ("fs", "ds")
@@ -60,14 +59,14 @@ class Trial:
     air: bool = False
 
     def __post_init__(self):
-        if not self.air and (self.radius_m is None or not _positive_number(self.radius_m)):
+        if not self.air and (self.radius_m is None or not is_positive_number(self.radius_m)):
             raise InputError(f"trial {self.name}: radius_m must be a positive number")
         if not self.air:
             try:
                 ArcTask(self.radius_m)  # the range every arc accepts
             except InputError as exc:
                 raise InputError(f"trial {self.name}: {str(exc).split(': ', 1)[-1]}") from None
-        if not _positive_number(self.voltage_V):
+        if not is_positive_number(self.voltage_V):
             raise InputError(f"trial {self.name}: voltage_V must be a positive number")
         if self.strategy is not None and self.strategy not in STRATEGIES:
             raise InputError(f"trial {self.name}: strategy must be one of {', '.join(STRATEGIES)}")
@@ -86,14 +85,9 @@ def infer_strategy(steer_deg):
     return "ds" if all(a == 0.0 for a in steer_deg) else "fs"
 
 
-def _positive_number(value):
-    return (not isinstance(value, bool) and isinstance(value, numbers.Real) and math.isfinite(value)
-            and value > 0)
-
-
 def _numbers(where, key, value, count):
     if (not isinstance(value, list) or len(value) != count
-            or not all(isinstance(v, numbers.Real) and not isinstance(v, bool) and math.isfinite(v) for v in value)):
+            or not all(map(is_finite_number, value))):
         raise InputError(f"{where}: {key} must be a list of {count} numbers")
     return tuple(float(v) for v in value)
 
@@ -156,7 +150,7 @@ def _trial(where, table, folder, counts):
         command = Command(steer, _numbers(where, "rpm", table["rpm"], 4))
     else:
         ref = table.get("ref_rpm", 6.0)
-        if not _positive_number(ref):
+        if not is_positive_number(ref):
             raise InputError(f"{where}: ref_rpm must be a positive number")
         try:
             command = Command.from_ratios(steer, _numbers(where, "ratios", table["ratios"], 3), float(ref))

@@ -12,13 +12,13 @@ psi: at the bottom (psi = -pi/2) it moves toward -x while the wheel rolls toward
 """
 
 import math
-import numbers
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..errors import InputError, MeshError
 from ..limits import MAX_TRIANGLES
+from ..validate import check_number, is_count
 from .mesh import TriMesh
 
 # --- the profile -------------------------------------------------------------------------
@@ -294,15 +294,6 @@ def _slices(width_m, count):
     return width_m * (np.arange(count + 1) / count - 0.5)
 
 
-def _is_count(value):
-    return isinstance(value, numbers.Integral) and not isinstance(value, bool)
-
-
-def _positive(name, value):
-    if isinstance(value, bool) or not (isinstance(value, numbers.Real) and math.isfinite(value) and value > 0):
-        raise InputError(f"wheel parameter {name} must be a positive number, got {value!r}")
-
-
 def check_triangles(wheel, allow_large=False):
     """Refuse to build ``wheel`` when its mesh would exceed :data:`MAX_TRIANGLES` (counted from
     its parameters, before anything is built), unless ``allow_large``."""
@@ -350,16 +341,16 @@ class SpiralWheel:
 
     def __post_init__(self):
         for name in ("tip_radius_m", "root_radius_m", "width_m", "segment_mm", "side_factor"):
-            _positive(name, getattr(self, name))
+            check_number(f"wheel parameter {name}", getattr(self, name), "positive")
         if not self.root_radius_m < self.tip_radius_m:
             raise InputError("wheel parameter root_radius_m must be smaller than tip_radius_m")
-        if not (_is_count(self.lugs) and self.lugs >= 1):
+        if not (is_count(self.lugs) and self.lugs >= 1):
             raise InputError(f"wheel parameter lugs must be a positive integer, got {self.lugs!r}")
         if not 0.0 < self.flank_fraction < 1.0:
             raise InputError(f"wheel parameter flank_fraction must lie in (0, 1), got {self.flank_fraction!r}")
         if not abs(self.twist_deg) < 180.0:
             raise InputError(f"wheel parameter twist_deg must lie in (-180, 180), got {self.twist_deg!r}")
-        if not (_is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
+        if not (is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
             raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
 
     def refined(self, factor=2):
@@ -416,8 +407,8 @@ class SmoothWheel:
 
     def __post_init__(self):
         for name in ("radius_m", "width_m", "segment_mm", "side_factor"):
-            _positive(name, getattr(self, name))
-        if not (_is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
+            check_number(f"wheel parameter {name}", getattr(self, name), "positive")
+        if not (is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
             raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
 
     def refined(self, factor=2):
@@ -472,13 +463,13 @@ class GrouserWheel:
 
     def __post_init__(self):
         for name in ("radius_m", "width_m", "grouser_height_mm", "grouser_thickness_mm", "segment_mm", "side_factor"):
-            _positive(name, getattr(self, name))
-        if not (_is_count(self.grousers) and self.grousers >= 1):
+            check_number(f"wheel parameter {name}", getattr(self, name), "positive")
+        if not (is_count(self.grousers) and self.grousers >= 1):
             raise InputError(f"wheel parameter grousers must be a positive integer, got {self.grousers!r}")
         gap = 2.0 * math.pi * self.radius_m / self.grousers
         if not self.grouser_thickness_mm * 1e-3 < min(0.5 * gap, 2.0 * self.radius_m):
             raise InputError("wheel parameter grouser_thickness_mm must be below half the grouser spacing and below the wheel diameter")
-        if not (_is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
+        if not (is_count(self.slices) and self.slices >= 2 and self.slices % 2 == 0):
             raise InputError(f"wheel parameter slices must be an even integer >= 2, got {self.slices!r}")
 
     def refined(self, factor=2):
@@ -518,9 +509,7 @@ def refined_by_triangles(generator, factor):
     checks, ``sandsteer wheel --refine K``): the segment length divided by sqrt(factor) and the
     slice count multiplied by it, rounded to an even count; every other resolution parameter is
     a ratio of those two (the side rings' spacing, the steep faces' finer segments) and follows."""
-    if not (isinstance(factor, (int, float)) and not isinstance(factor, bool) and math.isfinite(factor)
-            and factor > 0):
-        raise InputError(f"--refine must be a positive number, got {factor!r}")
+    check_number("--refine", factor, "positive")
     scale = math.sqrt(factor)
     slices = max(2, 2 * int(round(generator.slices * scale / 2.0)))
     return replace(generator, segment_mm=generator.segment_mm / scale, slices=slices)

@@ -7,13 +7,12 @@ same) plus the rover's constant base load. The per-step physics is the Numba ker
 torques and speeds for post-processing.
 """
 
-import math
-import numbers
 from dataclasses import asdict, dataclass, fields, replace
 
 import numpy as np
 
 from ..errors import InputError
+from ..validate import check_number
 
 _DEFAULT_SOURCE = (
     "Typical 25 mm 12 V brushed DC spur gearmotor of the Pololu 25D LP 12V class (datasheet, "
@@ -37,14 +36,14 @@ _DEFAULT_SOURCE = (
 ESTIMATED_FIELDS = ("base_load_W", "no_load_current_A", "gearbox_efficiency", "driver_efficiency")
 
 # how each number is checked: "positive" (> 0), "non-negative" (>= 0; zero is an idealised,
-# lossless motor or rover) or "efficiency" (in (0, 1])
+# lossless motor or rover) or "unit-interval" (in (0, 1]), the rules of validate.check_number
 _RULES = {
     "gear_ratio": "positive",
-    "gearbox_efficiency": "efficiency",
+    "gearbox_efficiency": "unit-interval",
     "torque_constant_Nm_per_A": "positive",
     "winding_resistance_ohm": "non-negative",
     "no_load_current_A": "non-negative",
-    "driver_efficiency": "efficiency",
+    "driver_efficiency": "unit-interval",
     "base_load_W": "non-negative",
     "supply_voltage_V": "positive",
 }
@@ -74,7 +73,7 @@ class MotorSpec:
 
     def __post_init__(self):
         for name, rule in _RULES.items():
-            object.__setattr__(self, name, _checked(name, getattr(self, name), rule))
+            object.__setattr__(self, name, check_number(f"motor: {name}", getattr(self, name), rule))
         if not isinstance(self.source, str):
             raise InputError(f"motor: source must be text, got {self.source!r}")
 
@@ -113,19 +112,6 @@ class MotorSpec:
             return replace(cls(), **data)
         except InputError as exc:
             raise InputError(f"{where}: {exc}") from None
-
-
-def _checked(name, value, rule):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not math.isfinite(value):
-        raise InputError(f"motor: {name} must be a finite number, got {value!r}")
-    value = float(value)
-    if rule == "positive" and not value > 0.0:
-        raise InputError(f"motor: {name} must be positive, got {value!r}")
-    if rule == "non-negative" and value < 0.0:
-        raise InputError(f"motor: {name} must not be negative, got {value!r}")
-    if rule == "efficiency" and not 0.0 < value <= 1.0:
-        raise InputError(f"motor: {name} must be in (0, 1], got {value!r}")
-    return value
 
 
 def wheel_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s):

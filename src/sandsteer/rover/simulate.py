@@ -21,11 +21,12 @@ from ..kernels import rover as kr
 from ..kernels.wrench import new_wrench_buffer, wheel_wrench
 from ..limits import MAX_DURATION_S, MAX_STEER_DEG, MAX_WHEEL_RPM
 from ..task import arc_metrics
-from ..terrain.media import MODELS
+from ..terrain.media import MODELS, model_id
+from ..units import RAD_S_PER_RPM
 from .groups import GROUPS  # noqa: F401 - the study's configurations, here as before
 from .spec import RoverSpec
 
-RPM = 2.0 * math.pi / 60.0
+RPM = RAD_S_PER_RPM  # rad/s per RPM, the simulator's multiplier form (sandsteer.units)
 #: Largest relative imbalance (force over the weight, moments over weight x wheelbase or
 #: track) of a solved static equilibrium that is still a starting pose. The sand force is a
 #: fine staircase in depth (centroid rule), so the solver lands within about 1e-4 on soft
@@ -144,8 +145,7 @@ class SimulationSettings:
             raise InputError("rest-hold speed must not be negative")
         if not (math.isfinite(self.sample_hz) and 0 < self.sample_hz <= 1.0 / self.dt_s + 1e-9):
             raise InputError(f"--sample-hz must lie in (0, 1/dt], got {self.sample_hz:g}")
-        if self.model not in MODELS:
-            raise InputError(f"unknown force model {self.model!r} (choose from {', '.join(MODELS)})")
+        model_id(self.model)
         quadrature_id(self.quadrature)
 
 

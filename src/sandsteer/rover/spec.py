@@ -17,6 +17,7 @@ from ..config import read_toml
 from ..errors import InputError
 from ..geometry.io import FileWheel
 from ..geometry.wheels import WHEEL_TYPES, SpiralWheel
+from ..validate import check_number
 from .motor import MotorSpec
 
 #: Wheel order everywhere in sandsteer.
@@ -66,13 +67,13 @@ class RoverSpec:
             raise InputError(f"rover: name must be text, got {self.name!r}")
         for name in ("mass_kg", "chassis_length_m", "chassis_width_m", "chassis_height_m", "wheelbase_m",
                      "track_m", "wheel_mass_kg", "steer_limit_deg"):
-            _check(name, getattr(self, name), positive=True)
+            check_number(f"rover: {name}", getattr(self, name), "positive")
         for name in ("pivot_offset_m", "com_height_above_axles_m"):
-            _check(name, getattr(self, name), positive=False)
+            check_number(f"rover: {name}", getattr(self, name), "non-negative")
         for name in ("com_x_m", "com_y_m"):
-            _check(name, getattr(self, name), positive=None)
+            check_number(f"rover: {name}", getattr(self, name))
         if self.yaw_inertia_kg_m2 is not None:
-            _check("yaw_inertia_kg_m2", self.yaw_inertia_kg_m2, positive=True)
+            check_number("rover: yaw_inertia_kg_m2", self.yaw_inertia_kg_m2, "positive")
         if not 4 * self.wheel_mass_kg < self.mass_kg:
             raise InputError("rover: four wheels cannot weigh as much as the whole rover (wheel_mass_kg)")
         if not self.pivot_offset_m < 0.5 * self.track_m:
@@ -146,15 +147,6 @@ def _toml_value(value):
     if isinstance(value, tuple):
         return "[" + ", ".join(_toml_value(v) for v in value) + "]"
     return repr(float(value))
-
-
-def _check(name, value, positive):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(f"rover: {name} must be a finite number, got {value!r}")
-    if positive is True and not value > 0:
-        raise InputError(f"rover: {name} must be positive, got {value!r}")
-    if positive is False and value < 0:
-        raise InputError(f"rover: {name} must not be negative, got {value!r}")
 
 
 def rover_from_dict(data, where="rover"):

@@ -26,7 +26,7 @@ from ..force import DEFAULT_QUADRATURE
 from ..rover.simulate import Command, SimulationSettings, default_duration_s, prepare_wheels, simulate
 from ..rover.spec import RoverSpec, rover_from_dict
 from ..task import ArcTask
-from ..terrain.media import MODELS, PRESETS, Medium, medium_from_dict
+from ..terrain.media import PRESETS, Medium, medium_from_dict
 from . import lifeline
 from .space import PARAMETERS, ParameterSpace, sobol_design
 from .store import SweepStore, sweep_folder
@@ -66,9 +66,7 @@ class SweepConfig:
             raise InputError(f"--seed must be a non-negative whole number, got {self.seed!r}")
         if not (math.isfinite(self.ref_rpm) and self.ref_rpm > 0):
             raise InputError(f"--ref-rpm must be positive, got {self.ref_rpm:g}")
-        if self.model not in MODELS:
-            raise InputError(f"unknown force model {self.model!r} (choose from {', '.join(MODELS)})")
-        self.settings()  # validates dt, duration and the pruning threshold
+        self.settings()  # validates dt, duration, the model and the pruning threshold
         # the design's extreme commands pass the check every run's command passes, up front
         r = self.space.ranges
         ratios = tuple(r[name][1] for name in ("ratio_fr", "ratio_rl", "ratio_rr"))

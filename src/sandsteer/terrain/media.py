@@ -9,7 +9,6 @@ field names (units in the key names).
 
 import json
 import math
-import numbers
 from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
@@ -18,6 +17,7 @@ import numpy as np
 from ..config import read_toml
 from ..errors import InputError
 from ..kernels import stress
+from ..validate import check_number, is_finite_number
 
 #: Order of Li's coefficients everywhere in sandsteer (SPEC §4.1).
 LI_NAMES = ("A00", "A10", "B11", "B01", "B-11", "C11", "C01", "C-11", "D10")
@@ -65,6 +65,16 @@ DEFAULT_LEADING_RAMP_DEG = 6.0
 MODELS = {"drfm": stress.MODEL_DRFM, "rft3d": stress.MODEL_RFT3D}
 
 
+def model_id(model):
+    """The kernels' id of the force model named ``model`` (:data:`MODELS`), or InputError for
+    any other name: the one check of a model name, which the records (SimulationSettings, and
+    through it SweepConfig) and the force functions call."""
+    try:
+        return MODELS[model]
+    except (KeyError, TypeError):
+        raise InputError(f"unknown force model {model!r} (choose from {', '.join(MODELS)})") from None
+
+
 def li_drag_of_horizontal_plate(coefficients):
     """alpha_x(beta = 0, gamma = 0) of Li's fit: the drag of a horizontal plate moved
     horizontally, used as DRFM's lateral coefficient (0.136 for the generic set, SPEC §4.2a.4)."""
@@ -105,21 +115,19 @@ class Medium:
         except TypeError:
             coefficients = ()
         # numbers only: float() would also take the string "0.2" and raise ValueError on "x"
-        if len(coefficients) != len(LI_NAMES) or not all(
-            isinstance(c, numbers.Real) and not isinstance(c, bool) and math.isfinite(c) for c in coefficients
-        ):
+        if len(coefficients) != len(LI_NAMES) or not all(map(is_finite_number, coefficients)):
             raise InputError(f"medium {self.name}: li_coefficients needs {len(LI_NAMES)} finite numbers")
         coefficients = tuple(float(c) for c in coefficients)
         object.__setattr__(self, "li_coefficients", coefficients)
         for name in ("zeta_N_per_m3", "mu_internal", "density_kg_per_m3"):
-            _require(self.name, name, getattr(self, name), positive=True)
+            check_number(f"medium {self.name}: {name}", getattr(self, name), "positive")
         for name in ("mu_surface", "lambda_dynamic"):
-            _require(self.name, name, getattr(self, name), positive=False)
+            check_number(f"medium {self.name}: {name}", getattr(self, name), "non-negative")
         if self.xi_n_N_per_m3 is not None:
-            _require(self.name, "xi_n_N_per_m3", self.xi_n_N_per_m3, positive=True)
+            check_number(f"medium {self.name}: xi_n_N_per_m3", self.xi_n_N_per_m3, "positive")
         if self.li_lateral is not None:
-            _require(self.name, "li_lateral", self.li_lateral, positive=False)
-        _require(self.name, "leading_ramp_deg", self.leading_ramp_deg, positive=False)
+            check_number(f"medium {self.name}: li_lateral", self.li_lateral, "non-negative")
+        check_number(f"medium {self.name}: leading_ramp_deg", self.leading_ramp_deg, "non-negative")
         if not self.leading_ramp_deg < 90.0:
             raise InputError(f"medium {self.name}: leading_ramp_deg must lie in [0, 90) deg, "
                              f"got {self.leading_ramp_deg!r}")
@@ -154,7 +162,7 @@ class Medium:
 
     def with_scale(self, model, scale_N_per_m3):
         """The same medium with the chosen model's scale replaced."""
-        _require(self.name, "scale", scale_N_per_m3, positive=True)
+        check_number(f"medium {self.name}: scale", scale_N_per_m3, "positive")
         if model == "drfm":
             return replace(self, zeta_N_per_m3=float(scale_N_per_m3))
         return replace(self, xi_n_N_per_m3=float(scale_N_per_m3))
@@ -172,6 +180,7 @@ class Medium:
 
     def model_params(self, model):
         """The float64 parameter array the stress kernel expects for ``model``."""
+        model_id(model)  # refuses any name but drfm and rft3d
         if model == "drfm":
             params = np.empty(stress.DRFM_PARAM_SIZE)
             params[stress.DRFM_PARAM_ZETA] = self.zeta_N_per_m3
@@ -179,14 +188,12 @@ class Medium:
             params[stress.DRFM_PARAM_LI : stress.DRFM_PARAM_RAMP] = self.li_coefficients
             params[stress.DRFM_PARAM_RAMP] = self.leading_ramp_inverse
             return params
-        if model == "rft3d":
-            params = np.empty(stress.RFT3D_PARAM_SIZE)
-            params[stress.RFT3D_PARAM_XI] = self.xi_n
-            params[stress.RFT3D_PARAM_MU_SURF] = self.mu_surface
-            params[stress.RFT3D_PARAM_C : stress.RFT3D_PARAM_RAMP] = RFT3D_COEFFICIENTS.ravel()
-            params[stress.RFT3D_PARAM_RAMP] = self.leading_ramp_inverse
-            return params
-        raise InputError(f"unknown force model {model!r} (choose from {', '.join(MODELS)})")
+        params = np.empty(stress.RFT3D_PARAM_SIZE)
+        params[stress.RFT3D_PARAM_XI] = self.xi_n
+        params[stress.RFT3D_PARAM_MU_SURF] = self.mu_surface
+        params[stress.RFT3D_PARAM_C : stress.RFT3D_PARAM_RAMP] = RFT3D_COEFFICIENTS.ravel()
+        params[stress.RFT3D_PARAM_RAMP] = self.leading_ramp_inverse
+        return params
 
     def to_toml(self):
         """TOML text that :func:`load_medium` reads back to an equal medium."""
@@ -206,15 +213,6 @@ def _toml_str(text):
     # a JSON string is a TOML basic string, control characters (newline, tab) escaped; TOML
     # also wants DEL escaped, which JSON leaves alone
     return json.dumps(str(text), ensure_ascii=False).replace("\x7f", "\\u007f")
-
-
-def _require(medium, name, value, positive):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(f"medium {medium}: {name} must be a finite number, got {value!r}")
-    if positive and not value > 0:
-        raise InputError(f"medium {medium}: {name} must be positive, got {value!r}")
-    if not positive and value < 0:
-        raise InputError(f"medium {medium}: {name} must not be negative, got {value!r}")
 
 
 _QUARTZ = (
