@@ -19,6 +19,7 @@ from .kernels.wrench import QUADRATURE_CENTROID, QUADRATURE_CLIPPED, new_wrench_
 from .terrain.media import Medium, model_id
 from .terrain.surface import FlatSurface
 from .units import rpm_to_rad_s
+from .validate import is_positive_number
 
 #: Angular sectors and radius bands of the cull (see kernels.wrench). 5.6 degree sectors keep
 #: the partly buried edge sectors small; radius bands separate hub from tread.
@@ -225,7 +226,7 @@ def static_sinkage(wheel, load_N, medium, model="drfm", rpm=0.0, slip=0.2, spin_
     Not spinning (rpm = 0) the wheel presses straight down (SPEC §4's rest rule); with rpm it
     rolls at that slip. Solved by Brent's method on F_z(sinkage) = load over (0, R].
     """
-    if not (math.isfinite(load_N) and load_N > 0):
+    if not is_positive_number(load_N):
         raise InputError(f"load must be a positive number of newtons, got {load_N!r}")
 
     def excess(sinkage_m):

@@ -483,6 +483,15 @@ def test_stdout_on_a_full_disk_is_one_line_and_exit_1():
     assert proc.stderr == "sandsteer: error: no space left on the device (writing the output)\n"
 
 
+def test_the_wheel_flags_name_the_library_generators():
+    """--type and --wheel know the built-in wheels by name without importing NumPy: the names
+    are the generators of geometry.wheels.WHEEL_TYPES."""
+    from sandsteer.cli.wheel import WHEEL_TYPE_NAMES
+    from sandsteer.geometry.wheels import WHEEL_TYPES
+
+    assert sorted(WHEEL_TYPE_NAMES) == sorted(WHEEL_TYPES)
+
+
 def test_print_rover_needs_no_simulator():
     status, err, heavy = _modules_after(["simulate", "--print-rover"])
     assert status == 0 and err == ""

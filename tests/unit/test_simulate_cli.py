@@ -500,11 +500,11 @@ def test_a_terminal_sees_progress_and_the_whole_command_time(capsys, rover_file,
     """On a terminal, a long run shows a progress line on stderr, made while the compiled loop
     runs (it releases the GIL), and the speed line gives the whole command's time beside the
     loop's; the run's numbers are those of a run without progress."""
-    from sandsteer import cli
+    from sandsteer.cli import simulate as simulate_cli
     from sandsteer.rover import simulate
 
     reference = simulate_json(capsys, rover_file, *SHORT)
-    monkeypatch.setattr(cli, "PROGRESS_AFTER_S", 0.0)  # "long" from the start
+    monkeypatch.setattr(simulate_cli, "PROGRESS_AFTER_S", 0.0)  # "long" from the start
     monkeypatch.setattr(simulate, "PROGRESS_EVERY_S", 0.005)
     terminal = _Terminal()
     monkeypatch.setattr(sys, "stderr", terminal)

@@ -1,5 +1,5 @@
 """``sandsteer evaluate`` and ``sandsteer calibrate`` (SPEC §8): flags, checks, one library call
-each (:mod:`.run`), printing. Registered by :mod:`sandsteer.cli`; bad input of any kind is an
+each (:mod:`sandsteer.experiments.run`), printing. Bad input of any kind is an
 :class:`InputError` (one stderr line, exit 2), raised before an output folder is created."""
 
 import json
@@ -8,11 +8,13 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from .units import LENGTH_UNITS, TIME_UNITS
+from ..experiments.units import LENGTH_UNITS, TIME_UNITS
+from .flags import Entry, add_json_flag, add_model_flags, add_rover_flag, finite, positive
 
 
-def add_parsers(sub, finite, positive):
-    """Add the evaluate and calibrate subcommands to the argparse ``sub`` parsers."""
+def add_parsers(sub):
+    """The evaluate and calibrate commands; returns their table entries (both draw figures
+    unless --no-figures)."""
     ev = sub.add_parser("evaluate", allow_abbrev=False,
                         help="score trial logs (pose, current) like simulations: eps_RMS, D, E_dist (SPEC §8)")
     ev.add_argument("--trajectory", metavar="POSE.csv", help="pose log: t, x, y (optional yaw, z)")
@@ -23,11 +25,11 @@ def add_parsers(sub, finite, positive):
     ev.add_argument("--steer-deg", nargs=2, type=finite, metavar=("FL", "FR"), help="a single trial's steering [deg]")
     ev.add_argument("--rpm", nargs=4, type=finite, metavar=("FL", "FR", "RL", "RR"), help="a single trial's wheel speeds")
     ev.add_argument("--trials", metavar="FILE.toml", help="trials file: many trials, repeats grouped")
-    _add_common(ev, positive)
+    _add_common(ev)
     ev.add_argument("--simulate", action="store_true", help="also simulate each configuration and set it beside")
     ev.add_argument("--out", metavar="DIR", help="write tables, series, summary.json and figures")
     ev.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
-    ev.add_argument("--json", action="store_true", help="print one JSON object only")
+    add_json_flag(ev, "print one JSON object only")
 
     ca = sub.add_parser("calibrate", allow_abbrev=False,
                         help="fit media scale and motor parameters to trials; write medium.toml and rover.toml")
@@ -37,21 +39,22 @@ def add_parsers(sub, finite, positive):
                          "gearbox_efficiency, winding_resistance, torque_constant, driver_efficiency")
     ca.add_argument("--scale-from", choices=("static", "paths", "both"),
                     help="what the scale is fitted to (default: static sinkages where given, else paths)")
-    _add_common(ca, positive)
+    _add_common(ca)
     ca.add_argument("--out", required=True, metavar="DIR", help="write medium.toml, rover.toml, fit.json")
     ca.add_argument("--no-figures", action="store_true", help="skip currents.png")
-    ca.add_argument("--json", action="store_true", help="print fit.json only")
+    add_json_flag(ca, "print fit.json only")
+    return {"evaluate": Entry(cmd_evaluate, lambda args: bool(args.out) and not args.no_figures),
+            "calibrate": Entry(cmd_calibrate, lambda args: not args.no_figures)}
 
 
-def _add_common(p, positive):
+def _add_common(p):
     p.add_argument("--time-units", choices=tuple(TIME_UNITS), help="time unit of the logs (default: header, else s)")
     p.add_argument("--length-units", choices=tuple(LENGTH_UNITS),
                    help="length unit of the pose log (default: header, else m)")
     p.add_argument("--align-start", action="store_true",
                    help="move each trial so its first pose is the arc start, heading along the tangent")
-    p.add_argument("--rover", metavar="FILE.toml", help="rover description (default: the study's robot)")
-    p.add_argument("--medium", default="quartz_sand", metavar="NAME|FILE.toml", help="medium preset or TOML file")
-    p.add_argument("--model", default="drfm", help="force model: drfm (default) or rft3d")
+    add_rover_flag(p)
+    add_model_flags(p)
     p.add_argument("--dt", type=positive, default=0.002, help="simulation time step [s] (default 0.002)")
     p.add_argument("--allow-out-of-range", action="store_true",
                    help="permit trials steered outside 0-15 deg (as simulate does)")
@@ -64,13 +67,12 @@ def _rover(args):
 
 
 def _medium(args):
-    """The medium, after the model and the time step are checked."""
-    from ..terrain.media import MODELS, load_medium
+    """The medium, after the model and the time step are checked by the record the
+    simulations take them in (SimulationSettings), before any log is read or run."""
+    from ..rover.simulate import SimulationSettings
+    from ..terrain.media import load_medium
 
-    if args.model not in MODELS:
-        raise InputError(f"unknown force model {args.model!r} (choose from {', '.join(MODELS)})")
-    if not 0 < args.dt <= 0.01:
-        raise InputError(f"--dt {args.dt:g} s: must lie in (0, 0.01] s")
+    SimulationSettings(dt_s=args.dt, model=args.model)
     return load_medium(args.medium)
 
 
@@ -92,9 +94,9 @@ def _num(value, scale=1.0, fmt=".1f"):
 
 
 def cmd_evaluate(args):
-    from .outputs import json_text, write_evaluation
-    from .run import evaluate_trials, read_trials, single_trial
-    from .trials import load_trials
+    from ..experiments.outputs import json_text, write_evaluation
+    from ..experiments.run import evaluate_trials, read_trials, single_trial
+    from ..experiments.trials import load_trials
 
     if (args.trials is None) == (args.trajectory is None):
         raise InputError("give --trajectory (one trial) or --trials FILE.toml (many), not both" if args.trials
@@ -141,7 +143,7 @@ def cmd_evaluate(args):
               + (f"  | simulated eps_RMS {_num(row['sim_eps_rms_m'], 1e3)} mm, "
                  f"E_dist {_num(row['sim_e_dist_J_per_m'])} J/m" if "sim_eps_rms_m" in row else ""))
     if args.trials:
-        from .outputs import groups_markdown
+        from ..experiments.outputs import groups_markdown
 
         print()
         print(groups_markdown(report["groups"], report["savings"]), end="")
@@ -161,10 +163,10 @@ def _print_warnings(report):
 
 
 def cmd_calibrate(args):
-    from .calibrate import parse_fit
-    from .outputs import json_text, write_calibration
-    from .run import calibrate_trials, fit_lines, read_trials
-    from .trials import load_trials
+    from ..experiments.calibrate import parse_fit
+    from ..experiments.outputs import json_text, write_calibration
+    from ..experiments.run import calibrate_trials, fit_lines, read_trials
+    from ..experiments.trials import load_trials
 
     fit_scale, motor_fields = parse_fit(args.fit)
     if args.scale_from and not fit_scale:
@@ -173,7 +175,7 @@ def cmd_calibrate(args):
     trials = load_trials(args.trials, rover, args.allow_out_of_range)
     evaluated, air = read_trials(trials, args.align_start, args.time_units, args.length_units)
     if fit_scale:
-        from .run import scale_sources
+        from ..experiments.run import scale_sources
 
         scale_sources(trials, evaluated, args.scale_from)  # refused here, before anything runs
     if motor_fields and not any(ev.joined.current_A is not None for ev in evaluated) and not air:

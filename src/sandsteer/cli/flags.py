@@ -1,0 +1,132 @@
+"""The command line's building blocks: the argparse parser that raises instead of exiting, the
+number types of the flags (checked by :mod:`sandsteer.validate`), and the flag groups several
+commands share, each declared once here.
+
+Light on purpose: ``sandsteer --help`` imports this and the command modules, never NumPy,
+Numba, pandas, Dask or Matplotlib.
+"""
+
+import argparse
+import collections
+import sys
+
+from ..validate import number_from_text
+
+#: Wheels a flag may name (the generators of sandsteer.geometry.wheels.WHEEL_TYPES, which the
+#: help text lists without importing NumPy); anything else is a mesh file.
+WHEEL_CHOICES = "smooth|spiral|grouser|PATH"
+
+
+class UsageError(Exception):
+    """A flag argparse refuses (unknown, missing, malformed): one line, exit 2."""
+
+
+class Exit(Exception):
+    """--help or --version has been answered: the command ends with this status."""
+
+    def __init__(self, status):
+        self.status = status
+
+
+class Parser(argparse.ArgumentParser):
+    """argparse that raises instead of printing usage and exiting."""
+
+    def error(self, message):
+        raise UsageError(f"{self.prog}: {message}")
+
+    def exit(self, status=0, message=None):
+        if message:
+            sys.stderr.write(message)
+        raise Exit(status)
+
+
+def never(args):
+    """``Entry.draws`` of a command that draws nothing."""
+    return False
+
+
+def always(args):
+    """``Entry.draws`` of a command that draws unless told not to."""
+    return True
+
+
+class Entry(collections.namedtuple("Entry", "run draws", defaults=(never,))):
+    """One entry of the command table: ``run(args)``, the function that runs the command (parsed
+    flags in, exit status out), and ``draws(args)``, whether it may draw figures (then the CLI
+    selects Matplotlib's non-interactive backend before it runs). A plain namedtuple: typing
+    would cost ``--help`` a few milliseconds."""
+
+    __slots__ = ()
+
+
+def _number(rule):
+    def parse(text):
+        try:
+            return number_from_text(text, rule)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+
+    parse.__name__ = {None: "finite", "positive": "positive", "non-negative": "non_negative"}[rule]
+    return parse
+
+
+#: argparse types: a finite number, one > 0, one >= 0 (refused in one line naming the flag).
+finite = _number(None)
+positive = _number("positive")
+non_negative = _number("non-negative")
+
+
+def add_wheel_flags(p, default="spiral", help=None, file_defaults=True):
+    """--wheel and the mesh-file flags (--mesh-units, --axle, --centre-mm). ``file_defaults``
+    False leaves the file flags unset (None) for a sweep, whose config file or manifest fills them."""
+    p.add_argument("--wheel", default=default, metavar=WHEEL_CHOICES,
+                   help=help or "built-in wheel or a mesh file (STL, OBJ, PLY); default spiral")
+    p.add_argument("--mesh-units", choices=("m", "mm"), default="m" if file_defaults else None,
+                   help="length unit of a mesh file (default m)")
+    p.add_argument("--axle", choices=("x", "y", "z"), default="y" if file_defaults else None,
+                   help="axle axis of a mesh file (default y)")
+    p.add_argument("--centre-mm", nargs=3, type=finite, metavar=("X", "Y", "Z"),
+                   help="axle centre in file coordinates [mm]; default the bounding-box centre")
+
+
+def add_medium_flags(p):
+    """The whole medium group of ``force`` and ``sinkage``: model and medium, --scale,
+    --no-dynamic, the ramp and the quadrature."""
+    add_model_flags(p)
+    p.add_argument("--scale", type=positive, metavar="N_PER_M3",
+                   help="media scale [N/m^3]: zeta for drfm, xi_n for rft3d (overrides the medium)")
+    add_no_dynamic_flag(p)
+    add_ramp_flags(p)
+
+
+def add_model_flags(p, defaults=True):
+    """--model and --medium; ``defaults`` False leaves them unset (None) for a sweep, whose
+    config file or manifest fills them."""
+    p.add_argument("--model", default="drfm" if defaults else None, help="force model: drfm (default) or rft3d")
+    p.add_argument("--medium", default="quartz_sand" if defaults else None, metavar="NAME|FILE.toml",
+                   help="medium preset or TOML file" + ("" if defaults else " (default quartz_sand)"))
+
+
+def add_no_dynamic_flag(p, defaults=True):
+    """--no-dynamic; unset (None rather than False) for a sweep when ``defaults`` is False."""
+    p.add_argument("--no-dynamic", action="store_true", default=False if defaults else None,
+                   help="switch off the dynamic term (SPEC §4.3)")
+
+
+def add_ramp_flags(p, defaults=True):
+    """--leading-ramp-deg and --quadrature (SPEC §4 step 3); --quadrature unset for a sweep
+    when ``defaults`` is False."""
+    p.add_argument("--leading-ramp-deg", type=non_negative, default=None, metavar="DEG",
+                   help="theta_0 of the leading ramp, SPEC §4 step 3 [deg]; overrides the medium's "
+                        "(0: the sharp rule of the published models)")
+    p.add_argument("--quadrature", choices=("centroid", "clipped"), default="centroid" if defaults else None,
+                   help="per-triangle rule, SPEC §4 step 3: centroid (default) or clipped (each triangle cut at "
+                        "the surface and at n.v = 0)")
+
+
+def add_rover_flag(p):
+    p.add_argument("--rover", metavar="FILE.toml", help="rover description (default: the study's robot)")
+
+
+def add_json_flag(p, help="print JSON only"):
+    p.add_argument("--json", action="store_true", help=help)

@@ -1,0 +1,270 @@
+"""``sandsteer optimize``, ``select`` and ``compare``: Sobol sweeps of steering strategies and the
+selection on them (SPEC §7).
+
+The flags of a sweep (:func:`add_sweep_flags`) and of a selection (:func:`add_selection_flags`)
+are declared once here and merged over a ``--config`` file by :mod:`sandsteer.sweep.options`;
+unset flags stay None so that the file or a resumed sweep's manifest fills them.
+"""
+
+import contextlib
+import os
+import sys
+from pathlib import Path
+
+from ..errors import InputError
+from ..jsonout import dumps
+from .flags import (Entry, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags, add_rover_flag,
+                    add_wheel_flags, always, positive)
+
+
+def add_parsers(sub):
+    """The optimize, select and compare commands; returns their table entries (all draw
+    figures unless --no-figures)."""
+    optimize = sub.add_parser("optimize", allow_abbrev=False,
+                              help="Sobol sweep of steering strategies on one arc, then selection (SPEC §7)")
+    optimize.add_argument("--out", required=True, metavar="DIR", help="sweep folder (resumed when it holds this sweep)")
+    add_sweep_flags(optimize)
+    optimize.add_argument("--fresh", action="store_true", help="remove what a sweep wrote in DIR and start over")
+    add_selection_flags(optimize)
+
+    select = sub.add_parser("select", allow_abbrev=False,
+                            help="select again on a sweep folder (no sweep runs; the optimum is simulated again "
+                                 "only when another run is chosen)")
+    select.add_argument("dir", metavar="DIR", help="sweep folder written by optimize")
+    add_selection_flags(select)
+
+    compare = sub.add_parser("compare", allow_abbrev=False,
+                             help="front steering against differential steering, optimised per radius")
+    compare.add_argument("--radii", nargs="+", type=positive, metavar="R", help="arc radii [m] (default 0.45 0.6 0.9)")
+    compare.add_argument("--out", required=True, metavar="DIR", help="study folder: one sweep folder per radius and strategy")
+    add_sweep_flags(compare, radius=False, strategy=False)
+    add_selection_flags(compare)
+    return {"optimize": Entry(cmd_optimize, always), "select": Entry(cmd_select, always),
+            "compare": Entry(cmd_compare, always)}
+
+
+def add_sweep_flags(p, radius=True, strategy=True):
+    """What decides a sweep's numbers (sweep.options.KEYS), every flag unset unless given."""
+    p.add_argument("--config", metavar="FILE.toml", help="any of these options as TOML keys (flags override it)")
+    if radius:
+        p.add_argument("--radius", type=positive, help="arc radius [m] (required for a new sweep)")
+    if strategy:
+        p.add_argument("--strategy", choices=("fs", "ds"), help="fs: all five free (default); ds: no steering")
+    p.add_argument("--samples", type=int, help="Sobol points (default 8000)")
+    p.add_argument("--seed", type=int, help="Sobol scrambling seed (default 0)")
+    p.add_argument("--range", nargs=3, action="append", metavar=("NAME", "LO", "HI"),
+                   help="range of a parameter (steer_fl_deg, steer_fr_deg, ratio_fr, ratio_rl, ratio_rr), repeatable")
+    p.add_argument("--prune", action="store_true", default=None,
+                   help="stop runs whose eps_RMS provably exceeds eps_acc (recorded as pruned)")
+    p.add_argument("--workers", type=int, help="processes (default: every core)")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run on the Dask cluster of this scheduler (tcp://host:8786)")
+    p.add_argument("--cluster", choices=("local",),
+                   help="local: start a Dask LocalCluster of --workers processes on this machine")
+    add_rover_flag(p)
+    add_wheel_flags(p, default=None, help="replace the rover's wheels", file_defaults=False)
+    add_model_flags(p, defaults=False)
+    add_ramp_flags(p, defaults=False)
+    p.add_argument("--duration", type=positive, help="T_max [s] (default twice the no-slip arc time)")
+    p.add_argument("--dt", type=positive, help="time step [s] (default 0.002)")
+    p.add_argument("--ref-rpm", type=positive, help="FL wheel speed the ratios multiply (default 6)")
+    add_no_dynamic_flag(p, defaults=False)
+    p.add_argument("--allow-out-of-range", action="store_true", default=None, help="permit steering ranges beyond 0-15 deg")
+
+
+def add_selection_flags(p):
+    """How the optimum is chosen from a sweep (SPEC §7), every flag unset unless given."""
+    p.add_argument("--eps-acc", type=positive, metavar="M", help="accuracy threshold eps_acc [m]")
+    p.add_argument("--eps-acc-rel", type=positive, metavar="FRACTION",
+                   help="accuracy threshold as a fraction of R (default 0.05)")
+    p.add_argument("--objective", choices=("elec", "mech"), help="energy per metre to minimise (default elec)")
+    p.add_argument("--allow-incomplete", action="store_true", default=None, help="also select runs that did not finish the arc")
+    p.add_argument("--refine", action="store_true", default=None, help="local search (COBYLA) from the best feasible runs")
+    p.add_argument("--refine-budget", type=int, metavar="N", help="extra simulations for --refine (default 200)")
+    p.add_argument("--no-figures", action="store_true", default=None, help="skip the figures")
+    add_json_flag(p, "print best.json (compare: the comparison) only")
+
+
+EXIT_NO_FEASIBLE = 3
+
+
+def _selection_options(opts):
+    from ..select import OBJECTIVES
+
+    if opts.get("objective", "elec") not in OBJECTIVES:  # checked before any run, not after
+        raise InputError(f"unknown objective {opts['objective']!r} (choose from {', '.join(OBJECTIVES)})")
+    budget = opts.get("refine_budget", 200)
+    if budget <= 0:
+        raise InputError(f"--refine-budget must be positive, got {budget}")
+    return {"objective": opts.get("objective", "elec"), "allow_incomplete": bool(opts.get("allow_incomplete", False)),
+            "figures": bool(opts.get("figures", True)), "refine_budget": budget if opts.get("refine") else 0}
+
+
+def _report_selection(store, eps, choice, as_json, runs=None):
+    from ..sweep.outputs import previous_selection, summary_lines, write_selection
+
+    record, refined, message = write_selection(store, eps, runs=runs, **choice)
+    if as_json:
+        print(dumps(record))
+    else:
+        print("\n".join(summary_lines(record, refined)))
+        if record["run_id"] is None and previous_selection(store.dir) is not None:
+            print(f"written       nothing: {store.dir}/ keeps its previous selection")
+        else:
+            print(f"written       {store.dir}/ (best.json, table.md, pareto.csv"
+                  + (", scatter.png, parameters.png" if choice["figures"] else "")
+                  + (", optimum/" if record["run_id"] is not None else "")
+                  + (", refined.json" if refined else "") + ")")
+    if message:
+        print(f"sandsteer: {message}", file=sys.stderr)
+        return EXIT_NO_FEASIBLE
+    return 0
+
+
+@contextlib.contextmanager
+def _executor(opts):
+    """The executor the options name (this machine's cores, or a Dask cluster), open for the
+    ``with`` block. With Dask, the client's own log (reconnect attempts, cancelled keys) would
+    bury the one line sandsteer prints: its loggers are quietened for the block and set back
+    after it (the workers and the scheduler keep their logs)."""
+    from ..sweep.run import open_executor
+
+    quiet = {}
+    if opts.get("scheduler") or opts.get("cluster"):
+        import logging
+
+        import distributed  # noqa: F401 - sets up its loggers, which are quietened next
+
+        for name in ["distributed", *logging.root.manager.loggerDict]:
+            if name.startswith("distributed"):
+                logger = logging.getLogger(name)
+                quiet[logger] = logger.level
+                logger.setLevel(logging.CRITICAL)
+    try:
+        with open_executor(opts.get("workers"), opts.get("scheduler"), opts.get("cluster")) as executor:
+            yield executor
+    finally:
+        for logger, level in quiet.items():
+            logger.setLevel(level)
+
+
+def cmd_optimize(args):
+    from ..sweep import options as so
+    from ..sweep.run import SweepConfig, run_sweep
+    from ..sweep.store import read_manifest, sweep_folder
+
+    opts = so.options_from(args)
+    manifest = None if args.fresh else read_manifest(args.out) if os.path.isdir(args.out) else None
+    base = SweepConfig.from_manifest(manifest) if manifest else None
+    config = so.sweep_config(opts, base)
+    eps = so.selection_eps_m(opts, config)
+    choice = _selection_options(opts)
+    with sweep_folder(args.out, args.fresh):  # held by this process (the client) to the end
+        with _executor(opts) as executor:
+            store = run_sweep(config, args.out, fresh=args.fresh, executor=executor)
+        if config.samples < 8000 and base is None:
+            print(f"sandsteer: {config.samples} Sobol samples (the study used 8,000)", file=sys.stderr)
+        _say_how_many(store, config, base)
+        _warn_if_pruned_tighter(config, eps)
+        return _report_selection(store, eps, choice, args.json, config.samples)
+
+
+def _say_how_many(store, config, base, where="sandsteer"):
+    """One stderr line where the runs asked for are not the whole design the folder had."""
+    runs = int(store.manifest["runs"])
+    if config.samples < runs:
+        print(f"{where}: selection over the first {config.samples} of the {runs} runs of {store.dir} "
+              "(the others stay stored)", file=sys.stderr)
+    elif base is not None and base.samples < config.samples:
+        print(f"{where}: sweep grown from {base.samples} to {config.samples} runs "
+              f"(the first {base.samples} kept)", file=sys.stderr)
+
+
+def cmd_select(args):
+    from ..sweep import options as so
+    from ..sweep.run import SweepConfig
+    from ..sweep.store import SweepStore, folder_lock
+
+    opts = so.options_from(args)
+    store = SweepStore.open(args.dir)
+    with folder_lock(args.dir):
+        if not store.parts():
+            raise InputError(f"{args.dir}: no run has finished yet (0 of {store.manifest['runs']}); "
+                             f"sandsteer optimize --out {args.dir} resumes the sweep")
+        config = SweepConfig.from_manifest(store.manifest)
+        eps = so.selection_eps_m(opts, config)
+        _warn_if_pruned_tighter(config, eps)
+        return _report_selection(store, eps, _selection_options(opts), args.json)
+
+
+def _warn_if_pruned_tighter(config, eps):
+    if config.prune_eps_m and eps > config.prune_eps_m * (1 + 1e-12):
+        print(f"sandsteer: warning: runs were pruned at eps_acc {1e3 * config.prune_eps_m:.1f} mm; at "
+              f"{1e3 * eps:.1f} mm some pruned runs might have been feasible", file=sys.stderr)
+
+
+def cmd_compare(args):
+    from ..sweep import options as so
+    from ..sweep.run import SweepConfig, check_workers
+    from ..sweep.store import different_sweep, folder_lock, read_manifest
+
+    opts = so.options_from(args)
+    radii = args.radii or opts.get("radii") or [0.45, 0.6, 0.9]
+    choice = _selection_options(opts)
+    check_workers(opts.get("workers"))  # a bad count is refused before any folder is read
+    out = Path(args.out)
+    plans = []
+    for radius in radii:  # every configuration is resolved and checked before any run starts
+        for strategy in ("fs", "ds"):
+            folder = out / f"r{radius:.12g}_{strategy}"  # 0.6 -> r0.6; near-equal radii stay apart
+            manifest = read_manifest(folder) if folder.is_dir() else None
+            base = SweepConfig.from_manifest(manifest) if manifest else None
+            config = so.sweep_config(opts, base, radius_m=float(radius), strategy=strategy)
+            key = different_sweep(manifest, config.identity()) if manifest is not None else None
+            if key is not None:
+                raise InputError(f"--out {out}: {folder.name} holds a different sweep ({key} differs); "
+                                 "use another --out")
+            plans.append((radius, strategy, folder, config, so.selection_eps_m(opts, config), base))
+    with folder_lock(out, create=True):  # the study folder for the whole command
+        return _compare(args, opts, choice, radii, out, plans)
+
+
+def _compare(args, opts, choice, radii, out, plans):
+    from .. import select as sel
+    from ..files import atomic_write
+    from ..sweep.outputs import write_selection
+    from ..sweep.run import run_sweep
+    from ..sweep.store import sweep_folder
+
+    records = {}
+    with _executor(opts) as executor:
+        for radius, strategy, folder, config, eps, base in plans:
+            print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {folder}", file=sys.stderr)
+            with sweep_folder(folder):
+                store = run_sweep(config, folder, executor=executor)
+                _say_how_many(store, config, base, f"sandsteer: R = {radius:g} m, {strategy.upper()}")
+                record, _, message = write_selection(store, eps, runs=config.samples, **choice)
+            if message:
+                print(f"sandsteer: R = {radius:g} m, {strategy.upper()}: {message}", file=sys.stderr)
+            records[radius, strategy] = record
+    rows = sel.comparison_rows([(r, records[r, "fs"], records[r, "ds"]) for r in radii])
+    markdown, frame = sel.comparison_table(rows)
+    atomic_write(out / "comparison.md", lambda p: Path(p).write_text(markdown + "\n", encoding="utf-8"))
+    atomic_write(out / "comparison.csv", lambda p: frame.to_csv(p, index=False))
+    if choice["figures"]:
+        import matplotlib.pyplot as plt
+
+        from ..plots import comparison_figure
+
+        fig = comparison_figure(rows)
+        atomic_write(out / "comparison.png", lambda p: fig.savefig(p, format="png", dpi=110))
+        plt.close(fig)
+    if args.json:
+        print(dumps({"rows": rows, "objective": choice["objective"]}))
+    else:
+        print(markdown)
+        print(f"written       {out}/ (comparison.md, comparison.csv" + (", comparison.png" if choice["figures"] else "")
+              + ", one sweep folder per radius and strategy)")
+    if all(record["run_id"] is None for record in records.values()):
+        print("sandsteer: no feasible run for any strategy at any radius: nothing to compare", file=sys.stderr)
+        return EXIT_NO_FEASIBLE
+    return 0
