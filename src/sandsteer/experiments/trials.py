@@ -29,6 +29,7 @@ from ..config import read_toml
 from ..errors import InputError
 from ..rover.simulate import Command
 from ..task import ArcTask
+from ..units import mm_to_m
 from ..validate import is_finite_number, is_positive_number
 from .logs import LENGTH_UNITS, TIME_UNITS
 
@@ -164,7 +165,7 @@ def _trial(where, table, folder, counts):
         sinkage = _numbers(where, "static_sinkage_mm", sinkage, 4)
         if any(v <= 0 for v in sinkage):
             raise InputError(f"{where}: static_sinkage_mm must be positive")
-        sinkage = tuple(v * 1e-3 for v in sinkage)
+        sinkage = tuple(mm_to_m(v) for v in sinkage)
     logs = {}
     for key in ("pose", "current"):
         if key in table:

@@ -12,6 +12,7 @@ import numpy as np
 
 from ..errors import InputError, MeshError
 from ..limits import check_file_size
+from ..units import mm_to_m
 from .mesh import TriMesh, check_mesh
 
 #: Length of one file unit in metres.
@@ -73,7 +74,7 @@ def load_mesh(path, mesh_units="m", axle="y", centre_mm=None):
     if centre_mm is None:
         centre = 0.5 * (vertices.min(axis=0) + vertices.max(axis=0))
     else:
-        centre = np.asarray(centre_mm, dtype=float) * 1e-3 / scale
+        centre = mm_to_m(np.asarray(centre_mm, dtype=float)) / scale
     body = (vertices - centre) * scale @ AXLE_TO_BODY[axle].T
     mesh = TriMesh(body, faces, name=f"mesh file {path}")
     if mesh.volume_m3 < 0.0 and loaded.is_winding_consistent:
