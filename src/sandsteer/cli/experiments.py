@@ -13,8 +13,8 @@ from .flags import Entry, add_json_flag, add_model_flags, add_rover_flag, finite
 
 
 def add_parsers(sub):
-    """The evaluate and calibrate commands; returns their table entries (both draw figures
-    unless --no-figures)."""
+    """The evaluate and calibrate commands; returns their table entries (they draw figures
+    into their --out folder unless --no-figures)."""
     ev = sub.add_parser("evaluate", allow_abbrev=False,
                         help="score trial logs (pose, current) like simulations: eps_RMS, D, E_dist (SPEC §8)")
     ev.add_argument("--trajectory", metavar="POSE.csv", help="pose log: t, x, y (optional yaw, z)")
