@@ -472,6 +472,14 @@ def test_version_is_the_installed_one_and_imports_nothing_heavy():
     assert status == 0 and err == "" and heavy == []
 
 
+@pytest.mark.parametrize("argv", [["--help"], ["simulate", "--help"], ["optimize", "--help"]])
+def test_help_builds_every_command_without_the_heavy_imports(argv):
+    """The whole parser and command table (every group module) is built for --help without
+    NumPy, Numba, pandas, Dask or Matplotlib: the commands import them when they run."""
+    status, err, heavy = _modules_after(argv)
+    assert status == 0 and err == "" and heavy == []
+
+
 def test_stdout_on_a_full_disk_is_one_line_and_exit_1():
     """/dev/full refuses every write with ENOSPC, as a full disk does."""
     if not os.path.exists("/dev/full"):
