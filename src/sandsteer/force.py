@@ -16,8 +16,10 @@ from scipy.optimize import brentq
 from .errors import InputError
 from .geometry.mesh import TriMesh
 from .kernels.wrench import QUADRATURE_CENTROID, QUADRATURE_CLIPPED, new_wrench_buffer, wheel_wrench
-from .terrain.media import MODELS, Medium
+from .terrain.media import Medium, model_id
 from .terrain.surface import FlatSurface
+from .units import rpm_to_rad_s
+from .validate import is_positive_number
 
 #: Angular sectors and radius bands of the cull (see kernels.wrench). 5.6 degree sectors keep
 #: the partly buried edge sectors small; radius bands separate hub from tread.
@@ -159,7 +161,7 @@ class WheelState:
     def rolling(cls, wheel, sinkage_m, rpm, slip, spin_rad=0.0, surface=None):
         """Rolling straight ahead at ``rpm`` with longitudinal slip s = 1 - v_x / (omega R),
         R the outer radius."""
-        omega = rpm * 2.0 * math.pi / 60.0
+        omega = rpm_to_rad_s(rpm)
         v_x = (1.0 - slip) * omega * wheel.outer_radius_m
         return cls.from_sinkage(wheel, sinkage_m, spin_rad, omega, (v_x, 0.0, 0.0), surface)
 
@@ -179,13 +181,6 @@ class Wrench:
         return -self.moment_Nm[1]
 
 
-def _model_id(model):
-    try:
-        return MODELS[model]
-    except KeyError:
-        raise InputError(f"unknown force model {model!r} (choose from {', '.join(MODELS)})") from None
-
-
 def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=None, cull=True,
                     quadrature=DEFAULT_QUADRATURE):
     """The wrench of the sand on ``wheel`` in ``state`` (SPEC §4).
@@ -196,7 +191,7 @@ def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=No
     """
     if not isinstance(medium, Medium):
         raise TypeError("medium must be a Medium")
-    model_id = _model_id(model)
+    kernel_model = model_id(model)
     surface = surface or FlatSurface()
     params = medium.model_params(model)
     dyn = medium.dynamic_coefficient() if dynamic else 0.0
@@ -205,7 +200,7 @@ def evaluate_wrench(wheel, state, medium, model="drfm", dynamic=True, surface=No
     velocity = np.array(state.velocity_m_s, dtype=float)
     omega = np.array([0.0, state.spin_rate_rad_s, 0.0])
     out = new_wrench_buffer()
-    buried = wheel_wrench(*wheel.kernel_mesh_args(quadrature), rot, centre, velocity, omega, surface.height_m, model_id,
+    buried = wheel_wrench(*wheel.kernel_mesh_args(quadrature), rot, centre, velocity, omega, surface.height_m, kernel_model,
                           params, dyn, out, cull)
     return Wrench(tuple(out[:3].tolist()), tuple(out[3:6].tolist()), int(buried), wheel.triangle_count)
 
@@ -231,7 +226,7 @@ def static_sinkage(wheel, load_N, medium, model="drfm", rpm=0.0, slip=0.2, spin_
     Not spinning (rpm = 0) the wheel presses straight down (SPEC §4's rest rule); with rpm it
     rolls at that slip. Solved by Brent's method on F_z(sinkage) = load over (0, R].
     """
-    if not (math.isfinite(load_N) and load_N > 0):
+    if not is_positive_number(load_N):
         raise InputError(f"load must be a positive number of newtons, got {load_N!r}")
 
     def excess(sinkage_m):

@@ -15,7 +15,7 @@ SRC = Path(__file__).resolve().parents[2] / "src" / PACKAGE
 
 #: The layers, lowest first: a module may import only modules of its own rank or below. A name
 #: covers the module and, with ".*", every module under the package. The most specific match
-#: wins (``sandsteer.cli.*`` is for the CLI package once cli.py becomes one).
+#: wins.
 RANKS = {
     # 0 foundation: the package's own __init__ (its version), errors, limits, small helpers, and
     #   the Numba kernels (which import only math, numpy, numba and each other)
