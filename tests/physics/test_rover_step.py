@@ -130,3 +130,18 @@ def test_rest_hold_step_matches_the_spec(wheels):
         assert (new.vz_m_s == 0.0) == (seen["raw"][2] >= COARSE.mass_kg * 9.81)
         held_vertically.add(new.vz_m_s == 0.0)
     assert held_vertically == {True, False}  # both sides of the vertical hold
+
+
+def test_the_loop_is_warmed_up_once_per_process(wheels, monkeypatch):
+    """simulate's warm-up is explicit: the first warm_up_loop of a process runs the loop for one
+    step (compiling it or loading it from the cache) and says how long that took; later calls
+    do nothing, and a run then reports no compile time."""
+    from sandsteer.rover import simulate as sim
+
+    monkeypatch.setattr(sim, "_loop_warm", False)
+    settings = SimulationSettings(duration_s=0.01)
+    inputs, _, _ = _setup(wheels, DRIVING, settings, COM_Z_M)
+    assert sim.warm_up_loop(inputs) > 0.0
+    assert sim.warm_up_loop(inputs) == 0.0
+    result = sim.simulate(COARSE, SAND, DRIVING, ArcTask(0.6), settings, wheels=wheels)
+    assert result.summary["compile_time_s"] == 0.0
