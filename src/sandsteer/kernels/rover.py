@@ -365,7 +365,9 @@ def rover_step(n, state, wheels, chassis, drive, sand, settings, buffers):
     the next: returns a :class:`StepOutput` with the new state, and writes the per-wheel
     outputs at ``state``'s pose into ``buffers`` (:class:`StepBuffers`). Nothing in it judges
     whether the run should go on; that is the loop's (``run.run_rover``), which looks at
-    ``state`` and these outputs before it takes the new state.
+    ``state`` and these outputs before it takes the new state. Inlined into the loop (a real
+    call would hand over the ~40 arrays of its records every step); callable on its own too,
+    as tests/physics/test_rover_step.py calls it.
     """
     b = buffers
     speed = drive.wheel_speed_rad_s
