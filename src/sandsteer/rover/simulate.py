@@ -524,7 +524,9 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     status = STATUS_TEXT[int(result.status)]
     steps = int(result.steps)
     # sand-wrench evaluations of the run (four wheels each): one per step and the last pose, and
-    # four per refresh of the velocity sensitivity
+    # four per refresh of the velocity sensitivity the run used (the loop also takes the step
+    # it ends on and drops it, kernels.run; when that step is due a refresh, its four are not
+    # counted: the run did not need them)
     evaluations = steps + 1
     if settings.integrator == "linearly-implicit":
         evaluations += 4 * -(-steps // settings.jacobian_every)
