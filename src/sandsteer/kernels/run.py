@@ -8,7 +8,9 @@ takes state n + 1, in this order:
    SPEC §5 and §7; their limits are the named constants below;
 2. a sample of state n (every ``sample_every`` steps and always the last), and pruning;
 3. if the run goes on: the energy sums E_mech, E_elec over the step (SPEC §6), then state
-   n + 1. The step a run ends on is computed and dropped: its state is never sampled.
+   n + 1. The step a run ends on is computed and dropped: its state is never sampled (with
+   the linearly implicit integrator that dropped step may include a refresh of the velocity
+   sensitivity, four wrench evaluations that change nothing).
 
 The loop's own settings are the named record :class:`RunRules`; the run's facts come back as a
 :class:`RunResult`, the trajectory in ``samples`` (columns :data:`SAMPLE_COLUMNS`).
