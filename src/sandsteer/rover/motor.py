@@ -13,7 +13,6 @@ from dataclasses import asdict, dataclass, fields, replace
 import numpy as np
 
 from ..errors import InputError
-from ..kernels.motor import MotorParams, mechanical_powers, supply_powers
 from ..validate import check_number
 
 _DEFAULT_SOURCE = (
@@ -94,6 +93,8 @@ class MotorSpec:
     def kernel_params(self):
         """The motor and the base load as the kernels' record,
         :class:`~sandsteer.kernels.motor.MotorParams` (:meth:`params` and P_base)."""
+        from ..kernels.motor import MotorParams  # Numba: not for a command that only reads the rover
+
         return MotorParams(*self.params(), self.base_load_W)
 
     def to_dict(self):
@@ -129,6 +130,8 @@ def wheel_supply_power(motor, wheel_torque_Nm, wheel_speed_rad_s):
     its wheel [N m] and wheel spin rate [rad/s], both about +y_w. Returns (...) P_m / eta_d >= 0 [W],
     without the base load.
     """
+    from ..kernels.motor import supply_powers
+
     tau, omega = _flat_pairs(wheel_torque_Nm, wheel_speed_rad_s)
     return supply_powers(tau.ravel(), omega.ravel(), *motor.params()).reshape(tau.shape)
 
@@ -158,5 +161,7 @@ def total_supply_current(motor, wheel_torque_Nm, wheel_speed_rad_s):
 def total_mechanical_power(wheel_torque_Nm, wheel_speed_rad_s):
     """Mechanical drive power [W], SPEC §6: sum_i max(tau_i omega_i, 0) over the last axis
     (no regeneration). Arrays (..., n_wheels) [N m], [rad/s]; returns (...)."""
+    from ..kernels.motor import mechanical_powers
+
     tau, omega = _flat_pairs(wheel_torque_Nm, wheel_speed_rad_s)
     return np.sum(mechanical_powers(tau.ravel(), omega.ravel()).reshape(tau.shape), axis=-1)
