@@ -382,3 +382,40 @@ def test_a_stored_design_that_is_not_the_drawn_one_is_refused(sweep, tmp_path, c
     assert_one_line_error(code, out, err)
     assert "design.parquet: its first 4 runs are not the ones this sweep's design draws" in err
     assert _snapshot(copy) == before
+
+
+def test_a_sweep_runs_the_integrator_it_is_given_and_keeps_it_on_resume(sweep, tmp_path, capsys):
+    """--integrator linearly-implicit --raw-contact --jacobian-every 8 --dt 0.005 (the converged
+    choice of SPEC §5 'Step size', README) reach every run: the rows are the simulations with
+    those settings, the manifest records them, a resume without the flags keeps them, and the
+    default sweep's identity has none of the three keys (old folders keep their hash)."""
+    import pandas as pd
+
+    from sandsteer.rover.simulate import simulate
+    from sandsteer.sweep.config import SweepConfig
+    from sandsteer.sweep.context import RunContext
+    from sandsteer.sweep.space import PARAMETERS
+    from sandsteer.sweep.store import read_manifest
+
+    out = tmp_path / "li"
+    flags = ["--integrator", "linearly-implicit", "--raw-contact", "--jacobian-every", "8", "--dt", "0.005"]
+    assert main(["optimize", *SMALL, *flags, "--allow-incomplete", "--no-figures", "--out", str(out)]) == 0
+    identity = read_manifest(out)["identity"]
+    assert (identity["integrator"], identity["contact_filter_s"], identity["jacobian_every"], identity["dt_s"]) == \
+        ("linearly-implicit", 0.0, 8, 0.005)
+    assert not {"integrator", "contact_filter_s", "jacobian_every"} & set(read_manifest(sweep)["identity"])
+    config = SweepConfig.from_manifest(read_manifest(out))
+    settings = RunContext(config).settings
+    assert (settings.integrator, settings.contact_filter_s, settings.jacobian_every) == ("linearly-implicit", 0.0, 8)
+    rows = pd.read_parquet(out / "results").sort_values("run_id")
+    row = rows.iloc[1]
+    result = simulate(config.rover, config.medium, config.command(row[list(PARAMETERS)].to_numpy(float)),
+                      config.task(), settings)
+    assert result.summary["eps_rms_m"] == row["eps_rms_m"] and result.summary["steps"] == row["steps"]
+    # the default integration is a different sweep: the same runs differ
+    defaults = pd.read_parquet(sweep / "results").sort_values("run_id")
+    assert not (defaults["eps_rms_m"].to_numpy() == rows["eps_rms_m"].to_numpy()).all()
+    before = _snapshot(out / "results")
+    capsys.readouterr()
+    assert main(["optimize", "--out", str(out), "--allow-incomplete", "--no-figures"]) == 0
+    assert _snapshot(out / "results") == before

@@ -103,6 +103,19 @@ def add_no_dynamic_flag(p, defaults=True):
                    help="switch off the dynamic term (SPEC §4.3)")
 
 
+def add_integrator_flags(p, defaults=True):
+    """--raw-contact, --integrator and --jacobian-every (SPEC §5 'Step size'), unset (None) for
+    a sweep when ``defaults`` is False, so that a resumed sweep's manifest fills them."""
+    p.add_argument("--raw-contact", action="store_true", default=False if defaults else None,
+                   help="no contact low-pass: the integrator sees the raw sand forces")
+    p.add_argument("--integrator", choices=("semi-implicit", "linearly-implicit"),
+                   default="semi-implicit" if defaults else None,
+                   help="velocity update: semi-implicit Euler (default) or linearly implicit Euler with the "
+                        "sand's velocity sensitivity (SPEC §5 'Step size'; use with --raw-contact)")
+    p.add_argument("--jacobian-every", type=int, default=1 if defaults else None, metavar="N",
+                   help="linearly-implicit: steps between refreshes of the sensitivity (default 1)")
+
+
 def add_ramp_flags(p, defaults=True):
     """--leading-ramp-deg and --quadrature (SPEC §4 step 3); --quadrature unset for a sweep
     when ``defaults`` is False."""

@@ -14,8 +14,8 @@ from pathlib import Path
 from ..errors import InputError
 from ..jsonout import dumps
 from ..units import mm_to_m
-from .flags import (Entry, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags, add_rover_flag,
-                    add_wheel_flags, finite, non_negative, positive)
+from .flags import (Entry, add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
+                    add_rover_flag, add_wheel_flags, finite, non_negative, positive)
 from .wheel import WHEEL_TYPE_NAMES, generator
 
 
@@ -41,15 +41,9 @@ def add_parsers(sub):
     simulate.add_argument("--duration", type=positive, help="T_max [s] (default twice the no-slip arc time)")
     simulate.add_argument("--dt", type=positive, default=0.002, help="time step [s] (default 0.002)")
     simulate.add_argument("--no-stop-at-sector", action="store_true", help="run the whole duration")
-    simulate.add_argument("--raw-contact", action="store_true",
-                          help="no contact low-pass: plain semi-implicit Euler on the raw sand forces")
     simulate.add_argument("--no-rest-hold", action="store_true",
                           help="no rest hold: a parked rover (every wheel still) feels the raw RFT rest forces")
-    simulate.add_argument("--integrator", choices=("semi-implicit", "linearly-implicit"), default="semi-implicit",
-                          help="velocity update: semi-implicit Euler (default) or linearly implicit Euler with the "
-                               "sand's velocity sensitivity (SPEC §5 'Step size'; use with --raw-contact)")
-    simulate.add_argument("--jacobian-every", type=int, default=1, metavar="N",
-                          help="linearly-implicit: steps between refreshes of the sensitivity (default 1)")
+    add_integrator_flags(simulate)
     simulate.add_argument("--sample-hz", type=positive, default=100.0, help="trajectory sampling (default 100)")
     add_no_dynamic_flag(simulate)
     simulate.add_argument("--allow-out-of-range", action="store_true", help="permit steering outside 0-15 deg")

@@ -11,8 +11,8 @@ import sys
 
 from ..errors import InputError
 from ..jsonout import dumps
-from .flags import (Entry, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags, add_rover_flag,
-                    add_wheel_flags, positive)
+from .flags import (Entry, add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
+                    add_rover_flag, add_wheel_flags, positive)
 
 
 def add_parsers(sub):
@@ -66,6 +66,7 @@ def add_sweep_flags(p, radius=True, strategy=True):
     p.add_argument("--dt", type=positive, help="time step [s] (default 0.002)")
     p.add_argument("--ref-rpm", type=positive, help="FL wheel speed the ratios multiply (default 6)")
     add_no_dynamic_flag(p, defaults=False)
+    add_integrator_flags(p, defaults=False)
     p.add_argument("--allow-out-of-range", action="store_true", default=None, help="permit steering ranges beyond 0-15 deg")
 
 

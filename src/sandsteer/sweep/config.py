@@ -24,8 +24,10 @@ from .space import ParameterSpace, sobol_design
 class SweepConfig:
     """Everything that decides a sweep's numbers: the arc radius [m], the parameter space and
     its design (samples: the first that many runs, seed), the rover, the medium and model, the integration (dt_s,
-    duration_s = T_max or None for the default of SPEC §7), the FL reference speed [RPM], the
-    dynamic term, and pruning (prune_eps_m > 0 stops runs whose eps_RMS provably exceeds it)."""
+    duration_s = T_max or None for the default of SPEC §7; contact_filter_s, integrator and
+    jacobian_every as in :class:`~sandsteer.rover.simulate.SimulationSettings`), the FL reference
+    speed [RPM], the dynamic term, and pruning (prune_eps_m > 0 stops runs whose eps_RMS provably
+    exceeds it)."""
 
     radius_m: float
     space: ParameterSpace = field(default_factory=ParameterSpace)
@@ -40,6 +42,9 @@ class SweepConfig:
     dynamic: bool = True
     prune_eps_m: float = 0.0
     quadrature: str = DEFAULT_QUADRATURE
+    contact_filter_s: float = 0.01
+    integrator: str = "semi-implicit"
+    jacobian_every: int = 1
 
     def __post_init__(self):
         ArcTask(self.radius_m)  # validates the radius
@@ -61,7 +66,9 @@ class SweepConfig:
 
     def settings(self):
         return SimulationSettings(dt_s=self.dt_s, duration_s=self.duration_s, model=self.model,
-                                  dynamic=self.dynamic, prune_eps_m=self.prune_eps_m, quadrature=self.quadrature)
+                                  dynamic=self.dynamic, prune_eps_m=self.prune_eps_m, quadrature=self.quadrature,
+                                  contact_filter_s=self.contact_filter_s, integrator=self.integrator,
+                                  jacobian_every=self.jacobian_every)
 
     def task(self):
         return ArcTask(self.radius_m)
@@ -70,8 +77,9 @@ class SweepConfig:
         """The sweep as plain JSON: what the manifest stores and the config hash covers. The
         number of runs is left out (the manifest's "runs" holds the design's length): a
         design's first runs are the same whatever its length, so one sweep may grow. The sharp
-        leading rule and the centroid quadrature are written as absent keys, as in manifests made
-        before either was a choice, so that those sweeps keep their hash and resume."""
+        leading rule, the centroid quadrature and the default integration (semi-implicit Euler,
+        the 10 ms contact filter) are written as absent keys, as in manifests made before any was
+        a choice, so that those sweeps keep their hash and resume."""
         identity = {
             "radius_m": self.radius_m,
             "space": self.space.to_dict(),
@@ -89,6 +97,9 @@ class SweepConfig:
         }
         if self.quadrature != DEFAULT_QUADRATURE:
             identity["quadrature"] = self.quadrature
+        for name in _INTEGRATION_FIELDS:
+            if getattr(self, name) != getattr(SweepConfig, name):
+                identity[name] = getattr(self, name)
         return identity
 
     @classmethod
@@ -115,7 +126,9 @@ class SweepConfig:
                        ref_rpm=identity["ref_rpm"], dynamic=identity["dynamic"],
                        prune_eps_m=identity["prune_eps_m"],
                        # a manifest written before the quadrature was a choice used the centroid rule
-                       quadrature=identity.get("quadrature", DEFAULT_QUADRATURE))
+                       quadrature=identity.get("quadrature", DEFAULT_QUADRATURE),
+                       # nor was the integration, which used the defaults
+                       **{name: identity[name] for name in _INTEGRATION_FIELDS if name in identity})
         except (KeyError, TypeError, AttributeError, ValueError, tomllib.TOMLDecodeError) as exc:
             raise InputError(f"sweep manifest: incomplete or malformed ({' '.join(str(exc).split())})") from None
 
@@ -126,6 +139,10 @@ class SweepConfig:
         """The command of one design row: params = the five parameters (PARAMETERS order)."""
         steer = (float(params[0]), float(params[1]))
         return Command.from_ratios(steer, tuple(float(p) for p in params[2:]), self.ref_rpm)
+
+
+#: Integration choices an identity holds only when they differ from the defaults.
+_INTEGRATION_FIELDS = ("contact_filter_s", "integrator", "jacobian_every")
 
 
 def _manifest_medium_toml(medium):
