@@ -34,3 +34,10 @@ def mm_to_m(value_mm):
 def m_to_mm(value_m):
     """A length [m] in millimetres (``value_m * 1e3``)."""
     return value_m * MM_PER_M
+
+
+#: Units a trial log's time column may be in, as factors to seconds (the CLI offers them as
+#: choices; SPEC §8).
+TIME_UNITS = {"s": 1.0, "ms": 1e-3}
+#: Units a trial log's length columns may be in, as factors to metres.
+LENGTH_UNITS = {"m": 1.0, "mm": 1e-3}

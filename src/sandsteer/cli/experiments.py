@@ -8,7 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
-from ..experiments.units import LENGTH_UNITS, TIME_UNITS
+from ..units import LENGTH_UNITS, TIME_UNITS
 from .flags import Entry, add_json_flag, add_model_flags, add_rover_flag, finite, positive
 
 

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..limits import check_file_size
-from .units import LENGTH_UNITS, TIME_UNITS
+from ..units import LENGTH_UNITS, TIME_UNITS
 
 ANGLE_UNITS = {"rad": 1.0, "deg": math.pi / 180.0}
 CURRENT_UNITS = {"a": 1.0, "ma": 1e-3}

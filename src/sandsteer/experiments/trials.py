@@ -29,9 +29,8 @@ from ..config import read_toml
 from ..errors import InputError
 from ..rover.simulate import Command
 from ..task import ArcTask
-from ..units import mm_to_m
+from ..units import LENGTH_UNITS, TIME_UNITS, mm_to_m
 from ..validate import is_finite_number, is_positive_number
-from .logs import LENGTH_UNITS, TIME_UNITS
 
 STRATEGIES = ("fs", "ds")
 _TRIAL_KEYS = {"name", "group", "radius_m", "steer_deg", "rpm", "ratios", "ref_rpm", "voltage_V", "pose", "current",
