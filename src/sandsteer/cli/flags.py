@@ -8,9 +8,11 @@ Numba, pandas, Dask or Matplotlib.
 
 import argparse
 import collections
+import contextlib
 import sys
 
-from ..validate import number_from_text
+from ..errors import InputError
+from ..validate import OutOfRange, number_from_text
 
 #: Wheels a flag may name (the generators of sandsteer.geometry.wheels.WHEEL_TYPES, which the
 #: help text lists without importing NumPy); anything else is a mesh file.
@@ -64,6 +66,21 @@ def _number(rule):
 finite = _number(None)
 positive = _number("positive")
 non_negative = _number("non-negative")
+
+
+@contextlib.contextmanager
+def said_as_flags(flags):
+    """Within the block, a value that a record refuses as out of its range
+    (:class:`sandsteer.validate.OutOfRange`) is said as the flag that gave it: ``flags`` maps the
+    record's field to (flag, factor from the field's unit to the flag's, the flag's unit). The
+    range itself is the record's, checked there and only there."""
+    try:
+        yield
+    except OutOfRange as exc:
+        if exc.field not in flags:
+            raise
+        flag, factor, unit = flags[exc.field]
+        raise InputError(exc.said_as(flag, factor, unit)) from None
 
 
 def add_wheel_flags(p, default="spiral", help=None, file_defaults=True):
