@@ -16,10 +16,11 @@ from scipy.optimize import brentq
 from .errors import InputError
 from .geometry.mesh import TriMesh
 from .kernels.wrench import QUADRATURE_CENTROID, QUADRATURE_CLIPPED, new_wrench_buffer, wheel_wrench
+from .limits import MAX_SPEED_M_S, MAX_WHEEL_RPM, SLIP_RANGE
 from .terrain.media import Medium, model_id
 from .terrain.surface import FlatSurface
 from .units import rpm_to_rad_s
-from .validate import is_positive_number
+from .validate import check_number, check_range, is_positive_number
 
 #: Angular sectors and radius bands of the cull (see kernels.wrench). 5.6 degree sectors keep
 #: the partly buried edge sectors small; radius bands separate hub from tread.
@@ -133,6 +134,11 @@ def spin_rotation(spin_rad):
     return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
 
 
+#: Largest spin rate [rad/s] of a wheel state: MAX_WHEEL_RPM as :meth:`WheelState.rolling`
+#: converts it, so that a state at exactly that many RPM is accepted.
+MAX_SPIN_RATE_RAD_S = rpm_to_rad_s(MAX_WHEEL_RPM)
+
+
 @dataclass(frozen=True)
 class WheelState:
     """Pose and motion of one wheel in its frame W, SI units.
@@ -141,6 +147,13 @@ class WheelState:
     undisturbed surface (negative values are allowed only as deep as the surface model
     lets); velocity_m_s (3,) the centre's velocity in W; spin_rate_rad_s phi-dot (positive
     rolls forward).
+
+    The constructor refuses a state whose force would not be finite or mean anything
+    (:mod:`sandsteer.limits`): a spin rate beyond +-MAX_WHEEL_RPM, a centre-velocity component
+    beyond +-MAX_SPEED_M_S, a value that is not a finite number; :meth:`from_sinkage` and
+    :meth:`rolling` also refuse a sinkage beyond the mesh and a slip outside SLIP_RANGE. A value
+    out of range raises :class:`sandsteer.validate.OutOfRange` naming the field (``sinkage_m``,
+    ``slip``, ``rpm``, ``spin_rate_rad_s``, ``velocity_m_s x``/``y``/``z``).
     """
 
     spin_rad: float = 0.0
@@ -148,19 +161,41 @@ class WheelState:
     velocity_m_s: tuple = (0.0, 0.0, 0.0)
     spin_rate_rad_s: float = 0.0
 
+    def __post_init__(self):
+        where = "wheel state"
+        object.__setattr__(self, "spin_rad", check_number(f"{where}: spin_rad", self.spin_rad))
+        object.__setattr__(self, "centre_z_m", check_number(f"{where}: centre_z_m", self.centre_z_m))
+        object.__setattr__(self, "spin_rate_rad_s", check_range(
+            where, "spin_rate_rad_s", self.spin_rate_rad_s, -MAX_SPIN_RATE_RAD_S, MAX_SPIN_RATE_RAD_S, "rad/s"))
+        try:
+            velocity = tuple(self.velocity_m_s)
+        except TypeError:
+            velocity = ()
+        if len(velocity) != 3:
+            raise InputError(f"{where}: velocity_m_s needs three components (x, y, z), got {self.velocity_m_s!r}")
+        object.__setattr__(self, "velocity_m_s", tuple(
+            check_range(where, f"velocity_m_s {axis}", v, -MAX_SPEED_M_S, MAX_SPEED_M_S, "m/s")
+            for axis, v in zip("xyz", velocity)))
+
     @classmethod
     def from_sinkage(cls, wheel, sinkage_m, spin_rad=0.0, spin_rate_rad_s=0.0, velocity_m_s=(0.0, 0.0, 0.0),
                      surface=None):
-        """The state whose lowest mesh point lies ``sinkage_m`` below the surface."""
+        """The state whose lowest mesh point lies ``sinkage_m`` below the surface: from 0 to the
+        mesh's largest extent (a body buried deeper than it is large asks no wheel question;
+        ``force --sinkage-mm 1e308`` gave an infinite force)."""
+        check_range("wheel state", "sinkage_m", sinkage_m, 0.0, float(wheel.mesh.extents_m.max()), "m",
+                    "the mesh's largest extent")
         surface = surface or FlatSurface()
         lowest = float((wheel.mesh.vertices @ spin_rotation(spin_rad)[2]).min())
-        return cls(spin_rad, surface.height_m - sinkage_m - lowest, tuple(map(float, velocity_m_s)),
-                   float(spin_rate_rad_s))
+        return cls(spin_rad, surface.height_m - sinkage_m - lowest, velocity_m_s, spin_rate_rad_s)
 
     @classmethod
     def rolling(cls, wheel, sinkage_m, rpm, slip, spin_rad=0.0, surface=None):
-        """Rolling straight ahead at ``rpm`` with longitudinal slip s = 1 - v_x / (omega R),
-        R the outer radius."""
+        """Rolling straight ahead at ``rpm`` (within +-MAX_WHEEL_RPM) with longitudinal slip
+        s = 1 - v_x / (omega R) in SLIP_RANGE, R the outer radius."""
+        # the speed in the unit given: a far-out value would overflow into rad/s (1e308 RPM is inf)
+        check_range("wheel state", "rpm", rpm, -MAX_WHEEL_RPM, MAX_WHEEL_RPM, "RPM")
+        check_range("wheel state", "slip", slip, *SLIP_RANGE)
         omega = rpm_to_rad_s(rpm)
         v_x = (1.0 - slip) * omega * wheel.outer_radius_m
         return cls.from_sinkage(wheel, sinkage_m, spin_rad, omega, (v_x, 0.0, 0.0), surface)

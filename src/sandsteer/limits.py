@@ -4,7 +4,8 @@ each applies: Commands, Simulating the rover, Optimising, Experiments).
 Each range keeps a result finite and a run meaningful; each cap keeps a typo from eating the
 machine (a 0.01 mm mesh segment asked for 150 million triangles and grew to 3.7 GB before it
 was killed; a 200 MB TOML file took two minutes to parse). The checks that use them live with
-the records they guard (``Command.check``, ``ArcTask``, the wheel generators, the readers).
+the records they guard (``Command.check``, ``ArcTask``, ``force.WheelState``,
+``terrain.media.Medium``, the wheel generators, the readers).
 """
 
 import os
@@ -22,12 +23,15 @@ RADIUS_RANGE_M = (0.05, 20.0)
 #: Longest simulated run [s] (T_max, given or default): 1.8 million steps of 2 ms; the study's
 #: default T_max is 50 s (a --duration of 1e12 s asked for 22 PiB of trajectory).
 MAX_DURATION_S = 3600.0
-#: Largest wheel-centre speed component [m/s] of ``sandsteer force`` (velocity mode).
+#: Largest wheel-centre speed component [m/s] of a wheel state (``force.WheelState``; the
+#: velocity mode of ``sandsteer force``).
 MAX_SPEED_M_S = 10.0
-#: Longitudinal slip s = 1 - v_x / (omega R) of ``force`` and ``sinkage``: from a wheel pushed
-#: at twice its rim speed (-1) to one spinning in place (1).
+#: Longitudinal slip s = 1 - v_x / (omega R) of a rolling wheel state (``WheelState.rolling``:
+#: ``force`` and ``sinkage``): from a wheel pushed at twice its rim speed (-1) to one spinning
+#: in place (1).
 SLIP_RANGE = (-1.0, 1.0)
-#: Largest media scale [N/m^3] given with --scale: 1,000 N/cm^3, 300 times the stiffest preset.
+#: Largest media scale [N/m^3] of a medium (zeta, xi_n; a file or --scale): 1,000 N/cm^3, 300
+#: times the stiffest preset.
 MAX_SCALE_N_PER_M3 = 1e9
 #: Largest wheel mesh a generator builds without --allow-large-mesh (the default spiral has
 #: 23,240 triangles; the resolution check builds four times the wheel's count).

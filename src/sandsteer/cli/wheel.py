@@ -1,8 +1,9 @@
 """``sandsteer force``, ``wheel`` and ``sinkage``: one wheel in the sand (SPEC §3, §4).
 
 The wheel comes from ``--wheel``/``--type`` (a generator of :data:`WHEEL_TYPES`, tuned with
-``--set``) or a mesh file; the medium from ``--medium`` with the flag overrides. The checks of
-a wheel state are the ranges of :mod:`sandsteer.limits`, named by their flags.
+``--set``) or a mesh file; the medium from ``--medium`` with the flag overrides. The records
+check the values (``force.WheelState`` the wheel state, ``terrain.media.Medium`` the scale);
+a value out of their range is said here as the flag that gave it (:data:`STATE_FLAGS`).
 """
 
 import dataclasses
@@ -10,9 +11,22 @@ import math
 
 from ..errors import InputError
 from ..jsonout import dumps
-from ..units import m_to_mm, mm_to_m, rpm_to_rad_s
+from ..units import MM_PER_M, RAD_S_PER_RPM, m_to_mm, mm_to_m, rpm_to_rad_s
 from .flags import (Entry, add_json_flag, add_medium_flags, add_wheel_flags, finite, non_negative,
-                    positive)
+                    positive, said_as_flags)
+
+#: The fields of a wheel state (force.WheelState and its constructors) as the flags of force and
+#: sinkage give them: field -> (flag, factor from the field's unit to the flag's, the flag's unit).
+STATE_FLAGS = {
+    "sinkage_m": ("--sinkage-mm", MM_PER_M, "mm"),
+    "rpm": ("--rpm", 1.0, "RPM"),
+    "spin_rate_rad_s": ("--rpm", 1.0 / RAD_S_PER_RPM, "RPM"),
+    "slip": ("--slip", 1.0, ""),
+}
+#: The velocity-mode flags of force (in rolling mode the velocity follows from --rpm and --slip).
+VELOCITY_FLAGS = {f"velocity_m_s {axis}": (f"--v{axis}-mm-s", MM_PER_M, "mm/s") for axis in "xyz"}
+#: The media scale of terrain.media.Medium (zeta or xi_n, by model) as --scale gives it.
+SCALE_FLAGS = {field: ("--scale", 1.0, "N/m^3") for field in ("zeta_N_per_m3", "xi_n_N_per_m3")}
 
 #: The generators of sandsteer.geometry.wheels.WHEEL_TYPES (the same names, kept here so that
 #: parsing the flags imports no NumPy; tests/unit/test_cli.py checks that they agree).
@@ -106,39 +120,15 @@ def _mesh(args, settings=()):
 def _medium(args):
     """The medium of --medium with --scale and --leading-ramp-deg applied (the model name is
     checked where the wrench is evaluated, terrain.media.model_id)."""
-    from ..limits import MAX_SCALE_N_PER_M3
     from ..terrain.media import load_medium
 
     medium = load_medium(args.medium)
     if args.scale is not None:
-        if not args.scale <= MAX_SCALE_N_PER_M3:
-            raise InputError(f"--scale {args.scale:g}: outside (0, {MAX_SCALE_N_PER_M3:g}] N/m^3")
-        medium = medium.with_scale(args.model, args.scale)
+        with said_as_flags(SCALE_FLAGS):
+            medium = medium.with_scale(args.model, args.scale)
     if args.leading_ramp_deg is not None:
         medium = medium.with_overrides(leading_ramp_deg=args.leading_ramp_deg)
     return medium
-
-
-def _check_wheel_state(args, mesh):
-    """Refuse a wheel state of ``force`` or ``sinkage`` whose force would not be finite or
-    mean anything, naming the flag and the range it accepts (sandsteer.limits)."""
-    import numpy as np
-
-    from ..limits import MAX_SPEED_M_S, MAX_WHEEL_RPM, SLIP_RANGE
-
-    if not abs(args.rpm) <= MAX_WHEEL_RPM:
-        raise InputError(f"--rpm {args.rpm:g}: outside -{MAX_WHEEL_RPM:g}-{MAX_WHEEL_RPM:g} RPM")
-    if args.slip is not None and not SLIP_RANGE[0] <= args.slip <= SLIP_RANGE[1]:
-        raise InputError(f"--slip {args.slip:g}: outside {SLIP_RANGE[0]:g} to {SLIP_RANGE[1]:g}")
-    # a body buried deeper than it is large asks no wheel question (1e308 mm gave Infinity)
-    size_mm = m_to_mm(float(np.ptp(mesh.vertices, axis=0).max()))
-    if getattr(args, "sinkage_mm", None) is not None and not args.sinkage_mm <= size_mm:
-        raise InputError(f"--sinkage-mm {args.sinkage_mm:g}: outside 0-{size_mm:.4g} mm (the mesh's largest extent)")
-    limit_mm_s = m_to_mm(MAX_SPEED_M_S)
-    for axis in "xyz":
-        value = getattr(args, f"v{axis}_mm_s", None)
-        if value is not None and not abs(value) <= limit_mm_s:
-            raise InputError(f"--v{axis}-mm-s {value:g}: outside -{limit_mm_s:g}-{limit_mm_s:g} mm/s")
 
 
 def _vec(values, digits=6):
@@ -159,17 +149,18 @@ def cmd_force(args):
         raise InputError("--slip cannot be combined with --vx-mm-s/--vy-mm-s/--vz-mm-s (choose slip or velocity)")
     medium = _medium(args)
     mesh, _ = _mesh(args)
-    _check_wheel_state(args, mesh)
     wheel = PreparedWheel.from_mesh(mesh)
     spin = math.radians(args.spin_deg)
     sinkage_m = mm_to_m(args.sinkage_mm)
     if velocity_given:
         velocity = tuple(mm_to_m(getattr(args, f"v{a}_mm_s") or 0.0) for a in "xyz")
-        state = WheelState.from_sinkage(wheel, sinkage_m, spin, rpm_to_rad_s(args.rpm), velocity)
+        with said_as_flags({**STATE_FLAGS, **VELOCITY_FLAGS}):
+            state = WheelState.from_sinkage(wheel, sinkage_m, spin, rpm_to_rad_s(args.rpm), velocity)
         slip = None
     else:
         slip = 0.2 if args.slip is None else args.slip
-        state = WheelState.rolling(wheel, sinkage_m, args.rpm, slip, spin)
+        with said_as_flags(STATE_FLAGS):
+            state = WheelState.rolling(wheel, sinkage_m, args.rpm, slip, spin)
     wrench = evaluate_wrench(wheel, state, medium, args.model, dynamic=not args.no_dynamic, quadrature=args.quadrature)
     result = {
         "force_N": list(wrench.force_N),
@@ -282,10 +273,10 @@ def cmd_sinkage(args):
 
     medium = _medium(args)
     mesh, _ = _mesh(args)
-    _check_wheel_state(args, mesh)
     wheel = PreparedWheel.from_mesh(mesh)
-    sinkage = static_sinkage(wheel, args.load_n, medium, args.model, args.rpm, args.slip,
-                             math.radians(args.spin_deg), dynamic=not args.no_dynamic, quadrature=args.quadrature)
+    with said_as_flags(STATE_FLAGS):
+        sinkage = static_sinkage(wheel, args.load_n, medium, args.model, args.rpm, args.slip,
+                                 math.radians(args.spin_deg), dynamic=not args.no_dynamic, quadrature=args.quadrature)
     result = {"sinkage_mm": m_to_mm(sinkage), "load_N": args.load_n, "model": args.model, "medium": medium.name,
               "rpm": args.rpm, "triangles": mesh.triangle_count}
     if args.json:

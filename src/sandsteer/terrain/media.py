@@ -18,7 +18,8 @@ from ..config import read_toml
 from ..errors import InputError
 from ..kernels import stress
 from ..kernels.constants import GRAVITY_M_S2
-from ..validate import check_number, is_finite_number
+from ..limits import MAX_SCALE_N_PER_M3
+from ..validate import check_number, check_range, is_finite_number
 
 #: Order of Li's coefficients everywhere in sandsteer (SPEC §4.1).
 LI_NAMES = ("A00", "A10", "B11", "B01", "B-11", "C11", "C01", "C-11", "D10")
@@ -94,7 +95,8 @@ class Medium:
     lambda_dynamic the coefficient of the dynamic term (SPEC §4.3); leading_ramp_deg is theta_0
     of the leading ramp, SPEC §4 step 3, in both models: an element's stress is weighted by
     clamp(n.v_hat / sin theta_0, 0, 1), and 0 is the sharp rule n.v_hat > 1e-9 of the published
-    models (see :data:`DEFAULT_LEADING_RAMP_DEG` for the default and why).
+    models (see :data:`DEFAULT_LEADING_RAMP_DEG` for the default and why). A scale given
+    (zeta_N_per_m3, xi_n_N_per_m3) lies in (0, MAX_SCALE_N_PER_M3] (:mod:`sandsteer.limits`).
     """
 
     name: str
@@ -125,6 +127,10 @@ class Medium:
             check_number(f"medium {self.name}: {name}", getattr(self, name), "non-negative")
         if self.xi_n_N_per_m3 is not None:
             check_number(f"medium {self.name}: xi_n_N_per_m3", self.xi_n_N_per_m3, "positive")
+        for name in ("zeta_N_per_m3", "xi_n_N_per_m3"):  # a scale up to MAX_SCALE_N_PER_M3 (a typo's guard)
+            if getattr(self, name) is not None:
+                check_range(f"medium {self.name}", name, getattr(self, name), 0.0, MAX_SCALE_N_PER_M3, "N/m^3",
+                            open_ends=(True, False))
         if self.li_lateral is not None:
             check_number(f"medium {self.name}: li_lateral", self.li_lateral, "non-negative")
         check_number(f"medium {self.name}: leading_ramp_deg", self.leading_ramp_deg, "non-negative")
