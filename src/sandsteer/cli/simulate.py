@@ -2,7 +2,8 @@
 
 The flags alone decide the command (a group G1..G6, --steer-deg with --rpm or --ratios), the
 rover (--rover, --wheel) and the medium; the records check their values (Command.check,
-SimulationSettings, ArcTask) before the output folder is created and the simulator runs.
+SimulationSettings, ArcTask, and equilibrium_from_sinkage the --initial-sinkage-mm) before the
+output folder is created and the simulator runs.
 """
 
 import dataclasses
@@ -13,10 +14,14 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..jsonout import dumps
-from ..units import mm_to_m
+from ..units import MM_PER_M, mm_to_m
 from .flags import (Entry, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags, add_rover_flag,
-                    add_wheel_flags, finite, non_negative, positive)
+                    add_wheel_flags, finite, non_negative, positive, said_as_flags)
 from .wheel import WHEEL_TYPE_NAMES, generator
+
+#: The measured sinkages of rover.simulate.equilibrium_from_sinkage (fields FL..RR) as
+#: --initial-sinkage-mm gives them.
+SINKAGE_FLAGS = {wheel: (f"--initial-sinkage-mm {wheel}", MM_PER_M, "mm") for wheel in ("FL", "FR", "RL", "RR")}
 
 
 def add_parsers(sub):
@@ -110,8 +115,6 @@ def cmd_simulate(args):
     task = ArcTask(radius)
     # everything that can be refused is checked before the output folder is created
     command.check(rover, args.allow_out_of_range)
-    if args.initial_sinkage_mm and mm_to_m(max(args.initial_sinkage_mm)) >= rover.wheel_radius_m:
-        raise InputError("--initial-sinkage-mm: a sinkage is deeper than the wheel radius")
     if settings.duration_s is None:
         from ..rover.simulate import default_duration_s
 
@@ -125,9 +128,11 @@ def cmd_simulate(args):
         from ..rover.simulate import equilibrium_from_sinkage, prepare_wheels
 
         wheels = prepare_wheels(rover)
-        equilibrium = equilibrium_from_sinkage(rover, wheels, medium, [mm_to_m(v) for v in args.initial_sinkage_mm],
-                                               settings.model, tuple(math.radians(a) for a in command.steer_deg),
-                                               settings.quadrature)
+        with said_as_flags(SINKAGE_FLAGS):
+            equilibrium = equilibrium_from_sinkage(rover, wheels, medium,
+                                                   [mm_to_m(v) for v in args.initial_sinkage_mm], settings.model,
+                                                   tuple(math.radians(a) for a in command.steer_deg),
+                                                   settings.quadrature)
     result = simulate(rover, medium, command, task, settings, wheels=wheels, equilibrium=equilibrium,
                       allow_out_of_range=args.allow_out_of_range, progress=_RunProgress())
     from ..rover.outputs import provenance

@@ -27,6 +27,7 @@ from ..limits import MAX_DURATION_S, MAX_STEER_DEG, MAX_WHEEL_RPM
 from ..task import arc_metrics
 from ..terrain.media import MODELS, model_id
 from ..units import RAD_S_PER_RPM
+from ..validate import check_range
 from .groups import GROUPS  # noqa: F401 - the study's configurations, here as before
 from .spec import RoverSpec
 
@@ -360,12 +361,15 @@ def equilibrium_from_sinkage(rover, wheels, medium, sinkage_m, model="drfm", ste
                              quadrature=DEFAULT_QUADRATURE):
     """The pose that best matches measured per-wheel sinkages FL, FR, RL, RR [m] (SPEC §5:
     "or measured sinkage given"), by least squares over heave, pitch and roll; the loads are
-    those the sand then carries (they need not add up to the weight)."""
+    those the sand then carries (they need not add up to the weight). Each sinkage lies in
+    [0, wheel radius), else :class:`sandsteer.validate.OutOfRange` names the wheel (field
+    "FL".."RR"), before anything is computed."""
     sinkage_m = np.asarray(sinkage_m, dtype=float)
     if sinkage_m.shape != (4,) or not np.all(np.isfinite(sinkage_m)) or np.any(sinkage_m < 0):
         raise InputError("initial sinkage needs four non-negative numbers FL FR RL RR")
-    if np.any(sinkage_m >= rover.wheel_radius_m):
-        raise InputError("an initial sinkage is deeper than the wheel radius")
+    for name, depth in zip(WHEELS, sinkage_m):
+        check_range("initial sinkage", name.upper(), float(depth), 0.0, rover.wheel_radius_m, "m",
+                    "the wheel radius", open_ends=(False, True))
     z0 = rover.com_height_above_axles_m + rover.wheel_radius_m - float(sinkage_m.mean())
     fit = least_squares(lambda p: _wheel_sinkages(rover, wheels, p, steer_rad) - sinkage_m, [z0, 0.0, 0.0],
                         x_scale=[0.005, 0.01, 0.01], diff_step=1e-6, xtol=1e-14, ftol=1e-14)
