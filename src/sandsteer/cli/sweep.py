@@ -86,21 +86,17 @@ EXIT_NO_FEASIBLE = 3
 
 
 def _selection_options(opts):
-    from ..optimize.select import OBJECTIVES
+    """The SelectionChoice of the merged options, made (and so checked) before any run."""
+    from ..optimize.outputs import SelectionChoice
 
-    if opts.get("objective", "elec") not in OBJECTIVES:  # checked before any run, not after
-        raise InputError(f"unknown objective {opts['objective']!r} (choose from {', '.join(OBJECTIVES)})")
-    budget = opts.get("refine_budget", 200)
-    if budget <= 0:
-        raise InputError(f"--refine-budget must be positive, got {budget}")
-    return {"objective": opts.get("objective", "elec"), "allow_incomplete": bool(opts.get("allow_incomplete", False)),
-            "figures": bool(opts.get("figures", True)), "refine_budget": budget if opts.get("refine") else 0}
+    return SelectionChoice(**{key: opts[key] for key in ("objective", "allow_incomplete", "figures", "refine",
+                                                         "refine_budget") if key in opts})
 
 
 def _report_selection(store, eps, choice, as_json, runs=None):
     from ..optimize.outputs import previous_selection, summary_lines, write_selection
 
-    record, refined, message = write_selection(store, eps, runs=runs, **choice)
+    record, refined, message = write_selection(store, eps, runs=runs, **choice.keywords())
     if as_json:
         print(dumps(record))
     else:
@@ -109,7 +105,7 @@ def _report_selection(store, eps, choice, as_json, runs=None):
             print(f"written       nothing: {store.dir}/ keeps its previous selection")
         else:
             print(f"written       {store.dir}/ (best.json, table.md, pareto.csv"
-                  + (", scatter.png, parameters.png" if choice["figures"] else "")
+                  + (", scatter.png, parameters.png" if choice.figures else "")
                   + (", optimum/" if record["run_id"] is not None else "")
                   + (", refined.json" if refined else "") + ")")
     if message:
@@ -193,7 +189,7 @@ def cmd_compare(args):
     sweeps = plan_comparison(args.out, radii, opts)  # every configuration checked before any run starts
     executor_options = {"workers": opts.get("workers"), "scheduler": opts.get("scheduler"),
                         "cluster": opts.get("cluster"), "quiet_logs": True}
-    comparison = compare_strategies(sweeps, args.out, executor_options=executor_options, **choice)
+    comparison = compare_strategies(sweeps, args.out, executor_options=executor_options, **choice.keywords())
     if args.json:
         print(dumps({"rows": comparison.rows, "objective": comparison.objective}))
     else:

@@ -24,8 +24,9 @@ from ..sweep.executors import open_executor
 from ..sweep.run import run_sweep
 from ..sweep.space import STRATEGIES
 from ..sweep.store import different_sweep, folder_lock, read_manifest, sweep_folder
+from ..validate import check_number
 from .outputs import runs_note, save_figure, write_selection
-from .select import _check_positive, _fmt, _markdown, _plain
+from .select import _fmt, _markdown, _plain
 
 #: The radii [m] of the study when none are given.
 DEFAULT_RADII_M = (0.45, 0.6, 0.9)
@@ -53,7 +54,7 @@ def comparison_rows(pairs):
     radius, a record whose radius disagrees, or FS and DS optimised for different objectives."""
     rows = []
     for radius_m, fs, ds in pairs:
-        radius_m = _check_positive("radius_m", radius_m)
+        radius_m = check_number("radius_m", radius_m, "positive")
         if fs["objective"] != ds["objective"]:
             raise InputError(f"R = {radius_m:g} m: FS optimised {fs['objective']} energy but DS "
                              f"{ds['objective']}; compare the same objective")

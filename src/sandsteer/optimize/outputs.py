@@ -19,16 +19,49 @@ code is kept, not simulated again.
 import json
 import os
 import shutil
+from dataclasses import dataclass
 from pathlib import Path
 
 from .. import __version__
+from ..errors import InputError
 from ..files import atomic_write
 from ..sweep.config import SweepConfig
 from ..sweep.context import RunContext
 from ..sweep.space import PARAMETERS
 from ..sweep.store import OPTIMUM, OPTIMUM_FILES, STAGING, folder_lock, remove_optimum
+from ..validate import is_count
 from . import select as sel
 from .pareto import pareto_front
+
+
+@dataclass(frozen=True)
+class SelectionChoice:
+    """How the optimum of a sweep is chosen and written (SPEC §7), checked when it is made, so
+    that a bad choice is refused before any run: ``objective`` one of :data:`select.OBJECTIVES`
+    (the energy per metre minimised); ``allow_incomplete`` also selects runs that did not finish
+    the arc; ``figures`` draws scatter.png and parameters.png; ``refine`` runs the local search
+    (:mod:`.refine`) with ``refine_budget`` (a whole number > 0) extra simulations."""
+
+    objective: str = "elec"
+    allow_incomplete: bool = False
+    figures: bool = True
+    refine: bool = False
+    refine_budget: int = 200
+
+    def __post_init__(self):
+        sel.objective_column(self.objective)
+        if not is_count(self.refine_budget) or self.refine_budget <= 0:
+            raise InputError(f"refine_budget (--refine-budget) must be a positive whole number, "
+                             f"got {self.refine_budget!r}")
+        for name in ("allow_incomplete", "figures", "refine"):
+            object.__setattr__(self, name, bool(getattr(self, name)))
+        object.__setattr__(self, "refine_budget", int(self.refine_budget))
+
+    def keywords(self):
+        """The choice as the keywords of :func:`write_selection` and
+        :func:`sandsteer.optimize.compare.compare_strategies` (refine_budget 0 without ``refine``)."""
+        return {"objective": self.objective, "allow_incomplete": self.allow_incomplete, "figures": self.figures,
+                "refine_budget": self.refine_budget if self.refine else 0}
 
 
 def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, figures=True, optimum=True,

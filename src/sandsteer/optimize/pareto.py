@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from .select import _check_columns, _check_objective, _eligible
+from .select import _check_columns, _eligible, objective_column
 
 
 def pareto_front(results, objective="elec", allow_incomplete=False):
@@ -15,7 +15,7 @@ def pareto_front(results, objective="elec", allow_incomplete=False):
 
     Sort then sweep, O(n log n): in eps_RMS order a run is on the front when its objective is
     below every earlier run's; runs repeating a point share the verdict of the first of them."""
-    column = _check_objective(objective)
+    column = objective_column(objective)
     _check_columns(results)
     ranked = results[_eligible(results, column, allow_incomplete)]
     ranked = ranked.sort_values(["eps_rms_m", column, "run_id"], kind="mergesort").reset_index(drop=True)

@@ -17,6 +17,7 @@ import pandas as pd
 
 from ..errors import InputError
 from ..sweep.space import PARAMETERS
+from ..validate import check_number
 
 #: Objective name -> results column minimised by the selection.
 OBJECTIVES = {"elec": "e_dist_elec_J_per_m", "mech": "e_dist_mech_J_per_m"}
@@ -30,20 +31,13 @@ RUN_KEYS = ("run_id", "steer_deg", "rpm", "ratios", "eps_rms_m", "eps_rms_rel", 
 # --- validation and small conversions ----------------------------------------------------------
 
 
-def _check_positive(name, value):
-    """``value`` as a float, or InputError unless it is a finite number > 0."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-        raise InputError(f"{name} must be a number, got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise InputError(f"{name} must be finite and > 0, got {value!r}")
-    return value
-
-
-def _check_objective(objective):
-    if objective not in OBJECTIVES:
-        raise InputError(f"unknown objective {objective!r} (choose from {', '.join(OBJECTIVES)})")
-    return OBJECTIVES[objective]
+def objective_column(objective):
+    """The results column an objective name minimises (:data:`OBJECTIVES`); InputError for an
+    unknown name (the one check of an objective, which SelectionChoice and the functions here use)."""
+    try:
+        return OBJECTIVES[objective]
+    except (KeyError, TypeError):
+        raise InputError(f"unknown objective {objective!r} (choose from {', '.join(OBJECTIVES)})") from None
 
 
 def _check_columns(results):
@@ -109,8 +103,8 @@ def feasible_runs(results, eps_acc_m, allow_incomplete=False, objective="elec"):
     (``OBJECTIVES[objective]``). Returns them as a DataFrame in the table's order, index kept.
     Raises InputError for a non-positive or non-finite ``eps_acc_m``, an unknown objective or a
     table without the required columns."""
-    eps_acc_m = _check_positive("eps_acc_m", eps_acc_m)
-    column = _check_objective(objective)
+    eps_acc_m = check_number("eps_acc_m", eps_acc_m, "positive")
+    column = objective_column(objective)
     _check_columns(results)
     mask = _eligible(results, column, allow_incomplete)
     mask &= pd.to_numeric(results["eps_rms_m"], errors="coerce").le(eps_acc_m)
@@ -180,9 +174,9 @@ def best_record(selection, ref_rpm=6.0, radius_m=None):
     e_dist_elec_J_per_m, e_dist_mech_J_per_m, objective, feasible_runs, total_runs, eps_acc_m,
     radius_m, allow_incomplete. With no feasible run the run-specific keys (``RUN_KEYS``) are None
     and feasible_runs is 0. ``ref_rpm`` is the FL wheel speed the ratios multiply."""
-    ref_rpm = _check_positive("ref_rpm", ref_rpm)
+    ref_rpm = check_number("ref_rpm", ref_rpm, "positive")
     if radius_m is not None:
-        radius_m = _check_positive("radius_m", radius_m)
+        radius_m = check_number("radius_m", radius_m, "positive")
     record = dict.fromkeys(RUN_KEYS)
     best = selection.best
     if best is not None:
@@ -265,9 +259,9 @@ def study_table(rows, ref_rpm=6.0, radius_m=None):
     any row has one); a row with run_id None (no feasible run) shows n/a. ``radius_m`` fills in the
     radius where a row has none; eps_RMS/R is the row's own, or eps_RMS / R when it has none and R
     is known. An R [m] column appears when any row has a radius."""
-    ref_rpm = _check_positive("ref_rpm", ref_rpm)
+    ref_rpm = check_number("ref_rpm", ref_rpm, "positive")
     if radius_m is not None:
-        radius_m = _check_positive("radius_m", radius_m)
+        radius_m = check_number("radius_m", radius_m, "positive")
     rows = [_normalised(r, ref_rpm, radius_m) for r in rows]
     labels = any(r.get("label") is not None for r in rows)
     radii = any(r.get("radius_m") is not None for r in rows)
