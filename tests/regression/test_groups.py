@@ -9,8 +9,16 @@ after an intended change of the physics with
 
 groups_sharp.json holds G3 and G6 as the code made them just before the leading ramp (SPEC §4
 step 3) existed (commit 050d39d; groups.json of that time was older still, 1e-16 off in the last
-digits, hidden by the rel=1e-6 check); the sharp rule (leading_ramp_deg = 0) must still reproduce
-them bit for bit. It is never regenerated.
+digits, hidden by the rel=1e-6 check); groups_sharp_5s.json holds the same two runs stopped at
+T_max = 5 s (2,500 steps), made by tests/regression/sharp_snapshot.py with the code of 050d39d
+itself, after that code had reproduced groups_sharp.json bit for bit. The sharp rule
+(leading_ramp_deg = 0) must still reproduce the 5 s runs bit for bit. The sharp rule decides
+at every buried triangle of every step, and a bit that differs in any step shows in the state
+of every later one, so 2,500 steps of each group (past the start of the chatter detector at
+2 s, with the rover turning on its arc) hold the sharp rule to the code of 050d39d at about a
+ninth of the full runs' 43,786 steps. What only the end of a run reaches (the sector's
+completion) is tested above, with the ramp. Neither file is regenerated from the code under
+test.
 """
 
 import dataclasses
@@ -28,14 +36,15 @@ from sandsteer.terrain.media import PRESETS
 
 SNAPSHOT = Path(__file__).with_name("groups.json")
 SHARP_SNAPSHOT = Path(__file__).with_name("groups_sharp.json")
+SHARP_SNAPSHOT_5S = Path(__file__).with_name("groups_sharp_5s.json")
 KEYS = ("eps_rms_m", "eps_rms_rel", "distance_m", "e_dist_mech_J_per_m", "e_dist_elec_J_per_m", "sim_time_s",
         "steps", "initial_sinkage_m")
 ROVER = RoverSpec()
 
 
-def run_group(group, wheels, medium=PRESETS["quartz_sand"]):
+def run_group(group, wheels, medium=PRESETS["quartz_sand"], duration_s=None):
     radius, steer, rpm = GROUPS[group]
-    return simulate(ROVER, medium, Command(steer, rpm), ArcTask(radius), SimulationSettings(),
+    return simulate(ROVER, medium, Command(steer, rpm), ArcTask(radius), SimulationSettings(duration_s=duration_s),
                     wheels=wheels).summary
 
 
@@ -65,9 +74,13 @@ def test_group_runs_completes_and_matches_snapshot(group, wheels, snapshot):
 
 @pytest.mark.parametrize("group", ["G3", "G6"])
 def test_sharp_rule_reproduces_the_snapshot_before_the_ramp_bit_for_bit(group, wheels):
-    summary = run_group(group, wheels, dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0))
-    before = json.loads(SHARP_SNAPSHOT.read_text())[group]
-    for key in KEYS:
+    before = json.loads(SHARP_SNAPSHOT_5S.read_text())[group]
+    # the 5 s snapshot starts from the full runs' static pose (one code made both files)
+    assert before["initial_sinkage_m"] == json.loads(SHARP_SNAPSHOT.read_text())[group]["initial_sinkage_m"]
+    summary = run_group(group, wheels, dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0),
+                        duration_s=before["sim_time_s"])
+    assert before["steps"] == 2500 and not before["completed"]
+    for key in KEYS + ("status", "completed"):
         assert summary[key] == before[key], key
 
 
