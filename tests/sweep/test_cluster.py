@@ -2,7 +2,10 @@
 machine, and no run lost or done twice when a worker, the client or the scheduler dies.
 
 Every process a test starts is started in a session of its own and killed with its whole
-process group when the test ends, pass or fail. Sweeps are small (smooth wheel, T_max 2-3 s)."""
+process group when the test ends, pass or fail. The tests that need only a running cluster of
+separate scheduler and worker processes share one (``shared``), which is started again only
+when a test left it dead (a killed scheduler); a worker a test kills is restarted by its nanny,
+as on any cluster. Sweeps are small (smooth wheel, T_max 2-3 s)."""
 
 import json
 import os
@@ -51,7 +54,9 @@ def local_small(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def local_longer(tmp_path_factory):
-    return _frame(run_sweep(LONGER, tmp_path_factory.mktemp("local") / "longer", workers=2, progress=False))
+    # one worker, in this process: the table does not depend on the number of workers
+    # (tests/sweep/test_sweep.py), and no pool of processes is started for it
+    return _frame(run_sweep(LONGER, tmp_path_factory.mktemp("local") / "longer", workers=1, progress=False))
 
 
 class Processes:
@@ -124,6 +129,56 @@ def procs(tmp_path):
     p.kill_all()
 
 
+class SharedCluster:
+    """A scheduler and a `dask worker` of two processes for the tests of this module that need
+    only a running cluster. Each start is four Python processes importing distributed (the
+    workers sandsteer and its kernels too, at their first sweep), so it is started once and
+    again only when a test left it dead; a worker that a test killed has been restarted by its
+    nanny and is waited for."""
+
+    def __init__(self, folder):
+        self.folder = folder
+        self.procs = None
+        self.starts = 0
+
+    def get(self):
+        """(scheduler process, address) of the cluster, running with both workers joined."""
+        if self.procs is not None and self._whole():
+            return self.scheduler, self.address
+        if self.procs is not None:
+            self.procs.kill_all()
+        self.starts += 1
+        folder = self.folder / f"start-{self.starts}"
+        folder.mkdir()
+        self.procs = Processes(folder)
+        self.scheduler, self.address = self.procs.cluster()
+        self.worker = self.procs.started[-1]
+        return self.scheduler, self.address
+
+    def _whole(self):
+        from distributed import Client
+
+        if self.scheduler.poll() is not None or self.worker.poll() is not None:
+            return False
+        try:
+            with Client(self.address, timeout=10, set_as_default=False) as client:
+                client.wait_for_workers(2, timeout=60)
+        except (OSError, TimeoutError):
+            return False
+        return True
+
+    def close(self):
+        if self.procs is not None:
+            self.procs.kill_all()
+
+
+@pytest.fixture(scope="module")
+def shared(tmp_path_factory):
+    cluster = SharedCluster(tmp_path_factory.mktemp("shared-cluster"))
+    yield cluster
+    cluster.close()
+
+
 def _wait(condition, what, proc=None, timeout_s=DEADLINE_S):
     end = time.monotonic() + timeout_s
     while not condition():
@@ -148,18 +203,18 @@ def test_a_local_cluster_of_two_processes_gives_the_local_table(local_small, tmp
     assert _raw_ids(tmp_path / "s") == list(range(8))
 
 
-def test_separate_scheduler_and_worker_processes_give_the_local_table(local_small, procs, tmp_path, capsys):
-    _, address = procs.cluster()
+def test_separate_scheduler_and_worker_processes_give_the_local_table(local_small, shared, tmp_path, capsys):
+    _, address = shared.get()
     code = main(["optimize", *CLI_SMALL, "--scheduler", address, "--out", str(tmp_path / "s")])
     assert code == 3, capsys.readouterr().err
     pd.testing.assert_frame_equal(_frame(SweepStore.open(tmp_path / "s")), local_small)
     assert _raw_ids(tmp_path / "s") == list(range(8))
 
 
-def test_a_worker_killed_partway_has_its_runs_redone_elsewhere(local_longer, procs, tmp_path):
+def test_a_worker_killed_partway_has_its_runs_redone_elsewhere(local_longer, shared, procs, tmp_path):
     from distributed import Client
 
-    _, address = procs.cluster()
+    _, address = shared.get()
     out = tmp_path / "s"
     cli = procs.sweep_partway(["--scheduler", address], out)
     with Client(address, timeout=30, set_as_default=False) as client:
@@ -177,8 +232,8 @@ def test_a_worker_killed_partway_has_its_runs_redone_elsewhere(local_longer, pro
     pd.testing.assert_frame_equal(frame, local_longer)
 
 
-def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_longer, procs, tmp_path):
-    _, address = procs.cluster()
+def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_longer, shared, procs, tmp_path):
+    _, address = shared.get()
     out = tmp_path / "s"
     cli = procs.sweep_partway(["--scheduler", address], out, batches=2)
     os.killpg(cli.pid, signal.SIGKILL)
@@ -199,8 +254,48 @@ def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_lon
     pd.testing.assert_frame_equal(_frame(SweepStore.open(out)), local_longer)
 
 
-def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(local_longer, procs, tmp_path):
-    scheduler, address = procs.cluster()
+def test_workers_never_read_the_mesh_file_and_each_task_carries_only_its_runs(shared, tmp_path):
+    """What the runs share goes to each worker once, as a plugin: the mesh file is deleted
+    before any task runs, and workers see only their run ids and parameters."""
+    import dataclasses
+
+    from distributed import Client
+
+    from sandsteer.geometry.io import FileWheel, export_stl
+    from sandsteer.sweep import cluster as sweep_cluster
+    from sandsteer.sweep.run import RunContext
+
+    mesh = tmp_path / "wheel.stl"
+    export_stl(SmoothWheel().mesh(), mesh)
+    config = dataclasses.replace(SMALL, rover=dataclasses.replace(ROVER, wheel=FileWheel(str(mesh))))
+    design = config.design()
+    store = SweepStore.create_or_resume(tmp_path / "s", config.identity(), design)
+    context = RunContext(config)  # the client reads the mesh file, once
+    mesh.unlink()
+    values = design[["steer_fl_deg", "steer_fr_deg", "ratio_fr", "ratio_rl", "ratio_rr"]].to_numpy()
+    pending = [(int(i), tuple(values[i])) for i in design["run_id"]]
+    expected = pd.DataFrame(context.run_batch(pending)).drop(columns=["wall_time_s"])  # here, in this process
+    submitted = []
+    _, address = shared.get()  # worker processes of their own, which cannot see this process's objects
+    with Client(address, timeout=30, set_as_default=False) as client:
+        real_submit = client.submit
+
+        def spy(fn, *args, **kwargs):
+            submitted.append(args)
+            return real_submit(fn, *args, **kwargs)
+
+        client.submit = spy
+        sweep_cluster.DaskExecutor(client).run(context, store, pending, None)
+    frame = _frame(store)
+    assert (frame["status"] == "ok").all()
+    pd.testing.assert_frame_equal(frame, expected, check_like=True)  # the same runs as in this process
+    # each task carried the sweep's hash and its own runs only
+    assert all(len(args) == 2 and isinstance(args[0], str) and len(args[1]) <= 8 for args in submitted)
+    assert sorted(run_id for _, batch in submitted for run_id, _ in batch) == list(range(8))
+
+
+def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(local_longer, shared, procs, tmp_path):
+    scheduler, address = shared.get()  # the last test of the shared cluster: it kills the scheduler
     out = tmp_path / "s"
     cli = procs.sweep_partway(["--scheduler", address], out)
     os.killpg(scheduler.pid, signal.SIGKILL)
@@ -213,8 +308,8 @@ def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(lo
     assert lines[0].endswith("rerun to resume")
     stored = _raw_ids(out)
     assert 0 < len(stored) < 48 and len(set(stored)) == len(stored)
-    # a new cluster (here: this machine's cores) finishes the same sweep
-    assert main(["optimize", "--workers", "2", "--out", str(out)]) == 3
+    # another executor (here: this process) finishes the same sweep
+    assert main(["optimize", "--workers", "1", "--out", str(out)]) == 3
     assert _raw_ids(out) == list(range(48))
     pd.testing.assert_frame_equal(_frame(SweepStore.open(out)), local_longer)
 
@@ -330,43 +425,3 @@ def test_the_slurm_example_runs_the_sweep_on_the_cluster_it_asks_for(local_small
     assert asked["jobs"] == 3 and asked["cores"] == 4 and asked["processes"] == 4
     assert asked["memory"] == "8GB" and asked["queue"] == "short"
     pd.testing.assert_frame_equal(_frame(SweepStore.open(tmp_path / "s")), local_small)
-
-
-def test_workers_never_read_the_mesh_file_and_each_task_carries_only_its_runs(tmp_path):
-    """What the runs share goes to each worker once, as a plugin: the mesh file is deleted
-    before any task runs, and workers see only their run ids and parameters."""
-    import dataclasses
-
-    from distributed import Client, LocalCluster
-
-    from sandsteer.geometry.io import FileWheel, export_stl
-    from sandsteer.sweep import cluster as sweep_cluster
-    from sandsteer.sweep.run import RunContext
-
-    mesh = tmp_path / "wheel.stl"
-    export_stl(SmoothWheel().mesh(), mesh)
-    config = dataclasses.replace(SMALL, rover=dataclasses.replace(ROVER, wheel=FileWheel(str(mesh))))
-    design = config.design()
-    store = SweepStore.create_or_resume(tmp_path / "s", config.identity(), design)
-    context = RunContext(config)  # the client reads the mesh file, once
-    mesh.unlink()
-    values = design[["steer_fl_deg", "steer_fr_deg", "ratio_fr", "ratio_rl", "ratio_rr"]].to_numpy()
-    pending = [(int(i), tuple(values[i])) for i in design["run_id"]]
-    expected = pd.DataFrame(context.run_batch(pending)).drop(columns=["wall_time_s"])  # here, in this process
-    submitted = []
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
-            Client(cluster, set_as_default=False) as client:
-        real_submit = client.submit
-
-        def spy(fn, *args, **kwargs):
-            submitted.append(args)
-            return real_submit(fn, *args, **kwargs)
-
-        client.submit = spy
-        sweep_cluster.DaskExecutor(client).run(context, store, pending, None)
-    frame = _frame(store)
-    assert (frame["status"] == "ok").all()
-    pd.testing.assert_frame_equal(frame, expected, check_like=True)  # the same runs as in this process
-    # each task carried the sweep's hash and its own runs only
-    assert all(len(args) == 2 and isinstance(args[0], str) and len(args[1]) <= 8 for args in submitted)
-    assert sorted(run_id for _, batch in submitted for run_id, _ in batch) == list(range(8))
