@@ -130,12 +130,14 @@ def test_the_prune_bound_is_the_most_samples_a_run_can_have():
 def test_pruning_never_discards_a_feasible_run(tmp_path):
     """SPEC §7 --prune: eps_RMS^2 >= (partial sum of squared arc distances) / M_max, M_max the
     most samples a run of T_max can have, so a pruned run would have missed eps_acc; with
-    eps_acc = 4 mm some of these runs are pruned."""
+    eps_acc = 4 mm some of these runs are pruned. One worker, in this process: pruning is decided
+    within a run, whichever process runs it (and the table does not depend on the workers, the
+    first test above)."""
     eps = 0.004
     config = SweepConfig(0.6, samples=16, rover=ROVER, duration_s=4.0)
-    full = run_sweep(config, tmp_path / "full", workers=2, progress=False).results()
+    full = run_sweep(config, tmp_path / "full", workers=1, progress=False).results()
     pruned = run_sweep(SweepConfig(0.6, samples=16, rover=ROVER, duration_s=4.0, prune_eps_m=eps),
-                       tmp_path / "pruned", workers=2, progress=False).results()
+                       tmp_path / "pruned", workers=1, progress=False).results()
     was_pruned = pruned["status"] == "pruned"
     assert 0 < was_pruned.sum() < 16
     assert (full.loc[was_pruned, "eps_rms_m"] > eps).all()
