@@ -1,7 +1,8 @@
 """Rover dynamics on sand (SPEC §5–§7): scenario tests that check physics.
 
 Most scenarios use a coarser spiral wheel (segment 3 mm, 8 slices; 4.6k triangles) to keep the
-suite fast; the regression snapshots (tests/regression) use the default wheel.
+suite fast, the step-size convergence tests one coarser still (STEP_ROVER); the regression
+snapshots (tests/regression) use the default wheel.
 """
 
 import dataclasses
@@ -26,9 +27,9 @@ def wheels():
     return prepare_wheels(COARSE)
 
 
-def _run(wheels, command, duration=None, radius=0.6, equilibrium=None, **settings):
+def _run(wheels, command, duration=None, radius=0.6, equilibrium=None, rover=COARSE, **settings):
     s = SimulationSettings(duration_s=duration, stop_at_sector=duration is None, **settings)
-    return simulate(COARSE, SAND, command, ArcTask(radius), s, wheels=wheels, equilibrium=equilibrium)
+    return simulate(rover, SAND, command, ArcTask(radius), s, wheels=wheels, equilibrium=equilibrium)
 
 
 @pytest.mark.parametrize("quadrature", ["centroid", "clipped"])
@@ -166,8 +167,24 @@ def test_raw_contact_at_2_ms_chatters_and_is_reported(wheels):
     assert r.summary["status"].startswith("failed: contact chatter")
 
 
+#: The step-size tests' rover, on a coarser wheel still (segment 4.5 mm, 6 slices; 2.7k
+#: triangles), for their reference at dt = 0.25 ms takes eight times the steps of a default run
+#: and most of this file's time. SPEC §5's criteria compare two integrations of one wheel on one
+#: sand, so they hold the time integration to account on any mesh of the wheel. Measured on this
+#: one, every deviation from the reference is that of the 4.6k-triangle wheel to within 0.13
+#: percentage points (the largest: +0.55 % for the default on G3's mechanical E_dist, against
+#: +0.54 %; 0.10 % and 0.12 % for the larger steps, against 0.09 % and 0.10 %), each as far
+#: inside its tolerance as there; the file's CPU time falls by about 30 s.
+STEP_ROVER = RoverSpec(wheel=SpiralWheel(segment_mm=4.5, slices=6))
+
+
 @pytest.fixture(scope="module")
-def fine_run(wheels):
+def step_wheels():
+    return prepare_wheels(STEP_ROVER)
+
+
+@pytest.fixture(scope="module")
+def fine_run(step_wheels):
     """The reference of SPEC §5's convergence criteria: the same run at dt = 0.25 ms with no
     remedy (raw contact, semi-implicit Euler), computed once per group and model."""
     runs = {}
@@ -175,8 +192,8 @@ def fine_run(wheels):
     def fine(group, model):
         if (group, model) not in runs:
             radius, steer, rpm = GROUPS[group]
-            runs[group, model] = _run(wheels, Command(steer, rpm), radius=radius, dt_s=0.00025, contact_filter_s=0.0,
-                                      model=model).summary
+            runs[group, model] = _run(step_wheels, Command(steer, rpm), radius=radius, rover=STEP_ROVER, dt_s=0.00025,
+                                      contact_filter_s=0.0, model=model).summary
         return runs[group, model]
 
     return fine
@@ -187,11 +204,12 @@ CONVERGED = ("eps_rms_m", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m")
 
 @pytest.mark.parametrize("model", ["drfm", "rft3d"])
 @pytest.mark.parametrize("group", ["G3", "G6"])
-def test_contact_filter_is_converged_against_small_steps(wheels, fine_run, group, model):
+def test_contact_filter_is_converged_against_small_steps(step_wheels, fine_run, group, model):
     """SPEC §5: at default settings eps_RMS and both E_dist within 2 % of the same run at
-    dt = 0.25 ms with no remedy (measured: within 0.6 % for both models)."""
+    dt = 0.25 ms with no remedy (measured: within 0.55 % for both models, on STEP_ROVER's wheel
+    as on the 4.6k-triangle one)."""
     radius, steer, rpm = GROUPS[group]
-    default = _run(wheels, Command(steer, rpm), radius=radius, model=model).summary
+    default = _run(step_wheels, Command(steer, rpm), radius=radius, rover=STEP_ROVER, model=model).summary
     fine = fine_run(group, model)
     assert default["status"] == fine["status"] == "ok"
     for key in CONVERGED:
@@ -206,14 +224,15 @@ LARGE_STEP = {"dt_s": 0.005, "contact_filter_s": 0.0, "integrator": "linearly-im
 
 @pytest.mark.parametrize("model", ["drfm", "rft3d"])
 @pytest.mark.parametrize("group", ["G3", "G6"])
-def test_linearly_implicit_large_steps_are_converged_against_small_steps(wheels, fine_run, group, model):
+def test_linearly_implicit_large_steps_are_converged_against_small_steps(step_wheels, fine_run, group, model):
     """SPEC §5 "Step size": larger steps must keep eps_RMS within 1 % and both E_dist within
-    0.3 % of the same run at dt = 0.25 ms with no remedy. Measured on this wheel: within
-    0.09 % (eps_RMS) and 0.11 % (E_dist); the default's low-pass misses the 0.3 % on
-    mechanical E_dist of G3 (+0.54 %, at 5 ms +0.63 %), which is why it is not the larger-step
+    0.3 % of the same run at dt = 0.25 ms with no remedy. Measured on STEP_ROVER's wheel: within
+    0.10 % (eps_RMS) and 0.12 % (E_dist) (on the 4.6k-triangle wheel 0.09 % and 0.10 %); the
+    default's low-pass misses the 0.3 % on mechanical E_dist of G3 (+0.55 %; +0.54 % on the
+    4.6k-triangle wheel, and there +0.63 % at 5 ms), which is why it is not the larger-step
     remedy."""
     radius, steer, rpm = GROUPS[group]
-    large = _run(wheels, Command(steer, rpm), radius=radius, model=model, **LARGE_STEP).summary
+    large = _run(step_wheels, Command(steer, rpm), radius=radius, rover=STEP_ROVER, model=model, **LARGE_STEP).summary
     fine = fine_run(group, model)
     assert large["status"] == fine["status"] == "ok"
     assert large["steps"] < fine["steps"] / 19
