@@ -8,6 +8,7 @@ when a test left it dead (a killed scheduler); a worker a test kills is restarte
 as on any cluster. Sweeps are small (smooth wheel, T_max 2-3 s)."""
 
 import json
+import multiprocessing.forkserver
 import os
 import signal
 import subprocess
@@ -387,11 +388,21 @@ def test_a_run_that_kills_every_worker_it_meets_is_found_and_recorded_as_failed(
     config = SweepConfig(0.6, samples=48, rover=ROVER, duration_s=0.5)  # batches of 3 on 2 workers
     deadly = 10
     steer = float(config.design().loc[deadly, "steer_fl_deg"])
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1}), \
-            LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
-            Client(cluster, set_as_default=False) as client:
-        client.register_plugin(dying_worker.DeadlyRunPlugin(steer), name="deadly-run")
-        store = run_sweep(config, tmp_path / "s", executor=DaskExecutor(client), progress=False)
+    # the deadly run kills about eight workers before it is found: each replacement is forked
+    # from a server that has imported distributed and sandsteer once, not spawned to import
+    # them again (a worker is still a process of its own, which dies and is replaced)
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1,
+                          "distributed.worker.multiprocessing-method": "forkserver"}):
+        from distributed.utils import get_mp_context
+
+        get_mp_context().set_forkserver_preload(["distributed", "sandsteer.sweep.cluster"])
+        try:
+            with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
+                    Client(cluster, set_as_default=False) as client:
+                client.register_plugin(dying_worker.DeadlyRunPlugin(steer), name="deadly-run")
+                store = run_sweep(config, tmp_path / "s", executor=DaskExecutor(client), progress=False)
+        finally:
+            multiprocessing.forkserver._forkserver._stop()  # the server goes with the test, as its workers did
     assert _raw_ids(tmp_path / "s") == list(range(48))
     frame = store.results().set_index("run_id")
     assert frame.loc[deadly, "status"] == f"failed: {WORKER_DIED}"
