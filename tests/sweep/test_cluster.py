@@ -295,6 +295,14 @@ def test_workers_never_read_the_mesh_file_and_each_task_carries_only_its_runs(sh
     assert sorted(run_id for _, batch in submitted for run_id, _ in batch) == list(range(8))
 
 
+def test_a_dask_cluster_gives_the_same_results(local_small, shared, tmp_path):
+    """run_sweep on a scheduler's address (moved from test_sweep.py, where it started a
+    LocalCluster of its own, to use the shared cluster's worker processes)."""
+    _, address = shared.get()
+    store = run_sweep(SMALL, tmp_path / "dask", scheduler=address, progress=False)
+    pd.testing.assert_frame_equal(_frame(store), local_small)
+
+
 def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(local_longer, shared, procs, tmp_path):
     scheduler, address = shared.get()  # the last test of the shared cluster: it kills the scheduler
     out = tmp_path / "s"

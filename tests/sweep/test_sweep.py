@@ -223,14 +223,6 @@ def test_a_worker_that_dies_fails_only_its_own_run(tmp_path):
     assert (others["status"] == "ok").all() and (others["eps_rms_m"] == others["run_id"]).all()
 
 
-def test_a_dask_cluster_gives_the_same_results(one_worker, tmp_path):
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
-        store = run_sweep(SMALL, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
-    pd.testing.assert_frame_equal(_frame(store), _frame(one_worker))
-
-
 def test_ctrl_c_in_one_process_keeps_the_runs_already_done(tmp_path, monkeypatch):
     from sandsteer.sweep import run as sweep_run
 
