@@ -5,7 +5,7 @@ Every process a test starts is started in a session of its own and killed with i
 process group when the test ends, pass or fail. The tests that need only a running cluster of
 separate scheduler and worker processes share one (``shared``), which is started again only
 when a test left it dead (a killed scheduler); a worker a test kills is restarted by its nanny,
-as on any cluster. Sweeps are small (smooth wheel, T_max 2-3 s)."""
+as on any cluster. Sweeps are small (smooth wheel, T_max 2 s)."""
 
 import json
 import multiprocessing.forkserver
@@ -29,9 +29,11 @@ BIN = Path(sys.executable).parent
 ROVER = RoverSpec(wheel=SmoothWheel())
 SMALL = SweepConfig(0.6, samples=8, rover=ROVER, duration_s=2.0)
 CLI_SMALL = ["--radius", "0.6", "--samples", "8", "--wheel", "smooth", "--duration", "2"]
-# long enough to be caught partway: 48 runs of 3 s simulated
-LONGER = SweepConfig(0.6, samples=48, rover=ROVER, duration_s=3.0)
-CLI_LONGER = ["--radius", "0.6", "--samples", "48", "--wheel", "smooth", "--duration", "3"]
+# long enough to be caught partway: 48 runs of 2 s simulated, 16 batches of 3 on two workers;
+# the tests strike once the first one or two batches are stored, with some 14 batches (seconds
+# of work for two cores) still to go, and fail, not pass, if the sweep has ended first
+LONGER = SweepConfig(0.6, samples=48, rover=ROVER, duration_s=2.0)
+CLI_LONGER = ["--radius", "0.6", "--samples", "48", "--wheel", "smooth", "--duration", "2"]
 DEADLINE_S = 240.0
 
 
@@ -226,7 +228,7 @@ def test_a_worker_killed_partway_has_its_runs_redone_elsewhere(local_longer, sha
     os.kill(victim, signal.SIGKILL)
     code, _, err = _finish(cli)
     assert stored_before < 48, "the sweep ended before the worker was killed: the test proved nothing"
-    assert code == 3, err  # complete, no feasible run (T_max 3 s)
+    assert code == 3, err  # complete, no feasible run (T_max 2 s)
     assert _raw_ids(out) == list(range(48))  # every run once: none lost, none duplicated
     frame = _frame(SweepStore.open(out))
     assert (frame["status"] == "ok").all()
