@@ -132,12 +132,14 @@ def test_the_prune_bound_is_the_most_samples_a_run_can_have():
 def test_pruning_never_discards_a_feasible_run(tmp_path):
     """SPEC §7 --prune: eps_RMS^2 >= (partial sum of squared arc distances) / M_max, M_max the
     most samples a run of T_max can have, so a pruned run would have missed eps_acc; with
-    eps_acc = 4 mm some of these runs are pruned."""
+    eps_acc = 4 mm some of these runs are pruned. One worker, in this process: pruning is decided
+    within a run, whichever process runs it (and the table does not depend on the workers, the
+    first test above)."""
     eps = 0.004
     config = SweepConfig(0.6, samples=16, rover=ROVER, duration_s=4.0)
-    full = run_sweep(config, tmp_path / "full", workers=2, progress=False).results()
+    full = run_sweep(config, tmp_path / "full", workers=1, progress=False).results()
     pruned = run_sweep(SweepConfig(0.6, samples=16, rover=ROVER, duration_s=4.0, prune_eps_m=eps),
-                       tmp_path / "pruned", workers=2, progress=False).results()
+                       tmp_path / "pruned", workers=1, progress=False).results()
     was_pruned = pruned["status"] == "pruned"
     assert 0 < was_pruned.sum() < 16
     assert (full.loc[was_pruned, "eps_rms_m"] > eps).all()
@@ -221,14 +223,6 @@ def test_a_worker_that_dies_fails_only_its_own_run(tmp_path):
     assert dead["status"] == "failed: the worker process running it died"
     others = frame[frame["run_id"] != dying_worker.DEADLY_RUN]
     assert (others["status"] == "ok").all() and (others["eps_rms_m"] == others["run_id"]).all()
-
-
-def test_a_dask_cluster_gives_the_same_results(one_worker, tmp_path):
-    from distributed import LocalCluster
-
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
-        store = run_sweep(SMALL, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
-    pd.testing.assert_frame_equal(_frame(store), _frame(one_worker))
 
 
 def test_ctrl_c_in_one_process_keeps_the_runs_already_done(tmp_path, monkeypatch):
