@@ -62,7 +62,8 @@ def _version():
 
 def build():
     """(parser, command table): the ``sandsteer`` parser with every command group's
-    subcommands, and the table from command name to its :class:`~.flags.Entry`."""
+    subcommands, and the table from command name to the function that runs it (parsed flags
+    in, exit status out)."""
     parser = Parser(prog="sandsteer", allow_abbrev=False,
                     description="Wheel-sand forces on rover wheel meshes (DRFM, 3D-RFT).")
     parser.add_argument("--version", action=_VersionAction)
@@ -140,7 +141,7 @@ def _main(argv):
             parser, table = build()
             args = parser.parse_args(argv)
             args.started_s = started  # for commands that report their whole time
-            return table[args.command].run(args)
+            return table[args.command](args)
     except Exit as exc:
         return exc.status
     except UsageError as exc:

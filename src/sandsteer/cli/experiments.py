@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ..errors import InputError
 from ..units import LENGTH_UNITS, TIME_UNITS
-from .flags import Entry, add_json_flag, add_model_flags, add_rover_flag, finite, positive
+from .flags import add_json_flag, add_model_flags, add_rover_flag, finite, positive
 
 
 def add_parsers(sub):
@@ -43,8 +43,8 @@ def add_parsers(sub):
     ca.add_argument("--out", required=True, metavar="DIR", help="write medium.toml, rover.toml, fit.json")
     ca.add_argument("--no-figures", action="store_true", help="skip currents.png")
     add_json_flag(ca, "print fit.json only")
-    return {"evaluate": Entry(cmd_evaluate),
-            "calibrate": Entry(cmd_calibrate)}
+    return {"evaluate": cmd_evaluate,
+            "calibrate": cmd_calibrate}
 
 
 def _add_common(p):

@@ -7,7 +7,6 @@ Numba, pandas, Dask or Matplotlib.
 """
 
 import argparse
-import collections
 import contextlib
 import sys
 
@@ -40,15 +39,6 @@ class Parser(argparse.ArgumentParser):
         if message:
             sys.stderr.write(message)
         raise Exit(status)
-
-
-class Entry(collections.namedtuple("Entry", "run")):
-    """One entry of the command table: ``run(args)``, the function that runs the command (parsed
-    flags in, exit status out). No backend is chosen for commands that draw: figures are made
-    without pyplot (:func:`sandsteer.plots.new_figure`), so none is needed. A plain namedtuple:
-    typing would cost ``--help`` a few milliseconds."""
-
-    __slots__ = ()
 
 
 def _number(rule):

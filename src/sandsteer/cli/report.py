@@ -3,7 +3,6 @@ and calibrate folders as one HTML page (:func:`sandsteer.report.page.build_repor
 
 from pathlib import Path
 
-from .flags import Entry
 
 
 def add_parsers(sub):
@@ -13,7 +12,7 @@ def add_parsers(sub):
     report.add_argument("dirs", nargs="+", metavar="DIR", help="folders written by compare, optimize, select, "
                         "simulate, evaluate or calibrate (any mix)")
     report.add_argument("--out", required=True, metavar="DIR", help="report folder (index.html, tables/, figures/)")
-    return {"report": Entry(cmd_report)}
+    return {"report": cmd_report}
 
 
 def cmd_report(args):

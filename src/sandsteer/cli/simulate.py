@@ -15,7 +15,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..jsonout import dumps
 from ..units import MM_PER_M, mm_to_m
-from .flags import (Entry, add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
+from .flags import (add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
                     add_rover_flag, add_wheel_flags, finite, non_negative, positive, said_as_flags)
 from .wheel import WHEEL_TYPE_NAMES, generator
 
@@ -54,7 +54,7 @@ def add_parsers(sub):
     simulate.add_argument("--allow-out-of-range", action="store_true", help="permit steering outside 0-15 deg")
     simulate.add_argument("--out", metavar="DIR", help="write trajectory.parquet, summary.json, forces.png, trajectory.png")
     add_json_flag(simulate, "print the summary as JSON only")
-    return {"simulate": Entry(cmd_simulate)}
+    return {"simulate": cmd_simulate}
 
 
 def cmd_simulate(args):

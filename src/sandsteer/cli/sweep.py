@@ -11,7 +11,7 @@ import sys
 
 from ..errors import InputError
 from ..jsonout import dumps
-from .flags import (Entry, add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
+from .flags import (add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
                     add_rover_flag, add_wheel_flags, positive)
 
 
@@ -37,8 +37,8 @@ def add_parsers(sub):
     compare.add_argument("--out", required=True, metavar="DIR", help="study folder: one sweep folder per radius and strategy")
     add_sweep_flags(compare, radius=False, strategy=False)
     add_selection_flags(compare)
-    return {"optimize": Entry(cmd_optimize), "select": Entry(cmd_select),
-            "compare": Entry(cmd_compare)}
+    return {"optimize": cmd_optimize, "select": cmd_select,
+            "compare": cmd_compare}
 
 
 def add_sweep_flags(p, radius=True, strategy=True):

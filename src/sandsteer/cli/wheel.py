@@ -12,7 +12,7 @@ import math
 from ..errors import InputError
 from ..jsonout import dumps
 from ..units import MM_PER_M, RAD_S_PER_RPM, m_to_mm, mm_to_m, rpm_to_rad_s
-from .flags import (Entry, add_json_flag, add_medium_flags, add_wheel_flags, finite, non_negative,
+from .flags import (add_json_flag, add_medium_flags, add_wheel_flags, finite, non_negative,
                     positive, said_as_flags)
 
 #: The fields of a wheel state (force.WheelState and its constructors) as the flags of force and
@@ -73,7 +73,7 @@ def add_parsers(sub):
     sinkage.add_argument("--slip", type=finite, default=0.2, help="slip when spinning (default 0.2)")
     sinkage.add_argument("--spin-deg", type=finite, default=0.0, help="spin angle phi (default 0)")
     add_json_flag(sinkage)
-    return {"force": Entry(cmd_force), "wheel": Entry(cmd_wheel), "sinkage": Entry(cmd_sinkage)}
+    return {"force": cmd_force, "wheel": cmd_wheel, "sinkage": cmd_sinkage}
 
 
 # --- flags into library objects (shared with simulate) -----------------------------------------
