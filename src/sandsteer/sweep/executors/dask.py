@@ -12,13 +12,18 @@ killing workers (``KilledWorker``) is split into single runs, a single run that 
 tried again as a suspect, one suspect in flight at a time and ``SUSPECT_TRIES`` times, so that
 a run that only shared a worker with the culprit is not blamed; a suspect that kills workers
 every time is recorded as failed with that reason, as on one machine. Losing the scheduler ends
-the sweep with one line (exit 1); what was stored stays and rerunning resumes.
+the sweep with one line (exit 1); what was stored stays and rerunning resumes. So does a
+cluster left with no worker for NO_WORKER_TIMEOUT_S (Dask itself would wait for one forever):
+after NO_WORKER_NOTE_S a note on stderr says that the sweep is waiting, and when the wait runs
+out the sweep ends in one line, every unfinished run left to a rerun, none recorded as failed.
 """
 
 import collections
 import contextlib
 import logging
 import sys
+import threading
+import time
 import uuid
 
 from distributed.diagnostics.plugin import WorkerPlugin
@@ -31,6 +36,11 @@ from .base import batches_of
 CONNECT_TIMEOUT_S = 10.0
 #: Times a run that killed workers is tried again alone before it is stored as failed.
 SUSPECT_TRIES = 2
+#: Seconds a sweep waits while its cluster has no worker before it ends (runs stay for a rerun),
+#: the seconds after which it says that it waits, and how often it looks.
+NO_WORKER_TIMEOUT_S = 600.0
+NO_WORKER_NOTE_S = 30.0
+NO_WORKER_POLL_S = 2.0
 
 # per worker process: the RunContext of each sweep whose plugin is installed, by config hash
 _CONTEXTS = {}
@@ -179,6 +189,7 @@ class DaskExecutor:
 
         stored = 0
         lost = False
+        watch = _WorkerWatch(self.client, lambda: self.client.cancel(list(futures.copy())))
         try:
             queue = as_completed([submit(b, "batch") for b in batches_of(pending, self.threads())],
                                  loop=self.client.loop)
@@ -204,6 +215,9 @@ class DaskExecutor:
                     if rows is None:
                         continue
                 except (FutureCancelledError, OSError) as exc:
+                    if watch.expired.is_set():
+                        raise SweepError(f"no Dask worker for {NO_WORKER_TIMEOUT_S:g} s; {stored} runs stored, "
+                                         "start workers and rerun to resume") from None
                     lost = True
                     raise SweepError(f"lost the Dask scheduler ({_one_line(exc)}); {stored} runs stored, "
                                      "rerun to resume") from None
@@ -218,10 +232,53 @@ class DaskExecutor:
                     bar.update(len(batch))
                 next_suspect()
         finally:
+            watch.stop()
             # Ctrl-C, a lost scheduler, an error: nothing in flight is kept; what is stored stays
             if not lost:
                 _quietly(self.client.cancel, list(futures))
                 _quietly(self.client.unregister_worker_plugin, name)
+
+
+class _WorkerWatch:
+    """A thread that looks at the cluster's workers every NO_WORKER_POLL_S: once none has been
+    there for NO_WORKER_NOTE_S it says so on stderr, and after NO_WORKER_TIMEOUT_S it sets
+    ``expired`` and calls ``give_up`` (which cancels what is in flight, so that the waiting
+    loop wakes). A failed look (the scheduler gone) counts as no news: losing the scheduler is
+    the loop's to report."""
+
+    def __init__(self, client, give_up):
+        self.client = client
+        self.give_up = give_up
+        self.expired = threading.Event()
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, name="sandsteer-worker-watch", daemon=True)
+        self._thread.start()
+
+    def _watch(self):
+        since = None
+        noted = False
+        while not self._stop.wait(NO_WORKER_POLL_S):
+            try:
+                workers = len(self.client.nthreads())
+            except Exception:  # noqa: BLE001 - see the class docstring
+                continue
+            now = time.monotonic()
+            if workers:
+                since, noted = None, False
+                continue
+            since = now if since is None else since
+            if not noted and now - since >= NO_WORKER_NOTE_S:
+                noted = True
+                print(f"sandsteer: note: the Dask cluster has had no worker for {now - since:.0f} s; "
+                      f"the sweep waits up to {NO_WORKER_TIMEOUT_S:g} s for one", file=sys.stderr)
+            if now - since >= NO_WORKER_TIMEOUT_S:
+                self.expired.set()
+                self.give_up()
+                return
+
+    def stop(self):
+        self._stop.set()
+        self._thread.join(timeout=NO_WORKER_POLL_S)
 
 
 def _logs(quiet):
