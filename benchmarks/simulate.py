@@ -1,15 +1,19 @@
-"""Speed of one rover simulation: G3 for 30 s of simulated time at the default step on the
-default spiral wheel (the study's fixed-duration mode), on one core.
+"""Speed of one rover simulation: G3 for 30 s of simulated time at the default integration
+(linearly implicit Euler at 5 ms; ``--study-step``: the study's 2 ms semi-implicit step behind the
+10 ms contact low-pass) on the default spiral wheel (the study's fixed-duration mode), on one core.
 
-    python benchmarks/simulate.py [--segment-mm 1.0 --slices 24]
+    python benchmarks/simulate.py [--segment-mm 1.0 --slices 24] [--study-step]
 
 Prints the wall time, microseconds per step, the real-time factor against the study's 1.43
 (30 s simulated in 21 s on an i7-12700, SPEC §7), and the split between the wheel-force
 evaluation and the rest of the step. The force share is measured by timing the force kernel
-alone on the poses the run visited (every 100 Hz sample), in the same process.
+alone on the poses the run visited (every 100 Hz sample), in the same process, times the run's
+wrench evaluations per step (more than one where the linearly implicit step refreshes its
+velocity sensitivity).
 """
 
 import argparse
+import dataclasses
 import math
 import os
 import sys
@@ -21,6 +25,7 @@ from numba import njit
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from sandsteer.geometry.wheels import SpiralWheel  # noqa: E402
+from sandsteer.integration import DEFAULT_INTEGRATION, STUDY_INTEGRATION  # noqa: E402
 from sandsteer.kernels.wrench import new_wrench_buffer, wheel_wrench  # noqa: E402
 from sandsteer.rover.simulate import (GROUPS, RPM, Command, SimulationSettings, _steer_rotations,  # noqa: E402
                                       _tilt, prepare_wheels, simulate)
@@ -84,19 +89,23 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--segment-mm", type=float, default=SpiralWheel.segment_mm)
     parser.add_argument("--slices", type=int, default=SpiralWheel.slices)
+    parser.add_argument("--study-step", action="store_true", help="the study's integration instead of the default")
     args = parser.parse_args()
     rover = RoverSpec(wheel=SpiralWheel(segment_mm=args.segment_mm, slices=args.slices))
     wheels = prepare_wheels(rover)
     radius, steer, rpm = GROUPS["G3"]
     command = Command(steer, rpm)
-    settings = SimulationSettings(duration_s=30.0, stop_at_sector=False)
+    integration = STUDY_INTEGRATION if args.study_step else DEFAULT_INTEGRATION
+    settings = SimulationSettings(duration_s=30.0, stop_at_sector=False, **dataclasses.asdict(integration))
     result = simulate(rover, PRESETS["quartz_sand"], command, ArcTask(radius), settings, wheels=wheels)
     s = result.summary
     wall, steps = s["wall_time_s"], s["steps"]
     per_step = wall / steps
-    force = force_time_per_step(rover, wheels, result, command)
+    force = force_time_per_step(rover, wheels, result, command) * s["wrench_evaluations"] / steps
     print(f"wheel: spiral, {wheels[0].triangle_count} triangles per wheel (segment {args.segment_mm} mm, "
           f"{args.slices} slices); status {s['status']}")
+    print(f"integration: {integration.integrator} at {integration.dt_s * 1e3:g} ms, contact filter "
+          f"{integration.contact_filter_s * 1e3:g} ms, {s['wrench_evaluations'] / steps:.3f} wrench evaluations per step")
     print(f"compile (or cache load): {s['compile_time_s']:.2f} s (not in the wall time)")
     print(f"simulated {s['sim_time_s']:.1f} s in {steps} steps: wall {wall:.3f} s, {per_step * 1e6:.0f} us/step")
     rtf = s["sim_time_s"] / wall

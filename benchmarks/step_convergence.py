@@ -49,7 +49,7 @@ def parse_config(text):
 
 def settings_for(config, model, duration):
     dt_ms, filter_ms, integrator, every = config
-    extra = {}
+    extra = {"integrator": "semi-implicit", "jacobian_every": 1}
     if integrator != "semi":
         extra = {"integrator": {"li": "linearly-implicit"}.get(integrator, integrator), "jacobian_every": every}
     return SimulationSettings(dt_s=dt_ms * 1e-3, contact_filter_s=filter_ms * 1e-3, model=model,
@@ -85,7 +85,8 @@ def main():
             duration = CASES[case][2]
             key = f"{case}/{model}/{args.wheel}" + ("" if args.ref_dt_ms == 0.25 else f"/{args.ref_dt_ms:g}ms")
             if key not in refs:
-                ref_settings = SimulationSettings(dt_s=args.ref_dt_ms * 1e-3, contact_filter_s=0.0, model=model, duration_s=duration,
+                ref_settings = SimulationSettings(dt_s=args.ref_dt_ms * 1e-3, contact_filter_s=0.0, integrator="semi-implicit",
+                                                  jacobian_every=1, model=model, duration_s=duration,
                                                   stop_at_sector=duration is None)
                 s = run(rover, wheels, case, ref_settings)
                 refs[key] = {k: s[k] for k in KEYS + ("status", "sim_time_s", "steps", "wall_time_s", "completed")}

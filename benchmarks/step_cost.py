@@ -1,6 +1,6 @@
 """Cost of larger time steps: wall time per simulated second of G3 (30 s simulated, the study's
 fixed-duration mode, default wheel, one core) for each integration config, as a ratio against
-today's default (2 ms, semi-implicit Euler, 10 ms contact low-pass) measured in the same run.
+the study's integration (2 ms, semi-implicit Euler, 10 ms contact low-pass, the default before the linearly implicit one) measured in the same run.
 
     nice python benchmarks/step_cost.py [--rounds 3] [--configs 5:0:li:8 6:0:li:8 5:10:semi]
 

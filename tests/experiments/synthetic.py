@@ -28,9 +28,10 @@ def coarse_rover(motor=None):
 
 
 def simulate_trial(rover, medium, steer_deg, rpm, radius_m, duration_s, wheels=None):
-    """A fixed-duration run sampled at 500 Hz (every 2 ms step), so the current can be
-    resampled to 1 kHz without losing the energy the kernel integrates."""
-    settings = SimulationSettings(duration_s=duration_s, stop_at_sector=False, sample_hz=500.0)
+    """A fixed-duration run of the default integration sampled at every step (200 Hz at 5 ms),
+    so the current can be resampled to 1 kHz without losing the energy the kernel integrates."""
+    settings = SimulationSettings(duration_s=duration_s, stop_at_sector=False,
+                                  sample_hz=1.0 / SimulationSettings.dt_s)
     return simulate(rover, medium, Command(steer_deg, rpm), ArcTask(radius_m), settings,
                     wheels=wheels or prepare_wheels(rover))
 

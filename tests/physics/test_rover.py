@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from sandsteer.geometry.wheels import SpiralWheel
+from sandsteer.integration import DEFAULT_INTEGRATION, STUDY_INTEGRATION
 from sandsteer.rover.simulate import (GROUPS, Command, SimulationSettings, prepare_wheels, simulate,
                                       static_equilibrium)
 from sandsteer.rover.spec import RoverSpec
@@ -20,6 +21,9 @@ from sandsteer.terrain.media import PRESETS
 
 SAND = PRESETS["quartz_sand"]
 COARSE = RoverSpec(wheel=SpiralWheel(segment_mm=3.0, slices=8))
+#: The study's integration (semi-implicit Euler at 2 ms behind the 10 ms contact low-pass), as
+#: settings; the tests without it run the default (linearly implicit Euler at 5 ms).
+STUDY = dataclasses.asdict(STUDY_INTEGRATION)
 
 
 @pytest.fixture(scope="module")
@@ -74,10 +78,11 @@ def test_dropped_rover_falls_ballistically_until_contact(wheels):
     eq = static_equilibrium(COARSE, wheels, SAND)
     height = 0.02
     dropped = dataclasses.replace(eq, com_z_m=eq.com_z_m + height)
-    r = _run(wheels, Command((0.0, 0.0), (0.0,) * 4), duration=1.0, equilibrium=dropped)
+    r = _run(wheels, Command((0.0, 0.0), (0.0,) * 4), duration=1.0, equilibrium=dropped, **STUDY)
     t, z = r.trajectory["time_s"], r.trajectory["z_m"]
-    # free fall: semi-implicit Euler gives z_n = z_0 - g dt^2 n (n + 1) / 2 exactly
-    dt = 0.002
+    # free fall: semi-implicit Euler gives z_n = z_0 - g dt^2 n (n + 1) / 2 exactly (the
+    # default's linearly implicit step in the air: test_in_the_air_the_linearly_implicit_...)
+    dt = STUDY["dt_s"]
     n = np.round(t / dt)
     free = dropped.com_z_m - 9.81 * dt**2 * n * (n + 1) / 2
     contact = np.argmax(np.abs(z - free) > 1e-12)
@@ -163,7 +168,7 @@ def test_same_inputs_give_bit_identical_trajectories(wheels):
 def test_raw_contact_at_2_ms_chatters_and_is_reported(wheels):
     """SPEC §5 stiffness warning: plain semi-implicit Euler on the raw forces at 2 ms locks
     into chatter; the run fails with that reason instead of returning garbage."""
-    r = _run(wheels, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), contact_filter_s=0.0)
+    r = _run(wheels, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), **{**STUDY, "contact_filter_s": 0.0})
     assert r.summary["status"].startswith("failed: contact chatter")
 
 
@@ -193,7 +198,8 @@ def fine_run(step_wheels):
         if (group, model) not in runs:
             radius, steer, rpm = GROUPS[group]
             runs[group, model] = _run(step_wheels, Command(steer, rpm), radius=radius, rover=STEP_ROVER, dt_s=0.00025,
-                                      contact_filter_s=0.0, model=model).summary
+                                      contact_filter_s=0.0, integrator="semi-implicit", jacobian_every=1,
+                                      model=model).summary
         return runs[group, model]
 
     return fine
@@ -205,11 +211,12 @@ CONVERGED = ("eps_rms_m", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m")
 @pytest.mark.parametrize("model", ["drfm", "rft3d"])
 @pytest.mark.parametrize("group", ["G3", "G6"])
 def test_contact_filter_is_converged_against_small_steps(step_wheels, fine_run, group, model):
-    """SPEC §5: at default settings eps_RMS and both E_dist within 2 % of the same run at
-    dt = 0.25 ms with no remedy (measured: within 0.55 % for both models, on STEP_ROVER's wheel
-    as on the 4.6k-triangle one)."""
+    """SPEC §5: the study's integration (2 ms behind the 10 ms contact low-pass, --study-step)
+    keeps eps_RMS and both E_dist within 2 % of the same run at dt = 0.25 ms with no remedy
+    (measured: within 0.55 % for both models, on STEP_ROVER's wheel as on the 4.6k-triangle
+    one)."""
     radius, steer, rpm = GROUPS[group]
-    default = _run(step_wheels, Command(steer, rpm), radius=radius, rover=STEP_ROVER, model=model).summary
+    default = _run(step_wheels, Command(steer, rpm), radius=radius, rover=STEP_ROVER, model=model, **STUDY).summary
     fine = fine_run(group, model)
     assert default["status"] == fine["status"] == "ok"
     for key in CONVERGED:
@@ -218,8 +225,9 @@ def test_contact_filter_is_converged_against_small_steps(step_wheels, fine_run, 
 
 #: SPEC §5 "Step size": the larger step, linearly implicit Euler at 5 ms on the raw contact with
 #: the wrench's velocity sensitivity refreshed every 8 steps (3 wrench evaluations per 10 ms
-#: where the default makes 5).
+#: where the study's step makes 5): the default integration.
 LARGE_STEP = {"dt_s": 0.005, "contact_filter_s": 0.0, "integrator": "linearly-implicit", "jacobian_every": 8}
+assert LARGE_STEP == dataclasses.asdict(DEFAULT_INTEGRATION)
 
 
 @pytest.mark.parametrize("model", ["drfm", "rft3d"])
@@ -228,9 +236,9 @@ def test_linearly_implicit_large_steps_are_converged_against_small_steps(step_wh
     """SPEC §5 "Step size": larger steps must keep eps_RMS within 1 % and both E_dist within
     0.3 % of the same run at dt = 0.25 ms with no remedy. Measured on STEP_ROVER's wheel: within
     0.10 % (eps_RMS) and 0.12 % (E_dist) (on the 4.6k-triangle wheel 0.09 % and 0.10 %); the
-    default's low-pass misses the 0.3 % on mechanical E_dist of G3 (+0.55 %; +0.54 % on the
+    study's low-pass misses the 0.3 % on mechanical E_dist of G3 (+0.55 %; +0.54 % on the
     4.6k-triangle wheel, and there +0.63 % at 5 ms), which is why it is not the larger-step
-    remedy."""
+    remedy, and why this is the default."""
     radius, steer, rpm = GROUPS[group]
     large = _run(step_wheels, Command(steer, rpm), radius=radius, rover=STEP_ROVER, model=model, **LARGE_STEP).summary
     fine = fine_run(group, model)

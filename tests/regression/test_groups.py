@@ -29,6 +29,7 @@ from pathlib import Path
 
 import pytest
 
+from sandsteer.integration import DEFAULT_INTEGRATION, STUDY_INTEGRATION
 from sandsteer.rover.simulate import GROUPS, Command, SimulationSettings, prepare_wheels, simulate
 from sandsteer.rover.spec import RoverSpec
 from sandsteer.task import ArcTask
@@ -42,10 +43,12 @@ KEYS = ("eps_rms_m", "eps_rms_rel", "distance_m", "e_dist_mech_J_per_m", "e_dist
 ROVER = RoverSpec()
 
 
-def run_group(group, wheels, medium=PRESETS["quartz_sand"], duration_s=None):
+def run_group(group, wheels, medium=PRESETS["quartz_sand"], duration_s=None, integration=DEFAULT_INTEGRATION):
     radius, steer, rpm = GROUPS[group]
-    return simulate(ROVER, medium, Command(steer, rpm), ArcTask(radius), SimulationSettings(duration_s=duration_s),
-                    wheels=wheels).summary
+    settings = SimulationSettings(duration_s=duration_s, dt_s=integration.dt_s,
+                                  contact_filter_s=integration.contact_filter_s, integrator=integration.integrator,
+                                  jacobian_every=integration.jacobian_every)
+    return simulate(ROVER, medium, Command(steer, rpm), ArcTask(radius), settings, wheels=wheels).summary
 
 
 @pytest.fixture(scope="module")
@@ -77,8 +80,9 @@ def test_sharp_rule_reproduces_the_snapshot_before_the_ramp_bit_for_bit(group, w
     before = json.loads(SHARP_SNAPSHOT_5S.read_text())[group]
     # the 5 s snapshot starts from the full runs' static pose (one code made both files)
     assert before["initial_sinkage_m"] == json.loads(SHARP_SNAPSHOT.read_text())[group]["initial_sinkage_m"]
+    # ... and with the integration of that time, the study's
     summary = run_group(group, wheels, dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0),
-                        duration_s=before["sim_time_s"])
+                        duration_s=before["sim_time_s"], integration=STUDY_INTEGRATION)
     assert before["steps"] == 2500 and not before["completed"]
     for key in KEYS + ("status", "completed"):
         assert summary[key] == before[key], key

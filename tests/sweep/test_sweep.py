@@ -121,7 +121,7 @@ def test_the_prune_bound_is_the_most_samples_a_run_can_have():
 
     context = RunContext(SMALL)
     for duration in (0.5, 0.503):  # 250 steps, 50 of them sampled, or 252 (the last one apart)
-        settings = SimulationSettings(duration_s=duration, stop_at_sector=False)
+        settings = SimulationSettings(duration_s=duration, stop_at_sector=False, dt_s=0.002)
         result = simulate(ROVER, SMALL.medium, SMALL.command([5.0, 5.0, 1.0, 1.0, 1.0]), ArcTask(0.6), settings,
                           wheels=context.wheels)
         steps = result.summary["steps"]

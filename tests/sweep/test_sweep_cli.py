@@ -384,11 +384,13 @@ def test_a_stored_design_that_is_not_the_drawn_one_is_refused(sweep, tmp_path, c
     assert _snapshot(copy) == before
 
 
-def test_a_sweep_runs_the_integrator_it_is_given_and_keeps_it_on_resume(sweep, tmp_path, capsys):
-    """--integrator linearly-implicit --raw-contact --jacobian-every 8 --dt 0.005 (the converged
-    choice of SPEC §5 'Step size', README) reach every run: the rows are the simulations with
-    those settings, the manifest records them, a resume without the flags keeps them, and the
-    default sweep's identity has none of the three keys (old folders keep their hash)."""
+def test_a_sweep_runs_the_integration_it_is_given_and_keeps_it_on_resume(sweep, tmp_path, capsys):
+    """The default sweep runs the default integration (linearly implicit Euler at 5 ms on the
+    raw contact, SPEC §5 'Step size') and records it; --study-step (the study's 2 ms
+    semi-implicit step behind the 10 ms filter) reaches every run: the rows are the simulations
+    with those settings, a resume without the flag keeps them, and its identity has none of the
+    three integration keys, as the manifests made before they were choices (old folders keep
+    their hash)."""
     import pandas as pd
 
     from sandsteer.rover.simulate import simulate
@@ -397,16 +399,17 @@ def test_a_sweep_runs_the_integrator_it_is_given_and_keeps_it_on_resume(sweep, t
     from sandsteer.sweep.space import PARAMETERS
     from sandsteer.sweep.store import read_manifest
 
-    out = tmp_path / "li"
-    flags = ["--integrator", "linearly-implicit", "--raw-contact", "--jacobian-every", "8", "--dt", "0.005"]
-    assert main(["optimize", *SMALL, *flags, "--allow-incomplete", "--no-figures", "--out", str(out)]) == 0
-    identity = read_manifest(out)["identity"]
+    identity = read_manifest(sweep)["identity"]
     assert (identity["integrator"], identity["contact_filter_s"], identity["jacobian_every"], identity["dt_s"]) == \
         ("linearly-implicit", 0.0, 8, 0.005)
-    assert not {"integrator", "contact_filter_s", "jacobian_every"} & set(read_manifest(sweep)["identity"])
+    out = tmp_path / "study"
+    assert main(["optimize", *SMALL, "--study-step", "--allow-incomplete", "--no-figures", "--out", str(out)]) == 0
+    study = read_manifest(out)["identity"]
+    assert not {"integrator", "contact_filter_s", "jacobian_every"} & set(study) and study["dt_s"] == 0.002
     config = SweepConfig.from_manifest(read_manifest(out))
     settings = RunContext(config).settings
-    assert (settings.integrator, settings.contact_filter_s, settings.jacobian_every) == ("linearly-implicit", 0.0, 8)
+    assert (settings.integrator, settings.contact_filter_s, settings.jacobian_every, settings.dt_s) == \
+        ("semi-implicit", 0.01, 1, 0.002)
     rows = pd.read_parquet(out / "results").sort_values("run_id")
     row = rows.iloc[1]
     result = simulate(config.rover, config.medium, config.command(row[list(PARAMETERS)].to_numpy(float)),

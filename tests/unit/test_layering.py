@@ -20,7 +20,7 @@ RANKS = {
     # 0 foundation: the package's own __init__ (its version), errors, limits, small helpers, and
     #   the Numba kernels (which import only math, numpy, numba and each other)
     "sandsteer": 0, "sandsteer.errors": 0, "sandsteer.limits": 0, "sandsteer.units": 0,
-    "sandsteer.validate": 0, "sandsteer.files": 0, "sandsteer.jsonout": 0, "sandsteer.config": 0,
+    "sandsteer.validate": 0, "sandsteer.integration": 0, "sandsteer.files": 0, "sandsteer.jsonout": 0, "sandsteer.config": 0,
     "sandsteer.kernels": 0, "sandsteer.kernels.*": 0,
     # 1 geometry and terrain
     "sandsteer.geometry": 1, "sandsteer.geometry.*": 1, "sandsteer.terrain": 1, "sandsteer.terrain.*": 1,

@@ -22,6 +22,7 @@ import pytest
 
 from sandsteer.cli import main
 from sandsteer.geometry.wheels import SpiralWheel
+from sandsteer.integration import DEFAULT_INTEGRATION
 from sandsteer.rover.spec import RoverSpec, load_rover
 from tests.unit.cli_checks import assert_one_line_error
 
@@ -132,13 +133,15 @@ def test_json_summary(capsys, rover_file):
     assert s["status"] == "ok"
     assert s["eps_rms_rel"] == pytest.approx(s["eps_rms_m"] / 0.6, rel=1e-12)
     assert s["radius_m"] == 0.6
-    assert s["dt_s"] == 0.002
-    assert s["steps"] == round(s["sim_time_s"] / 0.002)
+    # the default integration (SPEC §5 "Step size"): linearly implicit Euler at 5 ms, raw contact
+    assert s["dt_s"] == DEFAULT_INTEGRATION.dt_s == 0.005
+    assert s["integrator"] == "linearly-implicit" and s["jacobian_every"] == 8
+    assert s["steps"] == round(s["sim_time_s"] / 0.005)
     assert s["sim_time_s"] == pytest.approx(2.0, abs=1e-9)
     assert s["completed"] is False  # 2 s at 6 RPM cannot sweep 90 deg
     assert s["wheel_rpm"] == [6.0, 6.0, 6.0, 6.0] and s["steer_deg"] == [0.0, 0.0]
     assert s["model"] == "drfm" and s["medium"] == "quartz_sand"
-    assert s["contact_filter_s"] > 0
+    assert s["contact_filter_s"] == 0
     assert 0 < s["initial_sinkage_m"] < 0.06
     assert s["distance_m"] > 0
     assert 0 < s["e_dist_mech_J_per_m"] < s["e_dist_elec_J_per_m"]
@@ -170,8 +173,8 @@ def test_full_arc_stops_at_the_sector_or_at_t_max(capsys, rover_file):
         assert s["swept_angle_deg"] >= 90.0 - 1e-6
         assert s["sim_time_s"] < t_max
     else:
-        assert s["sim_time_s"] == pytest.approx(t_max, abs=0.002)
-    assert s["steps"] == round(s["sim_time_s"] / 0.002)
+        assert s["sim_time_s"] == pytest.approx(t_max, abs=DEFAULT_INTEGRATION.dt_s)
+    assert s["steps"] == round(s["sim_time_s"] / DEFAULT_INTEGRATION.dt_s)
 
 
 # --- --out -------------------------------------------------------------------------------------
@@ -263,7 +266,7 @@ def test_group_radius_can_be_overridden(capsys, rover_file):
 def test_fixed_duration_mode(capsys, rover_file):
     s = simulate_json(capsys, rover_file, "--duration", "3", "--no-stop-at-sector")
     assert s["sim_time_s"] == pytest.approx(3.0, abs=1e-9)
-    assert s["steps"] == 1500
+    assert s["steps"] == 600  # 3 s at the default 5 ms
     assert s["duration_s"] == 3.0
 
 
@@ -279,16 +282,25 @@ def test_raw_contact_runs(capsys, rover_file):
     assert s["contact_filter_s"] == 0
 
 
-def test_linearly_implicit_integrator_reaches_the_run(capsys, rover_file):
-    """SPEC §5 "Step size": the larger-step option; 2 s at 5 ms is 400 steps, 401 wrench
-    evaluations plus 4 for each of the 50 refreshes of the velocity sensitivity."""
-    s = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--raw-contact", "--dt", "0.005",
-                      "--integrator", "linearly-implicit", "--jacobian-every", "8")
+def test_the_default_integration_and_the_study_step_reach_the_run(capsys, rover_file):
+    """SPEC §5 "Step size": the default is the larger-step integration, 2 s at 5 ms in 400 steps,
+    401 wrench evaluations plus 4 for each of the 50 refreshes of the velocity sensitivity, and
+    the same as the flags that spell it out; --study-step is the study's 2 ms semi-implicit step
+    behind the 10 ms contact low-pass, one wrench evaluation per step."""
+    s = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector")
     assert s["status"] == "ok"
-    assert s["integrator"] == "linearly-implicit" and s["jacobian_every"] == 8
+    assert (s["integrator"], s["jacobian_every"], s["dt_s"], s["contact_filter_s"]) == ("linearly-implicit", 8, 0.005, 0)
     assert s["steps"] == 400 and s["wrench_evaluations"] == 401 + 4 * 50
-    default = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector")
-    assert default["integrator"] == "semi-implicit" and default["wrench_evaluations"] == default["steps"] + 1
+    spelt = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--raw-contact", "--dt", "0.005",
+                          "--integrator", "linearly-implicit", "--jacobian-every", "8")
+    assert_same_numbers(s, spelt)
+    study = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--study-step")
+    assert (study["integrator"], study["dt_s"], study["contact_filter_s"]) == ("semi-implicit", 0.002, 0.01)
+    assert study["steps"] == 1000 and study["wrench_evaluations"] == study["steps"] + 1
+    # a flag given with --study-step replaces that one field
+    raw = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--study-step", "--raw-contact",
+                        "--dt", "0.001")
+    assert (raw["integrator"], raw["dt_s"], raw["contact_filter_s"]) == ("semi-implicit", 0.001, 0)
 
 
 def test_no_rest_hold_lets_a_parked_rover_creep(capsys, rover_file):

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 
 from ..errors import InputError
+from ..integration import DEFAULT_INTEGRATION
 from ..units import LENGTH_UNITS, TIME_UNITS
 from .flags import add_json_flag, add_model_flags, add_rover_flag, finite, positive
 
@@ -55,7 +56,8 @@ def _add_common(p):
                    help="move each trial so its first pose is the arc start, heading along the tangent")
     add_rover_flag(p)
     add_model_flags(p)
-    p.add_argument("--dt", type=positive, default=0.002, help="simulation time step [s] (default 0.002)")
+    p.add_argument("--dt", type=positive, default=DEFAULT_INTEGRATION.dt_s,
+                   help=f"simulation time step [s] of the default integration (default {DEFAULT_INTEGRATION.dt_s:g})")
     p.add_argument("--allow-out-of-range", action="store_true",
                    help="permit trials steered outside 0-15 deg (as simulate does)")
 

@@ -111,16 +111,38 @@ def add_no_dynamic_flag(p, defaults=True):
 
 
 def add_integrator_flags(p, defaults=True):
-    """--raw-contact, --integrator and --jacobian-every (SPEC §5 'Step size'), unset (None) for
-    a sweep when ``defaults`` is False, so that a resumed sweep's manifest fills them."""
-    p.add_argument("--raw-contact", action="store_true", default=False if defaults else None,
-                   help="no contact low-pass: the integrator sees the raw sand forces")
-    p.add_argument("--integrator", choices=("semi-implicit", "linearly-implicit"),
-                   default="semi-implicit" if defaults else None,
-                   help="velocity update: semi-implicit Euler (default) or linearly implicit Euler with the "
-                        "sand's velocity sensitivity (SPEC §5 'Step size'; use with --raw-contact)")
-    p.add_argument("--jacobian-every", type=int, default=1 if defaults else None, metavar="N",
-                   help="linearly-implicit: steps between refreshes of the sensitivity (default 1)")
+    """--dt, --study-step, --raw-contact, --integrator and --jacobian-every (SPEC §5 'Step
+    size'), all unset (None) unless given, so that the default integration, or for a resumed
+    sweep its manifest's, fills what is not (:func:`integration_from`). ``defaults`` only
+    words the help."""
+    from ..integration import DEFAULT_INTEGRATION as d
+    from ..integration import INTEGRATOR_NAMES
+    from ..integration import STUDY_INTEGRATION as s
+
+    p.add_argument("--dt", type=positive, metavar="S",
+                   help=f"time step [s] (default {d.dt_s:g}; {s.dt_s:g} with --study-step)")
+    p.add_argument("--study-step", action="store_true", default=None,
+                   help=f"the study's integration: semi-implicit Euler at {s.dt_s * 1e3:g} ms behind a "
+                        f"{s.contact_filter_s * 1e3:g} ms low-pass on the sand wrench (default: linearly implicit "
+                        f"Euler at {d.dt_s * 1e3:g} ms on the raw contact)")
+    p.add_argument("--raw-contact", action="store_true", default=None,
+                   help="no contact low-pass (the default integration has none; with --study-step it removes the "
+                        "study's)")
+    p.add_argument("--integrator", choices=INTEGRATOR_NAMES,
+                   help=f"velocity update (default {d.integrator}; {s.integrator} with --study-step)")
+    p.add_argument("--jacobian-every", type=int, metavar="N",
+                   help=f"linearly-implicit: steps between refreshes of the sand's velocity sensitivity "
+                        f"(default {d.jacobian_every})")
+    del defaults
+
+
+def integration_from(args, base=None):
+    """The :class:`~sandsteer.integration.Integration` the integration flags of ``args`` make
+    of ``base`` (None: the default)."""
+    from ..integration import DEFAULT_INTEGRATION, integration_with
+
+    return integration_with(base or DEFAULT_INTEGRATION, args.study_step, args.dt, args.raw_contact,
+                            args.integrator, args.jacobian_every)
 
 
 def add_ramp_flags(p, defaults=True):

@@ -15,7 +15,7 @@ from pathlib import Path
 from ..errors import InputError
 from ..jsonout import dumps
 from ..units import MM_PER_M, mm_to_m
-from .flags import (add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
+from .flags import (add_integrator_flags, integration_from, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
                     add_rover_flag, add_wheel_flags, finite, non_negative, positive, said_as_flags)
 from .wheel import WHEEL_TYPE_NAMES, generator
 
@@ -44,7 +44,6 @@ def add_parsers(sub):
     simulate.add_argument("--initial-sinkage-mm", nargs=4, type=non_negative, metavar=("FL", "FR", "RL", "RR"),
                           help="measured static sinkage of each wheel, instead of solving the equilibrium")
     simulate.add_argument("--duration", type=positive, help="T_max [s] (default twice the no-slip arc time)")
-    simulate.add_argument("--dt", type=positive, default=0.002, help="time step [s] (default 0.002)")
     simulate.add_argument("--no-stop-at-sector", action="store_true", help="run the whole duration")
     simulate.add_argument("--no-rest-hold", action="store_true",
                           help="no rest hold: a parked rover (every wheel still) feels the raw RFT rest forces")
@@ -100,12 +99,13 @@ def cmd_simulate(args):
         else:
             command = Command(steer, tuple(args.rpm) if args.rpm else (args.ref_rpm,) * 4)
         radius = args.radius or 0.6
+    integration = integration_from(args)
     settings = SimulationSettings(
-        dt_s=args.dt, duration_s=args.duration, stop_at_sector=not args.no_stop_at_sector,
-        contact_filter_s=0.0 if args.raw_contact else SimulationSettings.contact_filter_s,
+        dt_s=integration.dt_s, duration_s=args.duration, stop_at_sector=not args.no_stop_at_sector,
+        contact_filter_s=integration.contact_filter_s,
         rest_hold_m_s=0.0 if args.no_rest_hold else SimulationSettings.rest_hold_m_s,
         sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic, quadrature=args.quadrature,
-        integrator=args.integrator, jacobian_every=args.jacobian_every)
+        integrator=integration.integrator, jacobian_every=integration.jacobian_every)
     task = ArcTask(radius)
     # everything that can be refused is checked before the output folder is created
     command.check(rover, args.allow_out_of_range)

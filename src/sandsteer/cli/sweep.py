@@ -63,7 +63,6 @@ def add_sweep_flags(p, radius=True, strategy=True):
     add_model_flags(p, defaults=False)
     add_ramp_flags(p, defaults=False)
     p.add_argument("--duration", type=positive, help="T_max [s] (default twice the no-slip arc time)")
-    p.add_argument("--dt", type=positive, help="time step [s] (default 0.002)")
     p.add_argument("--ref-rpm", type=positive, help="FL wheel speed the ratios multiply (default 6)")
     add_no_dynamic_flag(p, defaults=False)
     add_integrator_flags(p, defaults=False)

@@ -37,6 +37,7 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from ..errors import InputError
+from ..integration import DEFAULT_INTEGRATION
 from ..rover.motor import total_supply_current
 from ..rover.simulate import prepare_wheels, static_equilibrium
 from ..units import RAD_S_PER_RPM
@@ -175,7 +176,7 @@ def _correlation_warnings(names, corr):
 # --- media scale ---------------------------------------------------------------------------
 
 
-def fit_scale(rover, medium, model, static_trials=(), path_trials=(), dt_s=0.002, max_nfev=8):
+def fit_scale(rover, medium, model, static_trials=(), path_trials=(), dt_s=DEFAULT_INTEGRATION.dt_s, max_nfev=8):
     """Fit the media scale (SPEC §4.4) to measured static sinkages and/or recorded paths.
 
     static_trials: trials with ``static_sinkage_m``; path_trials: evaluated trials
@@ -264,7 +265,7 @@ def _bin_means(t, values, n_bins):
     return np.bincount(index, values, n_bins) / np.maximum(np.bincount(index, None, n_bins), 1), index
 
 
-def current_data(evaluated, rover, medium, model, dt_s=0.002, air=()):
+def current_data(evaluated, rover, medium, model, dt_s=DEFAULT_INTEGRATION.dt_s, air=()):
     """Simulate each evaluated trial's configuration once (SPEC §6: the torques do not depend on
     the motor) and pair its binned measured current with the simulated torques; trials in the
     air (``air``: (trial, CurrentLog) pairs) need no simulation: their wheels carry no torque."""

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..integration import DEFAULT_INTEGRATION
 from ..task import ArcTask, arc_metrics, error_along_path_m, rms_error_m
 
 #: Spacing [m] at which a measured path is resampled before its length D is taken (SPEC §8:
@@ -369,7 +370,7 @@ def group_error_bands(series, step_s=BAND_STEP_S):
     return out
 
 
-def simulate_configuration(trial, rover, medium, duration_s, model="drfm", dt_s=0.002, wheels=None, sample_hz=100.0):
+def simulate_configuration(trial, rover, medium, duration_s, model="drfm", dt_s=DEFAULT_INTEGRATION.dt_s, wheels=None, sample_hz=100.0):
     """Simulate a trial's configuration (its command on its arc) from rest for duration_s [s]
     without stopping at the sector, so that the simulation covers the interval the trial's logs
     cover (SPEC §7 fixed-duration mode), its trajectory sampled at sample_hz [Hz] (at most

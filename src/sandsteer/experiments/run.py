@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
+from ..integration import DEFAULT_INTEGRATION
 from ..task import ArcTask, error_along_path_m
 from .evaluate import (
     PATH_SPACING_M,
@@ -119,7 +120,7 @@ def scale_sources(trials, evaluated, scale_from):
 
 
 def calibrate_trials(trials, evaluated, air, rover, medium, model, fit_scale_on, motor_fields, scale_from=None,
-                     dt_s=0.002, source="trials"):
+                     dt_s=DEFAULT_INTEGRATION.dt_s, source="trials"):
     """Fit the scale and/or motor parameters (see :mod:`.calibrate`); returns the record
     (fit.json), the calibrated medium and rover, and the binned currents of a motor fit."""
     from . import calibrate as cal

@@ -19,6 +19,7 @@ from scipy.optimize import least_squares
 
 from ..errors import InputError
 from ..force import DEFAULT_QUADRATURE, PreparedWheel, quadrature_id
+from ..integration import DEFAULT_INTEGRATION
 from ..kernels import rover as kr
 from ..kernels import run as krun
 from ..kernels.constants import GRAVITY_M_S2
@@ -112,16 +113,16 @@ class SimulationSettings:
     SPEC §4 step 3 (``force.QUADRATURES``), static equilibrium included.
     integrator names the velocity update (:data:`INTEGRATORS`); "linearly-implicit" refreshes
     the diagonal of the wrench's velocity Jacobian (four extra wrench evaluations) every
-    jacobian_every steps, and is meant with contact_filter_s = 0 (README: measured at 5 ms,
-    jacobian_every 8). The failure rules' numbers are SPEC §5's: chatter_fraction 10 % of m g
+    jacobian_every steps, and is meant with contact_filter_s = 0. The integration defaults are
+    :data:`DEFAULT_INTEGRATION`'s; :data:`STUDY_INTEGRATION` is the study's. The failure rules' numbers are SPEC §5's: chatter_fraction 10 % of m g
     for the step-to-step rms of the vertical sand force, judged after chatter_after_s 2 s;
     domain_m 10 m around the start; rest_hold_m_s 1 mm/s (the limits SPEC §5 gives no number
     for are named in ``kernels.run``)."""
 
-    dt_s: float = 0.002
+    dt_s: float = DEFAULT_INTEGRATION.dt_s
     duration_s: float | None = None
     stop_at_sector: bool = True
-    contact_filter_s: float = 0.01
+    contact_filter_s: float = DEFAULT_INTEGRATION.contact_filter_s
     sample_hz: float = 100.0
     model: str = "drfm"
     dynamic: bool = True
@@ -131,8 +132,8 @@ class SimulationSettings:
     rest_hold_m_s: float = 1e-3
     prune_eps_m: float = 0.0
     quadrature: str = DEFAULT_QUADRATURE
-    integrator: str = "semi-implicit"
-    jacobian_every: int = 1
+    integrator: str = DEFAULT_INTEGRATION.integrator
+    jacobian_every: int = DEFAULT_INTEGRATION.jacobian_every
 
     def __post_init__(self):
         if self.integrator not in INTEGRATORS:

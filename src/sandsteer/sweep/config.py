@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 from ..errors import InputError
 from ..force import DEFAULT_QUADRATURE
+from ..integration import DEFAULT_INTEGRATION, STUDY_INTEGRATION
 from ..rover.simulate import Command, SimulationSettings, default_duration_s
 from ..rover.spec import RoverSpec, rover_from_dict
 from ..task import ArcTask
@@ -36,15 +37,15 @@ class SweepConfig:
     rover: RoverSpec = field(default_factory=RoverSpec)
     medium: Medium = PRESETS["quartz_sand"]
     model: str = "drfm"
-    dt_s: float = 0.002
+    dt_s: float = DEFAULT_INTEGRATION.dt_s
     duration_s: float | None = None
     ref_rpm: float = 6.0
     dynamic: bool = True
     prune_eps_m: float = 0.0
     quadrature: str = DEFAULT_QUADRATURE
-    contact_filter_s: float = 0.01
-    integrator: str = "semi-implicit"
-    jacobian_every: int = 1
+    contact_filter_s: float = DEFAULT_INTEGRATION.contact_filter_s
+    integrator: str = DEFAULT_INTEGRATION.integrator
+    jacobian_every: int = DEFAULT_INTEGRATION.jacobian_every
 
     def __post_init__(self):
         ArcTask(self.radius_m)  # validates the radius
@@ -77,9 +78,10 @@ class SweepConfig:
         """The sweep as plain JSON: what the manifest stores and the config hash covers. The
         number of runs is left out (the manifest's "runs" holds the design's length): a
         design's first runs are the same whatever its length, so one sweep may grow. The sharp
-        leading rule, the centroid quadrature and the default integration (semi-implicit Euler,
-        the 10 ms contact filter) are written as absent keys, as in manifests made before any was
-        a choice, so that those sweeps keep their hash and resume."""
+        leading rule, the centroid quadrature and the study's integration (semi-implicit Euler, the
+        10 ms contact filter: :data:`~sandsteer.rover.simulate.STUDY_INTEGRATION`, the only one
+        before any was a choice) are written as absent keys, as in manifests made before, so
+        that those sweeps keep their hash and resume; ``dt_s`` is always written."""
         identity = {
             "radius_m": self.radius_m,
             "space": self.space.to_dict(),
@@ -98,7 +100,7 @@ class SweepConfig:
         if self.quadrature != DEFAULT_QUADRATURE:
             identity["quadrature"] = self.quadrature
         for name in _INTEGRATION_FIELDS:
-            if getattr(self, name) != getattr(SweepConfig, name):
+            if getattr(self, name) != getattr(STUDY_INTEGRATION, name):
                 identity[name] = getattr(self, name)
         return identity
 
@@ -127,8 +129,8 @@ class SweepConfig:
                        prune_eps_m=identity["prune_eps_m"],
                        # a manifest written before the quadrature was a choice used the centroid rule
                        quadrature=identity.get("quadrature", DEFAULT_QUADRATURE),
-                       # nor was the integration, which used the defaults
-                       **{name: identity[name] for name in _INTEGRATION_FIELDS if name in identity})
+                       # nor was the integration, which was the study's
+                       **{name: identity.get(name, getattr(STUDY_INTEGRATION, name)) for name in _INTEGRATION_FIELDS})
         except (KeyError, TypeError, AttributeError, ValueError, tomllib.TOMLDecodeError) as exc:
             raise InputError(f"sweep manifest: incomplete or malformed ({' '.join(str(exc).split())})") from None
 
@@ -141,7 +143,8 @@ class SweepConfig:
         return Command.from_ratios(steer, tuple(float(p) for p in params[2:]), self.ref_rpm)
 
 
-#: Integration choices an identity holds only when they differ from the defaults.
+#: Integration choices an identity holds only when they differ from the study's (the only
+#: integration of the manifests made before these were choices).
 _INTEGRATION_FIELDS = ("contact_filter_s", "integrator", "jacobian_every")
 
 

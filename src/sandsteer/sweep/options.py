@@ -12,6 +12,7 @@ from pathlib import Path
 
 from ..config import read_toml
 from ..errors import InputError
+from ..integration import DEFAULT_INTEGRATION, Integration, integration_with
 from .config import SweepConfig
 from .space import PARAMETERS, ParameterSpace
 
@@ -21,7 +22,7 @@ KEYS = {
     "radius": _NUMBER, "radii": list, "strategy": str, "samples": int, "seed": int, "prune": bool, "workers": int,
     "rover": str, "wheel": str, "mesh_units": str, "axle": str, "centre_mm": list, "medium": str,
     "leading_ramp_deg": _NUMBER, "quadrature": str, "model": str,
-    "duration": _NUMBER, "dt": _NUMBER, "raw_contact": bool, "integrator": str, "jacobian_every": int, "ref_rpm": _NUMBER, "dynamic": bool, "allow_out_of_range": bool,
+    "duration": _NUMBER, "dt": _NUMBER, "study_step": bool, "raw_contact": bool, "integrator": str, "jacobian_every": int, "ref_rpm": _NUMBER, "dynamic": bool, "allow_out_of_range": bool,
     "eps_acc": _NUMBER, "eps_acc_rel": _NUMBER, "objective": str, "allow_incomplete": bool, "refine": bool,
     "refine_budget": int, "figures": bool, "ranges": dict, "scheduler": str, "cluster": str,
 }
@@ -140,14 +141,16 @@ def sweep_config(opts, base=None, radius_m=None, strategy=None):
         # recorded in the manifest through the medium's TOML, like every other medium number
         medium = values.get("medium") or (base.medium if base else SweepConfig.medium)
         values["medium"] = medium.with_overrides(leading_ramp_deg=float(opts["leading_ramp_deg"]))
-    for key, field in (("samples", "samples"), ("seed", "seed"), ("model", "model"), ("dt", "dt_s"),
+    for key, field in (("samples", "samples"), ("seed", "seed"), ("model", "model"),
                        ("duration", "duration_s"), ("ref_rpm", "ref_rpm"), ("dynamic", "dynamic"),
-                       ("quadrature", "quadrature"), ("integrator", "integrator"),
-                       ("jacobian_every", "jacobian_every")):
+                       ("quadrature", "quadrature")):
         if key in opts:
             values[field] = opts[key]
-    if "raw_contact" in opts:
-        values["contact_filter_s"] = 0.0 if opts["raw_contact"] else SweepConfig.contact_filter_s
+    integration = integration_with(
+        Integration(base.dt_s, base.contact_filter_s, base.integrator, base.jacobian_every) if base else DEFAULT_INTEGRATION,
+        opts.get("study_step"), opts.get("dt"), opts.get("raw_contact"), opts.get("integrator"), opts.get("jacobian_every"))
+    values.update(dt_s=integration.dt_s, contact_filter_s=integration.contact_filter_s,
+                  integrator=integration.integrator, jacobian_every=integration.jacobian_every)
     for key in ("dt_s", "duration_s", "ref_rpm"):
         if key in values:
             values[key] = float(values[key])
