@@ -127,13 +127,18 @@ def test_a_rover_released_just_above_its_static_pose_sinks_and_comes_to_rest(whe
 
 def test_without_the_rest_hold_a_parked_rover_creeps(wheels):
     """Why the hold exists (kernels.rover.parked): on the raw resistive forces at rest the
-    chevron lugs push the parked rover along and it keeps sinking, and the micro-motion flips
-    the vertical force step to step until the chatter test stops the run."""
-    r = _run(wheels, STILL, duration=5.0, rest_hold_m_s=0.0)
-    t = r.trajectory
-    assert r.summary["status"].startswith("failed: contact chatter")
-    assert abs(t["x_m"][-1]) > 1e-3
-    assert t["z_m"][-1] < t["z_m"][0] - 1e-3
+    chevron lugs push the parked rover along and it keeps sinking. With the study's step the
+    micro-motion flips the vertical force step to step until the chatter test stops the run;
+    the default's linearly implicit step damps that flipping, and the rover creeps 2 mm and
+    sinks 4 mm in the 5 s (measured)."""
+    study = _run(wheels, STILL, duration=5.0, rest_hold_m_s=0.0, **STUDY)
+    assert study.summary["status"].startswith("failed: contact chatter")
+    default = _run(wheels, STILL, duration=5.0, rest_hold_m_s=0.0)
+    assert default.summary["status"] == "ok"
+    for r in (study, default):
+        t = r.trajectory
+        assert abs(t["x_m"][-1]) > 1e-3
+        assert t["z_m"][-1] < t["z_m"][0] - 1e-3
 
 
 def test_energy_is_positive_and_electrical_exceeds_mechanical(wheels):

@@ -95,7 +95,7 @@ COM_Z_M = 0.077  # with POSE: FL 4.7 mm, FR 10.2 mm, RR 3.3 mm in the sand, RL 1
 
 @pytest.mark.parametrize("filter_s", [0.01, 0.0])
 def test_semi_implicit_step_matches_the_spec(wheels, filter_s):
-    settings = SimulationSettings(contact_filter_s=filter_s)
+    settings = SimulationSettings(dt_s=0.002, contact_filter_s=filter_s, integrator="semi-implicit", jacobian_every=1)
     inputs, rover, sand = _setup(wheels, DRIVING, settings, COM_Z_M)
     buffers, memory = kr.new_step_buffers(), {}
     state = _moving_state(COM_Z_M)
@@ -119,7 +119,8 @@ def test_linearly_implicit_step_matches_the_spec(wheels):
 def test_rest_hold_step_matches_the_spec(wheels):
     """Wheels still, the chassis creeping below the hold speed: held horizontally (and
     vertically only while the sand at rest carries the weight)."""
-    settings = SimulationSettings(rest_hold_m_s=1e-3)
+    settings = SimulationSettings(dt_s=0.002, contact_filter_s=0.01, integrator="semi-implicit", jacobian_every=1,
+                                  rest_hold_m_s=1e-3)
     held_vertically = set()
     for com_z in (COM_Z_M, COM_Z_M - 0.014):
         inputs, rover, sand = _setup(wheels, STILL, settings, com_z)

@@ -11,8 +11,9 @@ Choices the SPEC leaves open, made here as sandsteer documents them:
 * The chassis speed of the rest hold (SPEC §5 "Rest hold") is that of its fastest point within
   the wheel centres' horizontal reach: |v| + |omega| max_i |r_i,xy|.
 * The linearised integrator (SPEC §5 "Step size") uses the diagonal of the wrench's velocity
-  Jacobian by forward differences of 1e-3 m/s (velocities) and 1e-2 rad/s (yaw rate), each
-  entry clipped at 0 from above (README and kernels.rover: only its damping part), and solves
+  Jacobian by differences of 1e-3 m/s (velocities) and 1e-2 rad/s (yaw rate), forward for v_x
+  and v_z and central for v_y and omega (which change sign in the mirror image), each entry
+  clipped at 0 from above (README and kernels.rover: only its damping part), and solves
   (M - dt D)(u_n - u) = dt (F + M g) with M = diag(m, m, m, I_zz).
 * The contact low-pass (SPEC §5 "Stiffness warning") acts on (F_x, F_y, F_z, tau_z) as
   w_n = w + a (raw_n - w), a = dt / (tau + dt), w started from the first raw wrench; the motors
@@ -152,11 +153,15 @@ def step(state, rover, sand, dt, filter_s, memory, first, hold_speed=0.0, implic
         if refresh:
             damping = np.zeros(4)
             for j, h in enumerate(JACOBIAN_STEPS):
-                du = np.zeros(4)
-                du[j] = h
-                f, t, _, _ = sand_wrench(rover, sand, state.position, state.heading, u[:3] + du[:3], u[3] + du[3],
-                                         state.spin)
-                damping[j] = min(0.0, (np.array([*f, t])[j] - raw[j]) / h)
+                def probe(step):
+                    du = np.zeros(4)
+                    du[j] = step
+                    f, t, _, _ = sand_wrench(rover, sand, state.position, state.heading, u[:3] + du[:3],
+                                             u[3] + du[3], state.spin)
+                    return np.array([*f, t])[j]
+                # v_y and omega (odd in the mirror y -> -y) centrally, v_x and v_z forward
+                slope = (probe(h) - probe(-h)) / (2 * h) if j in (1, 3) else (probe(h) - raw[j]) / h
+                damping[j] = min(0.0, slope)
             memory["damping"] = damping
         u_new = u + dt * (filtered + gravity) / (inertia - dt * memory["damping"])
     else:

@@ -284,13 +284,13 @@ def test_raw_contact_runs(capsys, rover_file):
 
 def test_the_default_integration_and_the_study_step_reach_the_run(capsys, rover_file):
     """SPEC §5 "Step size": the default is the larger-step integration, 2 s at 5 ms in 400 steps,
-    401 wrench evaluations plus 4 for each of the 50 refreshes of the velocity sensitivity, and
+    401 wrench evaluations plus 6 for each of the 50 refreshes of the velocity sensitivity, and
     the same as the flags that spell it out; --study-step is the study's 2 ms semi-implicit step
     behind the 10 ms contact low-pass, one wrench evaluation per step."""
     s = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector")
     assert s["status"] == "ok"
     assert (s["integrator"], s["jacobian_every"], s["dt_s"], s["contact_filter_s"]) == ("linearly-implicit", 8, 0.005, 0)
-    assert s["steps"] == 400 and s["wrench_evaluations"] == 401 + 4 * 50
+    assert s["steps"] == 400 and s["wrench_evaluations"] == 401 + 6 * 50
     spelt = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--raw-contact", "--dt", "0.005",
                           "--integrator", "linearly-implicit", "--jacobian-every", "8")
     assert_same_numbers(s, spelt)

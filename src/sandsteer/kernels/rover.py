@@ -95,6 +95,9 @@ INTEGRATOR_LINEARLY_IMPLICIT = 1
 #: with 1e-4 m/s eps_RMS was off by 1.6 %, with 1e-3 by 0.17 %.
 JACOBIAN_DV_M_S = 1e-3
 JACOBIAN_DOMEGA_RAD_S = 1e-2
+#: Wrench evaluations of one refresh of the sensitivity (:func:`wrench_damping`): one forward
+#: step each for v_x and v_z, two (central) each for v_y and omega.
+JACOBIAN_PROBES = 6
 
 
 @jit_inline
@@ -313,10 +316,15 @@ def with_velocity_step(state, j, h):
 def wrench_damping(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, wrench0, damping, probe_I_force_N,
                    probe_drive_torque_Nm, scratch):
     """The diagonal of the sand wrench's velocity Jacobian, d(F_x, F_y, F_z, tau_z) /
-    d(v_x, v_y, v_z, omega), on all four wheels at the current pose (SPEC §5 "Step size"), by
-    forward differences from ``wrench0`` (4,), the wrench at ``state``: four more calls of
-    :func:`sand_on_wheels`. Writes damping (4,) [N s/m, N s/m, N s/m, N m s], each clipped at 0
-    from above; probe_I_force_N (4, 3) and probe_drive_torque_Nm (4,) are work buffers.
+    d(v_x, v_y, v_z, omega), on all four wheels at the current pose (SPEC §5 "Step size"):
+    :data:`JACOBIAN_PROBES` more calls of :func:`sand_on_wheels`. Writes damping (4,) [N s/m,
+    N s/m, N s/m, N m s], each clipped at 0 from above; probe_I_force_N (4, 3) and
+    probe_drive_torque_Nm (4,) are work buffers.
+
+    v_x and v_z by forward differences from ``wrench0`` (4,), the wrench at ``state``; v_y and
+    omega, which change sign in the mirror image y -> -y, by central differences, so that a
+    mirrored run gets the mirrored sensitivity (a forward step would probe +v_y in both, and
+    the two runs' paths parted by about 1e-4 of their length in 6 s).
 
     Quasi-static resistive forces depend on the direction of each element's velocity, so the
     wrench is a steep function of the chassis velocity (SPEC: dF_z/dv_z about -550 N s/m per
@@ -331,11 +339,23 @@ def wrench_damping(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, wrenc
     """
     for j in range(4):
         h = JACOBIAN_DOMEGA_RAD_S if j == 3 else JACOBIAN_DV_M_S
-        probe = with_velocity_step(state, j, h)
-        fx, fy, fz, tz, _ = sand_on_wheels(wheels, chassis, probe, I_R_B, wheel_speed_rad_s, sand, probe_I_force_N,
-                                           probe_drive_torque_Nm, scratch)
-        f_j = fx if j == 0 else (fy if j == 1 else (fz if j == 2 else tz))
-        damping[j] = min(0.0, (f_j - wrench0[j]) / h)
+        ahead = _wrench_component(wheels, chassis, with_velocity_step(state, j, h), I_R_B, wheel_speed_rad_s, sand,
+                                  probe_I_force_N, probe_drive_torque_Nm, scratch, j)
+        if j == 1 or j == 3:
+            behind = _wrench_component(wheels, chassis, with_velocity_step(state, j, -h), I_R_B, wheel_speed_rad_s,
+                                       sand, probe_I_force_N, probe_drive_torque_Nm, scratch, j)
+            damping[j] = min(0.0, (ahead - behind) / (2.0 * h))
+        else:
+            damping[j] = min(0.0, (ahead - wrench0[j]) / h)
+
+
+@jit_inline
+def _wrench_component(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, probe_I_force_N,
+                      probe_drive_torque_Nm, scratch, j):
+    """Component j (F_x, F_y, F_z, tau_z) of the sand wrench on the rover at ``state``."""
+    fx, fy, fz, tz, _ = sand_on_wheels(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, probe_I_force_N,
+                                       probe_drive_torque_Nm, scratch)
+    return fx if j == 0 else (fy if j == 1 else (fz if j == 2 else tz))
 
 
 @jit_inline

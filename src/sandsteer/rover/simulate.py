@@ -112,7 +112,7 @@ class SimulationSettings:
     continuous arc, which no sampled arc point undercuts; quadrature the per-triangle rule of
     SPEC §4 step 3 (``force.QUADRATURES``), static equilibrium included.
     integrator names the velocity update (:data:`INTEGRATORS`); "linearly-implicit" refreshes
-    the diagonal of the wrench's velocity Jacobian (four extra wrench evaluations) every
+    the diagonal of the wrench's velocity Jacobian (six extra wrench evaluations) every
     jacobian_every steps, and is meant with contact_filter_s = 0. The integration defaults are
     :data:`DEFAULT_INTEGRATION`'s; :data:`STUDY_INTEGRATION` is the study's. The failure rules' numbers are SPEC §5's: chatter_fraction 10 % of m g
     for the step-to-step rms of the vertical sand force, judged after chatter_after_s 2 s;
@@ -534,7 +534,7 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     # counted: the run did not need them)
     evaluations = steps + 1
     if settings.integrator == "linearly-implicit":
-        evaluations += 4 * -(-steps // settings.jacobian_every)
+        evaluations += kr.JACOBIAN_PROBES * -(-steps // settings.jacobian_every)
     if unbalanced:
         status = (f"failed: the sand cannot carry the rover at rest (static equilibrium off by "
                   f"{100 * eq.residual:.2g} % of the weight)")
