@@ -22,20 +22,41 @@ SAND = PRESETS["quartz_sand"]
 
 def test_clipped_moments_of_simple_cuts():
     # wholly inside: all of the area, the depth-weighted centroid (S + d_k) / 4S
-    frac, *i = clipped_moments(1.0, 2.0, 3.0, 1.0, 1.0, 1.0)
+    frac, *i = clipped_moments(1.0, 2.0, 3.0, 1.0, 1.0, 1.0, 0.0)
     assert frac == 1.0 and sum(i) == pytest.approx(2.0, rel=1e-15)
     assert np.array(i) / sum(i) == pytest.approx([7 / 24, 8 / 24, 9 / 24], rel=1e-15)
     # one corner buried, the edges cut halfway: a quarter of the area, mean depth 1/3 there
-    frac, *i = clipped_moments(1.0, -1.0, -1.0, 1.0, 1.0, 1.0)
+    frac, *i = clipped_moments(1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 0.0)
     assert frac == pytest.approx(0.25, rel=1e-15) and sum(i) == pytest.approx(0.25 / 3, rel=1e-15)
     # nothing buried, or nothing leading
-    assert clipped_moments(-1.0, -2.0, 0.0, 1.0, 1.0, 1.0) == (0.0, 0.0, 0.0, 0.0)
-    assert clipped_moments(1.0, 2.0, 3.0, -1.0, 0.0, -2.0) == (0.0, 0.0, 0.0, 0.0)
+    assert clipped_moments(-1.0, -2.0, 0.0, 1.0, 1.0, 1.0, 0.0) == (0.0, 0.0, 0.0, 0.0)
+    assert clipped_moments(1.0, 2.0, 3.0, -1.0, 0.0, -2.0, 0.0) == (0.0, 0.0, 0.0, 0.0)
     # the order of the corners does not matter
-    a = np.array(clipped_moments(0.3, -0.2, 0.5, 1.0, -0.4, 0.2))
-    b = np.array(clipped_moments(-0.2, 0.5, 0.3, -0.4, 0.2, 1.0))
+    a = np.array(clipped_moments(0.3, -0.2, 0.5, 1.0, -0.4, 0.2, 0.0))
+    b = np.array(clipped_moments(-0.2, 0.5, 0.3, -0.4, 0.2, 1.0, 0.0))
     assert a[0] == pytest.approx(b[0], rel=1e-14)
     assert a[1:] == pytest.approx(b[[3, 1, 2]], rel=1e-14)
+
+
+def test_clipped_moments_on_the_ramp():
+    """The leading ramp's weight w = min(l / l_full, 1), l affine: with l = 2 lambda_1 and l_full
+    = 1 (w = 1 beyond lambda_1 = 1/2), by hand int w dA / |T| = int_0^1 min(2u, 1) 2 (1 - u) du
+    = 7/12 at unit depth, and int w lambda_1 dA / |T| = int_0^1 u min(2u, 1) 2 (1 - u) du = 13/48."""
+    frac, *i = clipped_moments(1.0, 1.0, 1.0, 0.0, 2.0, 0.0, 1.0)
+    assert frac == pytest.approx(1.0, rel=1e-15)
+    assert sum(i) == pytest.approx(7 / 12, rel=1e-14)
+    assert i[1] == pytest.approx(13 / 48, rel=1e-14)
+    # symmetric in corners 0 and 2, which l does not tell apart
+    assert i[0] == pytest.approx(i[2], rel=1e-14)
+    # beyond the ramp everywhere, the sharp rule; a corner on the full-weight line costs nothing
+    assert clipped_moments(0.3, 0.2, 0.5, 2.0, 3.0, 4.0, 1.0) == pytest.approx(
+        clipped_moments(0.3, 0.2, 0.5, 2.0, 3.0, 4.0, 0.0), rel=1e-14)
+    assert clipped_moments(0.3, 0.2, 0.5, 1.0, 3.0, 4.0, 1.0) == pytest.approx(
+        clipped_moments(0.3, 0.2, 0.5, 1.0, 3.0, 4.0, 0.0), rel=1e-14)
+    # wholly on the ramp, with l = l_full / 2 everywhere: half the weight, the same centroid
+    half = np.array(clipped_moments(0.3, 0.2, 0.5, 0.5, 0.5, 0.5, 1.0))
+    whole = np.array(clipped_moments(0.3, 0.2, 0.5, 0.5, 0.5, 0.5, 0.0))
+    assert half[0] == whole[0] and half[1:] == pytest.approx(0.5 * whole[1:], rel=1e-14)
 
 
 def test_clipped_rule_is_exact_on_one_triangle():
@@ -55,7 +76,9 @@ def test_clipped_rule_is_exact_on_one_triangle():
     omega_z = 2.0
     v_centre = np.array([0.0, -omega_z * x0, 0.0])  # n.v = omega_z (x - x0)
     omega = np.array([0.0, 0.0, omega_z])
-    medium = Medium("unit", "test", 1.0e6)
+    # the sharp rule: the ramp's weight, 1 here wherever the part leads, is taken with |v| at
+    # the centroid (test_clipped_moments_on_the_ramp), which lies near this field's axis
+    medium = Medium("unit", "test", 1.0e6, leading_ramp_deg=0.0)
     params = medium.model_params("drfm")
     out = new_wrench_buffer()
     touched = wheel_wrench(*wheel.kernel_mesh_args("clipped"), np.eye(3), np.zeros(3), v_centre, omega, 0.0,
@@ -136,10 +159,12 @@ def test_quadratures_converge_to_the_same_integral():
     14 mm (6 RPM, slip 0.2), F_x, F_z and the axle moment averaged over a lug pitch, on a coarse
     mesh (2,880 triangles) and on meshes 2, 4 and 8 times finer in both directions (135,116).
     Measured with the default leading ramp (% from the clipped rule on the finest mesh, worst
-    component, 8 / 14 mm): clipped 2.6 / 2.4, 1.3 / 0.96, 0.58 / 0.38; centroid 6.0 / 5.2,
-    2.4 / 2.2, 0.40 / 0.46, 0.19 / 0.23. With the sharp rule the clipped rule converges at second
-    order (3.9 / 4.0, 0.95 / 1.07, 0.19 / 0.25: the faceting of the curved flanks); the ramp's
-    weight, taken at one point of each triangle, is what slows it."""
+    component, 8 / 14 mm): clipped 3.9 / 3.9, 0.98 / 1.10, 0.19 / 0.25; centroid 5.9 / 5.0,
+    2.3 / 2.1, 0.31 / 0.30, 0.04 / 0.07. The clipped rule converges at second order (the error
+    a quarter per halving: the faceting of the curved flanks), as with the sharp rule (3.9 / 4.0,
+    0.95 / 1.07, 0.19 / 0.25), because it integrates the ramp's weight over each triangle; taken
+    at one point per triangle, the weight slowed it to about first order (2.6 / 2.4, 1.3 / 0.96,
+    0.58 / 0.38)."""
     coarse = SpiralWheel(segment_mm=4.0, slices=6)
     pitch = 2.0 * math.pi / coarse.lugs
     results = {}
@@ -162,7 +187,8 @@ def test_quadratures_converge_to_the_same_integral():
 
         # the two rules meet on the finest mesh...
         assert error("centroid", 8) < 0.003
-        # ...each on its way there as the mesh is refined
-        assert error("clipped", 1) > error("clipped", 2) > error("clipped", 4)
+        # ...each on its way there as the mesh is refined, the clipped rule at second order
+        assert error("clipped", 2) < 0.35 * error("clipped", 1)
+        assert error("clipped", 4) < 0.35 * error("clipped", 2)
         assert error("centroid", 1) > error("centroid", 2) > error("centroid", 4)
         assert error("centroid", 4) < 0.2 * error("centroid", 1)

@@ -469,26 +469,48 @@ def _clip_polygon(points, values):
     return out_p, out_f
 
 
-def clipped_part(corners_w, surface_z, lead_at):
-    """Area and depth moments of the buried (depth > 0), leading (lead_at(p) > 0) part of one
-    flat triangle, by clipping it at both lines and integrating a fan of triangles.
+# a rule exact for cubics on a triangle (Strang and Fix): barycentric points and weights
+_CUBIC_POINTS = np.array([[1 / 3, 1 / 3, 1 / 3], [0.6, 0.2, 0.2], [0.2, 0.6, 0.2], [0.2, 0.2, 0.6]])
+_CUBIC_WEIGHTS = np.array([-27 / 48, 25 / 48, 25 / 48, 25 / 48])
+
+
+def clipped_part(corners_w, surface_z, lead_at, lead_full=0.0):
+    """Area and weighted depth moments of the buried (depth > 0), leading (lead_at(p) > 0) part
+    of one flat triangle, by clipping it at the lines and integrating fans of triangles.
 
     corners_w : (3,3) world corners [m]; lead_at : function of a point, affine over the
-    triangle (n.v of a rigid wheel). Returns (area [m^2], int d dA [m^3], int d p dA [m^4]).
+    triangle (n.v of a rigid wheel); lead_full : where the leading ramp's weight w = min(lead /
+    lead_full, 1) reaches 1 (0: w = 1, the sharp rule). The part beyond lead_full is integrated
+    in closed form, the ramp below it by a rule exact for cubics. Returns (area [m^2], int w d dA
+    [m^3], int w d p dA [m^4]), the area that of the whole buried, leading part.
     """
     points = [np.asarray(c, dtype=float) for c in corners_w]
     points, _ = _clip_polygon(points, [surface_z - p[2] for p in points])
     if len(points) >= 3:
         points, _ = _clip_polygon(points, [lead_at(p) for p in points])
-    area, moment, first = 0.0, 0.0, np.zeros(3)
-    for i in range(1, len(points) - 1):
-        tri = [points[0], points[i], points[i + 1]]
+    area = sum(0.5 * np.linalg.norm(np.cross(points[i] - points[0], points[i + 1] - points[0]))
+               for i in range(1, len(points) - 1))
+    if lead_full > 0.0 and len(points) >= 3:
+        full, _ = _clip_polygon(points, [lead_at(p) - lead_full for p in points])
+        ramp, _ = _clip_polygon(points, [lead_full - lead_at(p) for p in points])
+    else:
+        full, ramp = points, []
+    moment, first = 0.0, np.zeros(3)
+    for i in range(1, len(full) - 1):
+        tri = [full[0], full[i], full[i + 1]]
         a = 0.5 * np.linalg.norm(np.cross(tri[1] - tri[0], tri[2] - tri[0]))
         d = np.array([surface_z - p[2] for p in tri])
-        area += a
         moment += a * d.sum() / 3.0
         # the integral of a product of two affine functions over a triangle
         first += a / 12.0 * (d.sum() * sum(tri) + sum(di * p for di, p in zip(d, tri)))
+    for i in range(1, len(ramp) - 1):
+        tri = np.array([ramp[0], ramp[i], ramp[i + 1]])
+        a = 0.5 * np.linalg.norm(np.cross(tri[1] - tri[0], tri[2] - tri[0]))
+        for bary, weight in zip(_CUBIC_POINTS, _CUBIC_WEIGHTS):
+            p = bary @ tri
+            wd = lead_at(p) / lead_full * (surface_z - p[2])
+            moment += a * weight * wd
+            first += a * weight * wd * p
     return area, moment, first
 
 
@@ -496,10 +518,11 @@ def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega
                          mu_surf=0.4, dyn_coef=0.0, leading_ramp_deg=0.0):
     """``wheel_wrench`` with the clipped quadrature (SPEC 4 step 3): each flat triangle is cut
     at the surface and at n.v = 0 (v = v_c + Omega x r, affine over it), and its buried,
-    leading part counts with the stress, the ramp weight and the velocity taken at that part's
-    depth-weighted centroid r*, the depth integral int d dA exactly, the area of the part in the
-    dynamic term. A wheel none of whose corners moves as fast as 1e-6 m/s presses straight down
-    (n.v replaced by -n_z).
+    leading part counts with the stress and the velocity taken at that part's weighted centroid
+    r*, the integral int w d dA exactly, w = min(n.v / (sin theta_0 |v_c|), 1) the leading ramp's
+    weight with |v_c| the speed at the triangle's centroid (1 for the sharp rule), and the area
+    of the part in the dynamic term. A wheel none of whose corners moves as fast as 1e-6 m/s
+    presses straight down (n.v replaced by -n_z, |v_c| by 1).
 
     corners_b : (N,3,3) triangle corners, wheel body frame [m]; the rest as ``wheel_wrench``.
     Returns force_w (3,), moment_w (3,) [N, N m] and the number of triangles with a buried,
@@ -524,7 +547,14 @@ def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega
         else:
             def lead_at(p, n=n):
                 return float(n @ (v_centre_w + np.cross(omega_w, p - centre_w)))
-        area, moment, first = clipped_part(centre_w + r_corners[j], surface_z, lead_at)
+        # the ramp's weight is affine in n.v with |v| taken at the triangle's centroid
+        if leading_ramp_deg == 0.0:
+            lead_full = 0.0
+        else:
+            centroid_speed = 1.0 if at_rest else np.linalg.norm(
+                v_centre_w + np.cross(omega_w, r_corners[j].mean(axis=0)))
+            lead_full = np.sin(np.radians(leading_ramp_deg)) * centroid_speed
+        area, moment, first = clipped_part(centre_w + r_corners[j], surface_z, lead_at, lead_full)
         if not (area > 0.0 and moment > 0.0):
             continue
         touched += 1
@@ -539,8 +569,7 @@ def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega
             sigma = drfm_stress(n[None], v_hat[None], zeta_or_xi)[0]
         else:
             sigma = rft3d_stress(n[None], v_hat[None], zeta_or_xi, mu_surf)[0]
-        weight = 1.0 if leading_ramp_deg == 0.0 else min(max(n_dot_v / np.sin(np.radians(leading_ramp_deg)), 0.0), 1.0)
-        f = weight * sigma * moment - dyn_coef * (speed if speed >= _REST_SPEED else 0.0) ** 2 * n_dot_v * area * v_hat
+        f = sigma * moment - dyn_coef * (speed if speed >= _REST_SPEED else 0.0) ** 2 * n_dot_v * area * v_hat
         force_w += f
         moment_w += np.cross(r, f)
     return force_w, moment_w, touched

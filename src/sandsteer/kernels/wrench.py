@@ -84,7 +84,8 @@ _CORNER_DEPTH = _FX
 _CORNER_LEAD = _FX + 3
 
 #: Quadratures (SPEC §4 step 3): the centroid rule, and the exact clipping of each flat triangle
-#: at the surface and at n.v = 0 with the stress at the depth-weighted centroid of what remains.
+#: at the surface and at n.v = 0, the leading ramp's weight integrated over what remains, with the
+#: stress at its weighted centroid.
 QUADRATURE_CENTROID = 0
 QUADRATURE_CLIPPED = 1
 
@@ -113,12 +114,15 @@ def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, vertices_b,
         work[_AY * CHUNK + i] = normals_b[j, 1]
         work[_AZ * CHUNK + i] = normals_b[j, 2]
         work[_AREA * CHUNK + i] = areas[j]
+    ramp_inverse = leading_ramp_inverse(model, params)
     if quadrature == QUADRATURE_CLIPPED:
-        count = _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_centre, I_omega)
+        count = _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_centre, I_omega,
+                            ramp_inverse)
+        # the clipped rule has integrated the ramp's weight into each row's depth
+        ramp_inverse = 0.0
     # kinematics and forces in two loops: fused into one they measured 15 % slower
     _chunk_kinematics(count, work, I_R_mesh, I_v_centre, I_omega)
     # one loop per model, each free of the model test
-    ramp_inverse = leading_ramp_inverse(model, params)
     if model == MODEL_DRFM:
         _chunk_forces(count, work, MODEL_DRFM, params, ramp_inverse, dyn_coef)
     else:
@@ -194,13 +198,62 @@ def _piece_moments(t):
 
 
 @jit_inline
-def clipped_moments(d0, d1, d2, l0, l1, l2):
+def _weighted_piece_moments(t, offset, inv_full):
+    """Depth moments of piece t weighted by w = (l - offset) / l_full (``inv_full`` = 1 / l_full;
+    affine over the piece, from the leading function l in each corner's last slot): int w d lambda_k
+    dA / |T| for k = 0, 1, 2, exact for affine w, d and lambda_k:
+        int f g h = |t|/60 (S_f S_g S_h + sum_i (f_i g_i S_h + f_i h_i S_g + g_i h_i S_f)
+                            + 2 sum_i f_i g_i h_i),
+    S the sums of the corner values f_i, g_i, h_i."""
+    p, q, r = t
+    frac = abs((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]))
+    wp, wq, wr = (p[3] - offset) * inv_full, (q[3] - offset) * inv_full, (r[3] - offset) * inv_full
+    w_sum = wp + wq + wr
+    d_sum = p[2] + q[2] + r[2]
+    wd_sum = wp * p[2] + wq * q[2] + wr * r[2]
+    k = frac / 60.0
+    # lambda_1 = u (slot 0) and lambda_2 = v (slot 1); lambda_0 = 1 - u - v from the total
+    u_sum = p[0] + q[0] + r[0]
+    i1 = k * (w_sum * d_sum * u_sum + wd_sum * u_sum + (wp * p[0] + wq * q[0] + wr * r[0]) * d_sum
+              + (p[2] * p[0] + q[2] * q[0] + r[2] * r[0]) * w_sum
+              + 2.0 * (wp * p[2] * p[0] + wq * q[2] * q[0] + wr * r[2] * r[0]))
+    v_sum = p[1] + q[1] + r[1]
+    i2 = k * (w_sum * d_sum * v_sum + wd_sum * v_sum + (wp * p[1] + wq * q[1] + wr * r[1]) * d_sum
+              + (p[2] * p[1] + q[2] * q[1] + r[2] * r[1]) * w_sum
+              + 2.0 * (wp * p[2] * p[1] + wq * q[2] * q[1] + wr * r[2] * r[1]))
+    total = (frac / 12.0) * (w_sum * d_sum + wd_sum)
+    return total - i1 - i2, i1, i2
+
+
+@jit_inline
+def _ramped_piece_moments(t, l_full):
+    """:func:`_piece_moments` of a leading piece t (l > 0 on it) under the leading ramp, whose
+    weight is w = min(l / l_full, 1) = l / l_full - max((l - l_full) / l_full, 0): the moments of
+    l / l_full over t less those of (l - l_full) / l_full over its part beyond l = l_full. Both
+    weights vanish where that part is cut off, so a corner lying on the cut costs nothing."""
+    p, q, r = t
+    frac = abs((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]))
+    inv_full = 1.0 / l_full
+    i0, i1, i2 = _weighted_piece_moments(t, 0.0, inv_full)
+    n_a, a1, a2 = _split(p, q, r, p[3] - l_full, q[3] - l_full, r[3] - l_full)
+    for k in range(n_a):
+        j0, j1, j2 = _weighted_piece_moments(a1 if k == 0 else a2, l_full, inv_full)
+        i0 -= j0
+        i1 -= j1
+        i2 -= j2
+    return frac, i0, i1, i2
+
+
+@jit_inline
+def clipped_moments(d0, d1, d2, l0, l1, l2, l_full):
     """The part of a flat triangle that is buried (d > 0) and leads (l = n.v > 0), from the depth
-    d_k [m] and the leading function l_k at its corners (both affine over it): its area over the
-    triangle's, and int d lambda_k dA / |T| [m] for the barycentric coordinates lambda_k, whose
-    sum is int d dA / |T| and whose ratios place the depth-weighted centroid. Exact (SPEC §4 step
-    3, "Quadrature"): the triangle is cut at d = 0 into at most two triangles, each of them at
-    l = 0 into at most two, and each piece integrated in closed form."""
+    d_k [m] and the leading function l_k at its corners (both affine over it), weighted by the
+    leading ramp w = min(l / l_full, 1) (SPEC §4 step 3; l_full = 0 is the sharp rule, w = 1): its
+    area over the triangle's, and int w d lambda_k dA / |T| [m] for the barycentric coordinates
+    lambda_k, whose sum is int w d dA / |T| and whose ratios place the weighted centroid. Exact
+    (SPEC §4 step 3, "Quadrature"): the triangle is cut at d = 0 into at most two triangles, each
+    of them at l = 0 into at most two, and each piece integrated in closed form (on the ramp, see
+    :func:`_ramped_piece_moments`)."""
     a = (0.0, 0.0, d0, l0)
     b = (1.0, 0.0, d1, l1)
     c = (0.0, 1.0, d2, l2)
@@ -210,7 +263,11 @@ def clipped_moments(d0, d1, d2, l0, l1, l2):
         p, q, r = s1 if m == 0 else s2
         n_l, t1, t2 = _split(p, q, r, p[3], q[3], r[3])
         for k in range(n_l):
-            f, j0, j1, j2 = _piece_moments(t1 if k == 0 else t2)
+            t = t1 if k == 0 else t2
+            if l_full > 0.0:
+                f, j0, j1, j2 = _ramped_piece_moments(t, l_full)
+            else:
+                f, j0, j1, j2 = _piece_moments(t)
             frac += f
             i0 += j0
             i1 += j1
@@ -219,22 +276,31 @@ def clipped_moments(d0, d1, d2, l0, l1, l2):
 
 
 @jit_inline
-def _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_centre, I_omega):
+def _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_centre, I_omega, ramp_inverse):
     """Pass 1b of the clipped rule: of rows 0..count-1, those with a buried, leading part are
     moved, in order, to the first rows (their number is returned), the centroid row becoming the
-    body-frame depth-weighted centroid r* = sum mu_k b_k of that part, the depth row its mean
-    depth and the area row its area, so that depth x area = int d dA exactly and the passes that
-    follow evaluate the stress (and the ramp's weight) at r*.
+    body-frame weighted centroid r* = sum mu_k b_k of that part, the depth row its weighted mean
+    depth and the area row its area, so that depth x area = int w d dA exactly, w the leading
+    ramp's weight (SPEC §4 step 3), and the passes that follow evaluate the stress at r* with
+    weight 1 (the caller passes them the sharp rule).
+
+    The ramp's weight w = clamp(n.v / (sin theta_0 |v|), 0, 1) is taken with |v| the speed at
+    the triangle's centroid, so that it is affine in l = n.v between l = 0 and l_full = sin theta_0
+    |v| (``ramp_inverse`` = 1 / sin theta_0; 0 is the sharp rule, l_full = 0); the triangle is cut
+    there too and w d integrated exactly on the ramp (:func:`clipped_moments`). A weight taken at
+    one point instead slows the rule from second order to about first.
 
     The leading function l = n.v is affine over the triangle of a rigid wheel: with n, v_c and
     Omega turned into the body frame, l(b) = n.v_c + b.(R^T (n x Omega)). A wheel all of whose
     points move slower than the rest speed (``at_rest``) presses straight down (SPEC §4 step 2):
     then l = -n_z over the whole triangle. (The rest rule is the wheel's, not the corner's: a
     corner slower than 1e-6 m/s beside faster ones lies micrometres from the instantaneous
-    axis.) The first loop treats every triangle as wholly buried and leading (mu_k = (S + d_k)
-    / 4S with S the sum of the corner depths); the second clips, in scalar code, only the
-    triangles cut by the surface or by l = 0; the third keeps those with a part.
+    axis; there the ramp's |v| is 1 and l = n.v_hat.) The first loop treats every triangle as
+    wholly buried and leading with weight 1 (mu_k = (S + d_k) / 4S with S the sum of the corner
+    depths); the second clips, in scalar code, only the triangles cut by the surface or by l =
+    l_full; the third keeps those with a part.
     """
+    s0 = 1.0 / ramp_inverse if ramp_inverse > 0.0 else 0.0
     r00, r01, r02 = I_R_mesh[0, 0], I_R_mesh[0, 1], I_R_mesh[0, 2]
     r10, r11, r12 = I_R_mesh[1, 0], I_R_mesh[1, 1], I_R_mesh[1, 2]
     r20, r21, r22 = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
@@ -256,6 +322,18 @@ def _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_ce
         mby = r01 * mx + r11 * my + r21 * mz
         mbz = r02 * mx + r12 * my + r22 * mz
         base = nx * vcx + ny * vcy + nz * vcz
+        # the centroid's speed sets the ramp's full-weight line l = l_full (in the speed row)
+        cx = work[_BX * CHUNK + i]
+        cy = work[_BY * CHUNK + i]
+        cz = work[_BZ * CHUNK + i]
+        rx = r00 * cx + r01 * cy + r02 * cz
+        ry = r10 * cx + r11 * cy + r12 * cz
+        rz = r20 * cx + r21 * cy + r22 * cz
+        vx = vcx + wy * rz - wz * ry
+        vy = vcy + wz * rx - wx * rz
+        vz = vcz + wx * ry - wy * rx
+        speed = 1.0 if at_rest else math.sqrt(vx * vx + vy * vy + vz * vz)
+        work[_SPEED * CHUNK + i] = s0 * speed
         d_sum = 0.0
         for k in range(3):
             bx = vertices_b[j, k, 0]
@@ -279,9 +357,10 @@ def _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_ce
         l0 = work[_CORNER_LEAD * CHUNK + i]
         l1 = work[(_CORNER_LEAD + 1) * CHUNK + i]
         l2 = work[(_CORNER_LEAD + 2) * CHUNK + i]
-        if min(d0, d1, d2) > 0.0 and min(l0, l1, l2) > 0.0:
+        l_full = work[_SPEED * CHUNK + i]
+        if min(d0, d1, d2) > 0.0 and min(l0, l1, l2) > l_full:
             continue
-        frac, i0, i1, i2 = clipped_moments(d0, d1, d2, l0, l1, l2)
+        frac, i0, i1, i2 = clipped_moments(d0, d1, d2, l0, l1, l2, l_full)
         work[_DEPTH * CHUNK + i] = frac
         work[_BX * CHUNK + i] = i0
         work[_BY * CHUNK + i] = i1
@@ -425,8 +504,8 @@ def wheel_wrench(
     bins and collects the buried triangles, in storage order, into chunks that
     :func:`_chunk_wrench` evaluates and adds up. The clipped rule takes instead every triangle
     whose centroid lies less than its reach (the farthest corner from the centroid, reach_b)
-    above the surface, integrates its buried, leading part (:func:`_chunk_clip`) and evaluates
-    the stress only where there is one; its cull
+    above the surface, integrates w d over its buried, leading part (:func:`_chunk_clip`) and
+    evaluates the stress only where there is one; its cull
     bounds are lowered by the mesh's largest reach (reach_max; pass 0 for the centroid rule).
     """
     gx = I_R_mesh[2, 0]
