@@ -1,10 +1,13 @@
 """Wheel-level convergence of the spiral wheel against a reference mesh, SPEC §3's criteria:
 rolling (6 RPM, slip 0.2) at 4, 8, 12 and 20 mm and skidding at 27 deg (v_y = v_x / 2) at 8 mm,
 F_x, F_z and the axle moment M_y (and F_y, M_z when skidding) averaged over a lug pitch (within
-1 %) and at each of its phases (within 2 %, of the component's pitch-mean magnitude), against the
-clipped rule on the default wheel refined K_ref times (``sandsteer wheel --refine``).
+1 %) and at each of its phases (within 2 %, of the component's pitch-mean magnitude), and at 2 mm
+the pitch means within 1 % of the 8 mm values; against the clipped rule on the base wheel refined
+K_ref times (``sandsteer wheel --refine``). The base wheel is the default spiral wheel or the one
+the options give; the meshes checked are it refined K times.
 
     nice python benchmarks/mesh_convergence.py [K ...] [--ref K_REF] [--phases N] [--ramp DEG]
+        [--segment-mm S] [--slices N] [--side-factor F]
 """
 
 import dataclasses
@@ -20,7 +23,9 @@ from sandsteer.force import PreparedWheel, WheelState, evaluate_wrench  # noqa: 
 from sandsteer.geometry.wheels import SpiralWheel, refined_by_triangles  # noqa: E402
 from sandsteer.terrain.media import PRESETS  # noqa: E402
 
-STATES = [(0.004, 0.0), (0.008, 0.0), (0.012, 0.0), (0.020, 0.0), (0.008, 0.5)]
+STATES = [(0.002, 0.0), (0.004, 0.0), (0.008, 0.0), (0.012, 0.0), (0.020, 0.0), (0.008, 0.5)]
+#: the state whose pitch means judge the 2 mm ones (SPEC §3)
+SHALLOW, JUDGE = 0, 2
 
 
 def table(wheel, medium, quadrature, phases):
@@ -37,35 +42,55 @@ def table(wheel, medium, quadrature, phases):
     return out
 
 
-def main(factors, ref_factor, phases, ramp):
+def errors(got, ref):
+    """Per state, (worst pitch-mean error, worst phase error) as fractions, SPEC §3's measures."""
+    out = []
+    for i, (_, side) in enumerate(STATES):
+        comps = [0, 1, 2, 3, 4] if side else [0, 2, 3]
+        mean_ref = ref[i].mean(axis=0)[comps]
+        scale = np.abs(ref[JUDGE].mean(axis=0)[comps]) if i == SHALLOW else np.abs(mean_ref)
+        mean_err = np.max(np.abs(got[i].mean(axis=0)[comps] - mean_ref) / scale)
+        phase_err = np.max(np.abs(got[i][:, comps] - ref[i][:, comps]) / scale)
+        out.append((mean_err, phase_err))
+    return out
+
+
+def passes(errs):
+    """SPEC §3: pitch means within 1 %, each phase within 2 % (at 2 mm the means alone)."""
+    return all(m <= 0.01 and (i == SHALLOW or p <= 0.02) for i, (m, p) in enumerate(errs))
+
+
+def main(factors, ref_factor, phases, ramp, base):
     medium = dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=ramp)
-    ref_gen = refined_by_triangles(SpiralWheel(), ref_factor)
-    ref_wheel = PreparedWheel.from_mesh(ref_gen.mesh())
+    ref_gen = refined_by_triangles(base, ref_factor)
+    ref_wheel = PreparedWheel.from_mesh(ref_gen.mesh(allow_large=True))
     ref = table(ref_wheel, medium, "clipped", phases)
-    print(f"reference: clipped, {ref_wheel.triangle_count} triangles; theta0 {ramp:g} deg; {phases} phases")
+    print(f"base {base}")
+    print(f"reference: clipped, K = {ref_factor:g}, {ref_wheel.triangle_count} triangles; theta0 {ramp:g} deg; "
+          f"{phases} phases; 2 mm judged against the 8 mm pitch means")
     print(f"{'K':>6} {'triangles':>9} {'rule':>9} " + " ".join(
-        f"{f'{s * 1e3:g}mm' + (' skid' if side else ''):>16}" for s, side in STATES) + "   (mean % / worst phase %)")
+        f"{f'{s * 1e3:g}mm' + (' skid' if side else ''):>14}" for s, side in STATES) + "  (mean % / worst phase %)")
     for factor in factors:
-        wheel = PreparedWheel.from_mesh(refined_by_triangles(SpiralWheel(), factor).mesh())
+        wheel = PreparedWheel.from_mesh(refined_by_triangles(base, factor).mesh())
         for quadrature in ("centroid", "clipped"):
-            got = table(wheel, medium, quadrature, phases)
-            cells = []
-            for i, (_, side) in enumerate(STATES):
-                comps = [0, 1, 2, 3, 4] if side else [0, 2, 3]
-                mean_ref = ref[i].mean(axis=0)[comps]
-                mean_err = np.max(np.abs(got[i].mean(axis=0)[comps] - mean_ref) / np.abs(mean_ref))
-                phase_err = np.max(np.abs(got[i][:, comps] - ref[i][:, comps]) / np.abs(mean_ref))
-                cells.append(f"{100 * mean_err:6.2f}/{100 * phase_err:6.2f}")
-            print(f"{factor:6.3g} {wheel.triangle_count:>9} {quadrature:>9} " + " ".join(f"{c:>16}" for c in cells),
-                  flush=True)
+            errs = errors(table(wheel, medium, quadrature, phases), ref)
+            cells = [f"{100 * m:5.2f}/{100 * p:5.2f}" for m, p in errs]
+            ratio = ref_wheel.triangle_count / wheel.triangle_count
+            verdict = ("passes" if passes(errs) else "fails") + (f" (reference only {ratio:.1f}x)" if ratio < 8 else "")
+            print(f"{factor:6.3g} {wheel.triangle_count:>9} {quadrature:>9} " + " ".join(f"{c:>14}" for c in cells)
+                  + "  " + verdict, flush=True)
 
 
 if __name__ == "__main__":
     argv = sys.argv[1:]
 
-    def option(name, default):
-        return float(argv[argv.index(name) + 1]) if name in argv else default
+    def option(name, default, kind=float):
+        return kind(argv[argv.index(name) + 1]) if name in argv else default
 
     skip = {i + 1 for i, a in enumerate(argv) if a.startswith("--")}
     factors = [float(a) for i, a in enumerate(argv) if i not in skip and not a.startswith("--")] or [0.125, 0.25, 1.0]
-    main(factors, option("--ref", 8.0), int(option("--phases", 16)), option("--ramp", 6.0))
+    default = SpiralWheel()
+    base = SpiralWheel(segment_mm=option("--segment-mm", default.segment_mm),
+                       slices=option("--slices", default.slices, int),
+                       side_factor=option("--side-factor", default.side_factor))
+    main(factors, option("--ref", 8.0), int(option("--phases", 16)), option("--ramp", 6.0), base)
