@@ -107,8 +107,8 @@ def test_force_command_sharp_jump_and_default_continuity(capsys):
 def test_rolling_wheel_force_changes_little_over_one_step(wheels, quadrature):
     """The spiral wheel rolling at 6 RPM (slip 0.2), its centre 8 and 20 mm below the tip radius:
     over any 2 ms step of a lug pitch F_z changes by at most 1 % of its mean over the pitch.
-    Measured: centroid 0.95 % and 0.28 %, clipped 0.83 % and 0.20 %, halving with a 1 ms step
-    (a slope, not a jump). Against the local F_z the 8 mm case reads 2.6 % and 1.95 %: between
+    Measured: centroid 0.95 % and 0.28 %, clipped 0.78 % and 0.19 %, halving with a 1 ms step
+    (a slope, not a jump). Against the local F_z the 8 mm case reads 2.6 % and 1.80 %: between
     lugs only the lug tips touch there and F_z falls to 0.05 N."""
     wheel = wheels["spiral"]
     step_rad = OMEGA * 0.002
