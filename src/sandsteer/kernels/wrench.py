@@ -232,9 +232,13 @@ def _ramped_piece_moments(t, l_full):
     l / l_full over t less those of (l - l_full) / l_full over its part beyond l = l_full. Both
     weights vanish where that part is cut off, so a corner lying on the cut costs nothing."""
     p, q, r = t
+    if min(p[3], q[3], r[3]) >= l_full:
+        return _piece_moments(t)
     frac = abs((q[0] - p[0]) * (r[1] - p[1]) - (r[0] - p[0]) * (q[1] - p[1]))
     inv_full = 1.0 / l_full
     i0, i1, i2 = _weighted_piece_moments(t, 0.0, inv_full)
+    if max(p[3], q[3], r[3]) <= l_full:
+        return frac, i0, i1, i2
     n_a, a1, a2 = _split(p, q, r, p[3] - l_full, q[3] - l_full, r[3] - l_full)
     for k in range(n_a):
         j0, j1, j2 = _weighted_piece_moments(a1 if k == 0 else a2, l_full, inv_full)
@@ -322,18 +326,6 @@ def _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_ce
         mby = r01 * mx + r11 * my + r21 * mz
         mbz = r02 * mx + r12 * my + r22 * mz
         base = nx * vcx + ny * vcy + nz * vcz
-        # the centroid's speed sets the ramp's full-weight line l = l_full (in the speed row)
-        cx = work[_BX * CHUNK + i]
-        cy = work[_BY * CHUNK + i]
-        cz = work[_BZ * CHUNK + i]
-        rx = r00 * cx + r01 * cy + r02 * cz
-        ry = r10 * cx + r11 * cy + r12 * cz
-        rz = r20 * cx + r21 * cy + r22 * cz
-        vx = vcx + wy * rz - wz * ry
-        vy = vcy + wz * rx - wx * rz
-        vz = vcz + wx * ry - wy * rx
-        speed = 1.0 if at_rest else math.sqrt(vx * vx + vy * vy + vz * vz)
-        work[_SPEED * CHUNK + i] = s0 * speed
         d_sum = 0.0
         for k in range(3):
             bx = vertices_b[j, k, 0]
@@ -357,7 +349,25 @@ def _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_ce
         l0 = work[_CORNER_LEAD * CHUNK + i]
         l1 = work[(_CORNER_LEAD + 1) * CHUNK + i]
         l2 = work[(_CORNER_LEAD + 2) * CHUNK + i]
-        l_full = work[_SPEED * CHUNK + i]
+        # the centroid's speed sets the ramp's full-weight line l = l_full
+        l_full = 0.0
+        if s0 > 0.0:
+            speed = 1.0
+            if not at_rest:
+                cx = (work[_CORNERS * CHUNK + i] + work[(_CORNERS + 3) * CHUNK + i]
+                      + work[(_CORNERS + 6) * CHUNK + i]) * (1.0 / 3.0)
+                cy = (work[(_CORNERS + 1) * CHUNK + i] + work[(_CORNERS + 4) * CHUNK + i]
+                      + work[(_CORNERS + 7) * CHUNK + i]) * (1.0 / 3.0)
+                cz = (work[(_CORNERS + 2) * CHUNK + i] + work[(_CORNERS + 5) * CHUNK + i]
+                      + work[(_CORNERS + 8) * CHUNK + i]) * (1.0 / 3.0)
+                rx = r00 * cx + r01 * cy + r02 * cz
+                ry = r10 * cx + r11 * cy + r12 * cz
+                rz = r20 * cx + r21 * cy + r22 * cz
+                vx = vcx + wy * rz - wz * ry
+                vy = vcy + wz * rx - wx * rz
+                vz = vcz + wx * ry - wy * rx
+                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+            l_full = s0 * speed
         if min(d0, d1, d2) > 0.0 and min(l0, l1, l2) > l_full:
             continue
         frac, i0, i1, i2 = clipped_moments(d0, d1, d2, l0, l1, l2, l_full)
