@@ -15,7 +15,7 @@ from scipy.optimize import brentq
 
 from .errors import InputError
 from .geometry.mesh import TriMesh
-from .kernels.wrench import QUADRATURE_CENTROID, QUADRATURE_CLIPPED, new_wrench_buffer, wheel_wrench
+from .kernels.wrench import QUADRATURE_CENTROID, QUADRATURE_CLIPPED, mesh_rows, new_wrench_buffer, wheel_wrench
 from .limits import MAX_SPEED_M_S, MAX_WHEEL_RPM, SLIP_RANGE
 from .terrain.media import Medium, model_id
 from .terrain.surface import FlatSurface
@@ -46,7 +46,8 @@ def quadrature_id(name):
 @dataclass(frozen=True, eq=False)
 class PreparedWheel:
     """A mesh laid out for the force kernel: triangles sorted by (angle sector, radius band)
-    about the axle, with each bin's bounds. Build with :meth:`from_mesh`."""
+    about the axle and, within a bin, by radius, with each bin's bounds; ``rows_b`` holds the
+    centroid rule's data as rows (see ``kernels.wrench.MESH_ROWS``). Build with :meth:`from_mesh`."""
 
     mesh: TriMesh
     centroids_b: np.ndarray
@@ -63,6 +64,7 @@ class PreparedWheel:
     rho_max: float
     y_abs_max: float
     reach_max: float
+    rows_b: np.ndarray
 
     @classmethod
     def from_mesh(cls, mesh, n_psi=PSI_BINS, rho_band_edges=RHO_BAND_EDGES):
@@ -75,7 +77,9 @@ class PreparedWheel:
         n_rho = len(edges)
         i_rho = np.searchsorted(edges, rho, side="right") - 1
         key = i_psi * n_rho + i_rho
-        order = np.argsort(key, kind="stable")
+        # within a bin by radius: the buried triangles of a sector, deepest at the largest radius,
+        # then form one short contiguous span (kernels.wrench evaluates spans, not gathers)
+        order = np.lexsort((rho, key))
         key = key[order]
         n_bins = n_psi * n_rho
         bin_start = np.searchsorted(key, np.arange(n_bins + 1)).astype(np.int64)
@@ -108,6 +112,7 @@ class PreparedWheel:
             rho_max=rho_max,
             y_abs_max=float(np.abs(c[:, 1]).max()),
             reach_max=float(reach.max()),
+            rows_b=mesh_rows(c[order], mesh.normals[order], mesh.areas[order]),
         )
 
     def kernel_mesh_args(self, quadrature=DEFAULT_QUADRATURE):
@@ -117,7 +122,8 @@ class PreparedWheel:
         # the centroid rule's cull is not lowered by the triangles' reach
         reach_max = self.reach_max if qid == QUADRATURE_CLIPPED else 0.0
         return (self.centroids_b, self.normals_b, self.areas, self.vertices_b, self.reach_b, self.bin_start,
-                self.bin_bounds, self.bin_y, self.n_psi, self.n_rho, self.rho_max, self.y_abs_max, reach_max, qid)
+                self.bin_bounds, self.bin_y, self.n_psi, self.n_rho, self.rho_max, self.y_abs_max, reach_max, qid,
+                self.rows_b)
 
     @property
     def triangle_count(self):

@@ -12,7 +12,10 @@ step 3) existed (commit 050d39d; groups.json of that time was older still, 1e-16
 digits, hidden by the rel=1e-6 check); groups_sharp_5s.json holds the same two runs stopped at
 T_max = 5 s (2,500 steps), made by tests/regression/sharp_snapshot.py with the code of 050d39d
 itself, after that code had reproduced groups_sharp.json bit for bit. The sharp rule
-(leading_ramp_deg = 0) must still reproduce the 5 s runs bit for bit. The sharp rule decides
+(leading_ramp_deg = 0) must still reproduce the 5 s runs: bit for bit until the wheel-force
+kernel took fused multiply-adds and per-position sums (issue 12 part 4), since then to 1e-12
+relative (that change moved the 5 s metrics by at most 1.9e-14 relative, G6's eps_rms; step
+counts, status and completion stay exact). The sharp rule decides
 at every buried triangle of every step, and a bit that differs in any step shows in the state
 of every later one, so 2,500 steps of each group (past the start of the chatter detector at
 2 s, with the rover turning on its arc) hold the sharp rule to the code of 050d39d at about a
@@ -73,7 +76,7 @@ def test_group_runs_completes_and_matches_snapshot(group, wheels, snapshot):
 
 
 @pytest.mark.parametrize("group", ["G3", "G6"])
-def test_sharp_rule_reproduces_the_snapshot_before_the_ramp_bit_for_bit(group, wheels):
+def test_sharp_rule_reproduces_the_snapshot_before_the_ramp(group, wheels):
     before = json.loads(SHARP_SNAPSHOT_5S.read_text())[group]
     # the 5 s snapshot starts from the full runs' static pose (one code made both files)
     assert before["initial_sinkage_m"] == json.loads(SHARP_SNAPSHOT.read_text())[group]["initial_sinkage_m"]
@@ -81,7 +84,10 @@ def test_sharp_rule_reproduces_the_snapshot_before_the_ramp_bit_for_bit(group, w
                         duration_s=before["sim_time_s"])
     assert before["steps"] == 2500 and not before["completed"]
     for key in KEYS + ("status", "completed"):
-        assert summary[key] == before[key], key
+        if isinstance(before[key], float):
+            assert summary[key] == pytest.approx(before[key], rel=1e-12, abs=0.0), key
+        else:
+            assert summary[key] == before[key], key
 
 
 def regenerate():

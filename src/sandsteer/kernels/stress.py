@@ -6,10 +6,14 @@ vectors in the world frame I (z up). A stress here is the force per unit area pe
 d [m] and the area A [m^2].
 
 Model parameters travel in one float64 array whose layout is fixed by the ``*_PARAM_*``
-indices below, so that a kernel takes only arrays and floats. Its last slot, in both models,
-is the leading ramp of SPEC §4 step 3 as 1/sin(theta_0) (0: the sharp rule), read by
+indices below, so that a kernel takes only arrays and floats. One slot, in both models, is
+the leading ramp of SPEC §4 step 3 as 1/sin(theta_0) (0: the sharp rule), read by
 :func:`leading_ramp_inverse`; carrying it there, with the medium's other numbers, lets it reach
 the per-wheel kernel through every caller (the rover loop included) without a new argument.
+The DRFM array ends with the numerical constants of Treers' weights (:data:`DRFM_WEIGHT_CONSTANTS`,
+the same for every medium): read from the array, they are loop-invariant loads that the
+vectorised element loop keeps in place, where some forty literal constants were each
+re-materialised on every pass (two instructions a use, a quarter of the loop).
 
 The functions have no branches (cases are selects) and call no libm function (the weights'
 exp and log are evaluated in arithmetic), so that the element loop of ``wrench`` that inlines
@@ -25,12 +29,13 @@ from .jit import jit_inline
 MODEL_DRFM = 0
 MODEL_RFT3D = 1
 
-# drfm parameter layout: [zeta, lateral, A00, A10, B11, B01, B-11, C11, C01, C-11, D10, 1/sin theta_0]
+# drfm parameter layout: [zeta, lateral, A00, A10, B11, B01, B-11, C11, C01, C-11, D10, 1/sin theta_0,
+# the weight constants (DRFM_WEIGHT_CONSTANTS)]
 DRFM_PARAM_ZETA = 0
 DRFM_PARAM_LATERAL = 1
 DRFM_PARAM_LI = 2
 DRFM_PARAM_RAMP = 11
-DRFM_PARAM_SIZE = 12
+DRFM_PARAM_WEIGHTS = 12
 
 # rft3d parameter layout: [xi_n, mu_surf, c_1k (20), c_2k (20), c_3k (20), 1/sin theta_0]
 RFT3D_PARAM_XI = 0
@@ -76,6 +81,17 @@ _LOG_TAYLOR = tuple(2.0 / (2 * k + 1) for k in range(10))
 _LN2 = math.log(2.0)
 _SQRT_HALF = math.sqrt(0.5)
 
+#: The constants of :func:`drfm_weights`, in the order it reads them from the parameter array
+#: (from DRFM_PARAM_WEIGHTS): the 12 Taylor coefficients of expm1 (at 0), the 10 of the log ratio
+#: (at 12), then the scalars below.
+DRFM_WEIGHT_CONSTANTS = _EXPM1_TAYLOR + _LOG_TAYLOR + (
+    2.0 * _F1_SLOPE, _F23_NUM, _F23_POLE, _F23_SLOPE, _F1_DEN, _F1_NUM, _F23_HALF_GAIN, _LN2,
+    256.0 * _SQRT_HALF, 16.0 * _SQRT_HALF, 4.0 * _SQRT_HALF, 2.0 * _SQRT_HALF)
+(_W_F1_RATE, _W_F23_NUM, _W_F23_POLE, _W_F23_SLOPE, _W_F1_DEN, _W_F1_NUM, _W_F23_HALF_GAIN, _W_LN2,
+ _W_R256, _W_R16, _W_R4, _W_R2) = range(22, 34)
+DRFM_PARAM_SIZE = DRFM_PARAM_WEIGHTS + len(DRFM_WEIGHT_CONSTANTS)
+_W0 = 0
+
 
 @jit_inline
 def li_alpha(cos_beta, sin_beta, cos_gamma, sin_gamma, params, first):
@@ -116,7 +132,7 @@ def li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, c):
 
 
 @jit_inline
-def _expm1_bounded(y):
+def _expm1_bounded(y, w):
     """exp(y) - 1 for 0 <= y <= 8, in arithmetic only (no libm call: loops calling it vectorise).
 
     z = y / 32 (exact) gets the 12-term Taylor polynomial, whose truncation error is below
@@ -131,9 +147,9 @@ def _expm1_bounded(y):
     z2 = z * z
     z4 = z2 * z2
     z8 = z4 * z4
-    q0 = (a[0] + a[1] * z) + (a[2] + a[3] * z) * z2
-    q1 = (a[4] + a[5] * z) + (a[6] + a[7] * z) * z2
-    q2 = (a[8] + a[9] * z) + (a[10] + a[11] * z) * z2
+    q0 = (w[_W0 + 0] + w[_W0 + 1] * z) + (w[_W0 + 2] + w[_W0 + 3] * z) * z2
+    q1 = (w[_W0 + 4] + w[_W0 + 5] * z) + (w[_W0 + 6] + w[_W0 + 7] * z) * z2
+    q2 = (w[_W0 + 8] + w[_W0 + 9] * z) + (w[_W0 + 10] + w[_W0 + 11] * z) * z2
     m = z * ((q0 + q1 * z4) + q2 * z8)
     for _ in range(5):
         m = m * (m + 2.0)
@@ -141,42 +157,51 @@ def _expm1_bounded(y):
 
 
 @jit_inline
-def _log_ratio_reduced(y, d):
+def _log_ratio_reduced(y, d, w):
     """For y >= d > 0 with y / d < 2^15: (k, y') with y / d = 2^k y' / d and y' / d in
     [1/sqrt 2, sqrt 2), by four selects on comparisons (no division; 2^-k scalings are exact)."""
     k = 0.0
-    big = y >= (256.0 * _SQRT_HALF) * d
+    big = y >= w[_W_R256] * d
     y = y * (1.0 / 256.0) if big else y
     k = k + 8.0 if big else k
-    big = y >= (16.0 * _SQRT_HALF) * d
+    big = y >= w[_W_R16] * d
     y = y * (1.0 / 16.0) if big else y
     k = k + 4.0 if big else k
-    big = y >= (4.0 * _SQRT_HALF) * d
+    big = y >= w[_W_R4] * d
     y = y * 0.25 if big else y
     k = k + 2.0 if big else k
-    big = y >= (2.0 * _SQRT_HALF) * d
+    big = y >= w[_W_R2] * d
     y = y * 0.5 if big else y
     k = k + 1.0 if big else k
     return k, y
 
 
 @jit_inline
-def _log_ratio_series(s):
+def _log_ratio_series(s, w):
     """log((1 + s)/(1 - s)) for |s| <= 0.172: the 10-term Taylor series in s^2 (truncation
     below 3e-17, within 5e-16 relative against 50-digit arithmetic), by Estrin's scheme as in
     :func:`_expm1_bounded`."""
-    b = _LOG_TAYLOR
-    w = s * s
-    w2 = w * w
-    w4 = w2 * w2
-    w8 = w4 * w4
-    q0 = (b[0] + b[1] * w) + (b[2] + b[3] * w) * w2
-    q1 = (b[4] + b[5] * w) + (b[6] + b[7] * w) * w2
-    return s * ((q0 + q1 * w4) + (b[8] + b[9] * w) * w8)
+    t = s * s
+    t2 = t * t
+    t4 = t2 * t2
+    t8 = t4 * t4
+    q0 = (w[_W0 + 12] + w[_W0 + 13] * t) + (w[_W0 + 14] + w[_W0 + 15] * t) * t2
+    q1 = (w[_W0 + 16] + w[_W0 + 17] * t) + (w[_W0 + 18] + w[_W0 + 19] * t) * t2
+    return s * ((q0 + q1 * t4) + (w[_W0 + 20] + w[_W0 + 21] * t) * t8)
 
 
 @jit_inline
-def drfm_weights(u1, u23):
+def drfm_weight_constants(params):
+    """DRFM_WEIGHT_CONSTANTS read from the DRFM parameter array, as a tuple: a loop over elements
+    that reads them once before it starts holds them as loop-invariant values."""
+    p = params[DRFM_PARAM_WEIGHTS:DRFM_PARAM_SIZE]
+    return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12], p[13], p[14], p[15],
+            p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23], p[24], p[25], p[26], p[27], p[28], p[29], p[30],
+            p[31], p[32], p[33])
+
+
+@jit_inline
+def drfm_weights(u1, u23, w):
     """Treers' weights f1(|v1|) and f23(|v23|), SPEC §4.2a step 5 (inputs clamped to [0, 1]).
 
     Both sums are rewritten exactly so that f(0) = 0 comes out without cancellation:
@@ -189,25 +214,32 @@ def drfm_weights(u1, u23):
     divisions and square roots queue for one unit, which the vectorised element loop keeps
     busy. Against 50-digit arithmetic the weights are within 2e-15 relative on [0, 1] (the
     former exp/log forms were within 6e-13 for u >= 1e-3 and lost all digits near 0, where
-    they cancel).
+    they cancel). ``w`` is :func:`drfm_weight_constants`.
     """
     u1 = min(max(u1, 0.0), 1.0)
     u23 = min(max(u23, 0.0), 1.0)
-    m = _expm1_bounded((2.0 * _F1_SLOPE) * u1)
-    n = _F23_NUM * u23
-    d = _F23_POLE - _F23_SLOPE * u23
-    k, y = _log_ratio_reduced(d + n, d)
+    m = _expm1_bounded(w[_W_F1_RATE] * u1, w)
+    n = w[_W_F23_NUM] * u23
+    d = w[_W_F23_POLE] - w[_W_F23_SLOPE] * u23
+    k, y = _log_ratio_reduced(d + n, d, w)
     s_num = n if k == 0.0 else y - d
     s_den = y + d
-    f1_den = m + _F1_DEN
+    f1_den = m + w[_W_F1_DEN]
     inv = 1.0 / (f1_den * s_den)
-    f1 = _F1_NUM * m * (s_den * inv)
-    f23 = _F23_HALF_GAIN * (k * _LN2 + _log_ratio_series(s_num * (f1_den * inv)))
+    f1 = w[_W_F1_NUM] * m * (s_den * inv)
+    f23 = w[_W_F23_HALF_GAIN] * (k * w[_W_LN2] + _log_ratio_series(s_num * (f1_den * inv), w))
     return f1, f23
 
 
 @jit_inline
 def drfm_stress(nx, ny, nz, vx, vy, vz, params):
+    """DRFM stress per unit depth sigma [N/m^3] on one element, SPEC §4.2a: see
+    :func:`drfm_stress_w`."""
+    return drfm_stress_w(nx, ny, nz, vx, vy, vz, params, drfm_weight_constants(params))
+
+
+@jit_inline
+def drfm_stress_w(nx, ny, nz, vx, vy, vz, params, w):
     """DRFM stress per unit depth sigma [N/m^3] on one element, SPEC §4.2a.
 
     (nx, ny, nz) outward unit normal, (vx, vy, vz) unit direction of motion, world frame.
@@ -216,6 +248,7 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     beta = atan2(n.z, n.e2) + pi/2 and gamma = -atan2(v23.z, v23.e2); motion across it a
     lateral drag; each is weighted by Treers' f(u) of its share of the motion (Treers, Cao &
     Stuart, RA-L 2021):  sigma = f23 (alpha_z z - alpha_x e2) - f1 alpha_y sign(v1) e1.
+    ``w`` is :func:`drfm_weight_constants` of ``params``.
     """
     zeta = params[DRFM_PARAM_ZETA]
     # Every case below is computed and the answer selected (no branch), so that loops over
@@ -256,7 +289,7 @@ def drfm_stress(nx, ny, nz, vx, vy, vz, params):
     alpha_x *= zeta
     alpha_z *= zeta
     alpha_y = zeta * params[DRFM_PARAM_LATERAL]
-    f1, f23 = drfm_weights(abs(v1), v23)
+    f1, f23 = drfm_weights(abs(v1), v23, w)
     sign_v1 = 1.0 if v1 > 0.0 else (-1.0 if v1 < 0.0 else 0.0)
     lateral = f1 * alpha_y * sign_v1
     sx = -f23 * alpha_x * e2x - lateral * e1x
@@ -379,4 +412,13 @@ def element_stress(model, nx, ny, nz, vx, vy, vz, params):
     """Stress per unit depth [N/m^3] of the chosen model (``MODEL_DRFM`` or ``MODEL_RFT3D``)."""
     if model == MODEL_DRFM:
         return drfm_stress(nx, ny, nz, vx, vy, vz, params)
+    return rft3d_stress(nx, ny, nz, vx, vy, vz, params)
+
+
+@jit_inline
+def element_stress_w(model, nx, ny, nz, vx, vy, vz, params, w):
+    """:func:`element_stress` with ``w`` = :func:`drfm_weight_constants` read beforehand (any
+    tuple for RFT3D, which has no such constants)."""
+    if model == MODEL_DRFM:
+        return drfm_stress_w(nx, ny, nz, vx, vy, vz, params, w)
     return rft3d_stress(nx, ny, nz, vx, vy, vz, params)

@@ -19,16 +19,20 @@ Array conventions (all float64, SI; the mesh arrays C-contiguous):
     bin_start   (K+1,)  int64 offsets: the triangles of bin k are bin_start[k]:bin_start[k+1]
     bin_bounds  (K, 8)  per bin: cos psi_lo, sin psi_lo, cos psi_hi, sin psi_hi, psi_lo,
                         psi_hi [rad], rho_min, rho_max [m]; and bin_y (K, 2) y_min, y_max [m]
-    bin k = i_psi * n_rho + i_rho, i_psi over n_psi equal sectors of [-pi, pi).
+    bin k = i_psi * n_rho + i_rho, i_psi over n_psi equal sectors of [-pi, pi); within a bin
+                        the triangles are sorted by radius rho
+    rows_b      (MESH_ROWS, M) the centroid rule's data as rows (:func:`mesh_rows`): centroid x,
+                        y, z [m], normal x, y, z [-], area [m^2]; M >= N + SPAN_PAD, the padding
+                        rows are a level face of no area that the kernel never counts
 """
 
 import math
 
 import numpy as np
 
-from .jit import jit, jit_inline
-from .stress import (LEADING_THRESHOLD, MODEL_DRFM, MODEL_RFT3D, element_stress, leading_ramp_inverse,
-                     leading_weight)
+from .jit import jit, jit_fused, jit_inline, stack_empty
+from .stress import (LEADING_THRESHOLD, MODEL_DRFM, MODEL_RFT3D, drfm_weight_constants, element_stress_w,
+                     leading_ramp_inverse, leading_weight)
 
 #: Below this speed an element counts as at rest and presses straight down (SPEC §4 step 2).
 REST_SPEED_M_S = 1e-6
@@ -77,6 +81,7 @@ _SCAN = 24
 # n.v_hat of each gathered triangle (pass 3): it leads when this exceeds LEADING_THRESHOLD
 _N_DOT_U = 25
 _ROWS = 26
+_WORK_SIZE = _ROWS * CHUNK
 # the clipped rule's pass 1b borrows rows that are free until passes 2 and 3 fill them: the
 # body-frame corners (9 rows from _RX), their depths and leading function (from _FX)
 _CORNERS = _RX
@@ -352,14 +357,15 @@ def _chunk_kinematics(count, work, I_R_mesh, I_v_centre, I_omega):
 
 @jit_inline
 def _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed, depth, area, params, ramp_inverse,
-                    dyn_coef):
+                      dyn_coef, w):
     """SPEC §4 step 4 and §4.3 for one buried element as if it led: F = w sigma d A - lambda rho
     |v|^2 (n.v_hat) A v_hat with w the leading ramp's weight of step 3 (``leading_weight``), its
     moment r x F about the wheel centre, and n.v_hat (the caller keeps F only if that exceeds
     LEADING_THRESHOLD, step 3). r = p - c [m], n, v_hat [-], speed [m/s], d [m], A [m^2]. The
-    dynamic term is not weighted: it already vanishes with n.v_hat."""
+    dynamic term is not weighted: it already vanishes with n.v_hat. ``w`` is
+    :func:`stress.drfm_weight_constants` of params for DRFM."""
     n_dot_u = nx * ux + ny * uy + nz * uz
-    sx, sy, sz = element_stress(model, nx, ny, nz, ux, uy, uz, params)
+    sx, sy, sz = element_stress_w(model, nx, ny, nz, ux, uy, uz, params, w)
     scale = depth * area
     w = leading_weight(n_dot_u, ramp_inverse)
     dyn = -dyn_coef * speed * speed * n_dot_u * area
@@ -373,12 +379,14 @@ def _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed, depth, are
 def _chunk_forces(count, work, model, params, ramp_inverse, dyn_coef):
     """:func:`_element_wrench` of rows 0..count-1 of ``work``, into its force, moment and n.v_hat
     rows."""
+    # read once, before the loop (see stress.DRFM_WEIGHT_CONSTANTS)
+    w = drfm_weight_constants(params) if model == MODEL_DRFM else (0.0,)
     for i in range(count):
         fx, fy, fz, mx, my, mz, n_dot_u = _element_wrench(
             model, work[_RX * CHUNK + i], work[_RY * CHUNK + i], work[_RZ * CHUNK + i], work[_NX * CHUNK + i],
             work[_NY * CHUNK + i], work[_NZ * CHUNK + i], work[_UX * CHUNK + i], work[_UY * CHUNK + i],
             work[_UZ * CHUNK + i], work[_SPEED * CHUNK + i], work[_DEPTH * CHUNK + i], work[_AREA * CHUNK + i],
-            params, ramp_inverse, dyn_coef)
+            params, ramp_inverse, dyn_coef, w)
         work[_FX * CHUNK + i] = fx
         work[_FY * CHUNK + i] = fy
         work[_FZ * CHUNK + i] = fz
@@ -400,10 +408,193 @@ def _run_depths(centroids_flat, first, length, gx, gy, gz, limit, work):
                                            + gz * centroids_flat[j + np.uint64(2)])
 
 
-@jit
+# --- the centroid rule ---------------------------------------------------------------------
+# The triangles of a sector (one angle bin, all its radius bands) are stored by radius, so that
+# its buried ones form one short span (about 5 % longer than their number on a rolling wheel).
+# The span is evaluated in place, straight from the mesh rows, in one branch-free loop that
+# LLVM vectorises; the triangles in it that are not buried, or do not lead, add exactly +0.0.
+
+#: Rows of ``rows_b``.
+_MB_X, _MB_Y, _MB_Z, _MN_X, _MN_Y, _MN_Z, _M_AREA = 0, 1, 2, 3, 4, 5, 6
+MESH_ROWS = 7
+#: Padding rows after the last triangle: a span is evaluated in whole groups of SPAN_STEP
+#: from a multiple of 4, so that no scalar remainder loop runs (LLVM vectorises the loop 4 wide,
+#: one group a pass).
+SPAN_STEP = 4
+SPAN_PAD = SPAN_STEP + 4
+#: The sums run per position in a block of SUM_BLOCK consecutive triangles: triangle j adds to
+#: the running sums of position j mod SUM_BLOCK (a vectorised, elementwise addition), and the
+#: positions are added up once per call in a fixed tree. Each position sums its triangles in
+#: storage order, whatever spans the cull made, so the cull equals the full scan bit for bit.
+SUM_BLOCK = 128
+# the per-position sums: force (3) and moment (3), each SUM_BLOCK + SPAN_STEP long (the last
+# SPAN_STEP positions only ever receive the +0.0 of triangles beyond a span)
+_SUM_STRIDE = SUM_BLOCK + SPAN_STEP
+_SUM_SIZE = WRENCH_SIZE * _SUM_STRIDE
+
+
+def mesh_rows(centroids_b, normals_b, areas):
+    """``rows_b`` of the module docstring from centroids_b (N, 3) [m], normals_b (N, 3) [-] and
+    areas (N,) [m^2]: a C-contiguous (MESH_ROWS, N + SPAN_PAD) float64 array."""
+    n = len(areas)
+    rows = np.zeros((MESH_ROWS, n + SPAN_PAD))
+    rows[_MB_X:_MB_Z + 1, :n] = np.asarray(centroids_b).T
+    rows[_MN_X:_MN_Z + 1, :n] = np.asarray(normals_b).T
+    rows[_MN_Z, n:] = -1.0
+    rows[_M_AREA, :n] = areas
+    return rows
+
+
+@jit_inline
+def _span_wrench(rows_b, lo, hi, sums, model, I_R_mesh, I_v_centre, I_omega, limit, params, ramp_inverse,
+                 dyn_coef):
+    """Add the wrench of the buried, leading triangles lo..hi-1 to the per-position ``sums``
+    (see SUM_BLOCK) and return how many of them are buried. SPEC §4 steps 1-5 per triangle, as
+    :func:`wheel_wrench` describes them; each block of SUM_BLOCK positions is one loop without
+    branches, over whole groups of SPAN_STEP (triangles outside lo..hi-1 are computed and
+    dropped: the mesh rows are padded for it)."""
+    r00, r01, r02 = I_R_mesh[0, 0], I_R_mesh[0, 1], I_R_mesh[0, 2]
+    r10, r11, r12 = I_R_mesh[1, 0], I_R_mesh[1, 1], I_R_mesh[1, 2]
+    r20, r21, r22 = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
+    vcx, vcy, vcz = I_v_centre[0], I_v_centre[1], I_v_centre[2]
+    wx, wy, wz = I_omega[0], I_omega[1], I_omega[2]
+    # one flat view, so that every load of the loop is off one pointer (LLVM then needs a
+    # single overlap test against the sums to vectorise it, not one per row)
+    flat = rows_b.reshape(rows_b.size)
+    m = np.uint64(rows_b.shape[1])
+    # read once, before the loop (see stress.DRFM_WEIGHT_CONSTANTS)
+    w = drfm_weight_constants(params) if model == MODEL_DRFM else (0.0,)
+    s = np.uint64(_SUM_STRIDE)
+    buried_count = 0
+    block = lo // SUM_BLOCK
+    while block * SUM_BLOCK < hi:
+        base = block * SUM_BLOCK
+        first = (max(lo, base) - base) & ~3
+        end = min(hi, base + SUM_BLOCK)
+        length = (end - base - first + SPAN_STEP - 1) // SPAN_STEP * SPAN_STEP
+        # unsigned: spares the negative-index test that keeps LLVM from vectorising
+        j0 = np.uint64(base + first)
+        k0 = np.uint64(first)
+        lo_u = np.uint64(lo)
+        hi_u = np.uint64(end)
+        for i in range(length):
+            j = j0 + np.uint64(i)
+            bx = flat[j]
+            by = flat[m + j]
+            bz = flat[np.uint64(2) * m + j]
+            rx = r00 * bx + r01 * by + r02 * bz
+            ry = r10 * bx + r11 * by + r12 * bz
+            rz = r20 * bx + r21 * by + r22 * bz
+            buried = (limit - rz > 0.0) & (j >= lo_u) & (j < hi_u)
+            depth = limit - rz
+            vx = vcx + wy * rz - wz * ry
+            vy = vcy + wz * rx - wx * rz
+            vz = vcz + wx * ry - wy * rx
+            speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+            at_rest = speed < REST_SPEED_M_S
+            inv_speed = 1.0 / (1.0 if at_rest else speed)
+            ux = 0.0 if at_rest else vx * inv_speed
+            uy = 0.0 if at_rest else vy * inv_speed
+            uz = -1.0 if at_rest else vz * inv_speed
+            speed = 0.0 if at_rest else speed
+            ax = flat[np.uint64(3) * m + j]
+            ay = flat[np.uint64(4) * m + j]
+            az = flat[np.uint64(5) * m + j]
+            nx = r00 * ax + r01 * ay + r02 * az
+            ny = r10 * ax + r11 * ay + r12 * az
+            nz = r20 * ax + r21 * ay + r22 * az
+            fx, fy, fz, mx, my, mz, n_dot_u = _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed,
+                                                                depth, flat[np.uint64(6) * m + j], params,
+                                                                ramp_inverse, dyn_coef, w)
+            take = buried & (n_dot_u > LEADING_THRESHOLD)
+            k = k0 + np.uint64(i)
+            sums[k] += fx if take else 0.0
+            sums[s + k] += fy if take else 0.0
+            sums[np.uint64(2) * s + k] += fz if take else 0.0
+            sums[np.uint64(3) * s + k] += mx if take else 0.0
+            sums[np.uint64(4) * s + k] += my if take else 0.0
+            sums[np.uint64(5) * s + k] += mz if take else 0.0
+            buried_count += 1 if buried else 0
+        block += 1
+    return buried_count
+
+
+@jit_inline
+def _sum_positions(sums, out):
+    """out[0:6] = the per-position sums added up, the same fixed tree for every call."""
+    s = _SUM_STRIDE
+    half = SUM_BLOCK // 2
+    while half >= 1:
+        for r in range(WRENCH_SIZE):
+            for i in range(half):
+                sums[r * s + i] += sums[r * s + half + i]
+        half //= 2
+    for r in range(WRENCH_SIZE):
+        out[r] = sums[r * s]
+
+
+@jit_inline
+def _span_depth(rows_b, j, gx, gy, gz, limit):
+    """Depth [m] of the centroid of triangle j: the same expression as in :func:`_span_wrench`."""
+    return limit - (gx * rows_b[_MB_X, j] + gy * rows_b[_MB_Y, j] + gz * rows_b[_MB_Z, j])
+
+
+@jit_inline
+def _centroid_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, count, cull, psi_low, g_planar,
+                     I_R_mesh, I_v_centre, I_omega, limit, model, params, dyn_coef, out):
+    """The centroid rule (SPEC §4 step 3) over the sectors first..first+count-1 (mod n_psi):
+    each sector's bins that may be buried, the span from its first to its last buried
+    triangle, :func:`_span_wrench` of it. Writes out[0:6]; returns the number buried."""
+    gx, gy, gz = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
+    ramp_inverse = leading_ramp_inverse(model, params)
+    sums = stack_empty(_SUM_SIZE)
+    started = False
+    evaluated = 0
+    # ascending sectors, so that each position sums its triangles in storage order
+    wrapped = first + count - n_psi
+    for i_psi in range(n_psi):
+        if i_psi >= wrapped and not first <= i_psi < first + count:
+            continue
+        a = -1
+        e = -1
+        for i_rho in range(n_rho):
+            k = i_psi * n_rho + i_rho
+            if bin_start[k] == bin_start[k + 1]:
+                continue
+            if cull and not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limit):
+                continue
+            if a < 0:
+                a = bin_start[k]
+            e = bin_start[k + 1]
+        if a < 0:
+            continue
+        lo = a
+        while lo < e and not _span_depth(rows_b, lo, gx, gy, gz, limit) > 0.0:
+            lo += 1
+        if lo == e:
+            continue
+        hi = e
+        while not _span_depth(rows_b, hi - 1, gx, gy, gz, limit) > 0.0:
+            hi -= 1
+        if not started:
+            for r in range(_SUM_SIZE):
+                sums[r] = 0.0
+            started = True
+        if model == MODEL_DRFM:
+            evaluated += _span_wrench(rows_b, lo, hi, sums, MODEL_DRFM, I_R_mesh, I_v_centre, I_omega, limit, params,
+                                      ramp_inverse, dyn_coef)
+        else:
+            evaluated += _span_wrench(rows_b, lo, hi, sums, MODEL_RFT3D, I_R_mesh, I_v_centre, I_omega, limit,
+                                      params, ramp_inverse, dyn_coef)
+    if started:
+        _sum_positions(sums, out)
+    return evaluated
+
+
+@jit_fused
 def wheel_wrench(
     centroids_b, normals_b, areas, vertices_b, reach_b, bin_start, bin_bounds, bin_y, n_psi, n_rho,
-    rho_max, y_abs_max, reach_max, quadrature, I_R_mesh, I_centre, I_v_centre, I_omega, surface_z,
+    rho_max, y_abs_max, reach_max, quadrature, rows_b, I_R_mesh, I_centre, I_v_centre, I_omega, surface_z,
     model, params, dyn_coef, out, cull=True,
 ):
     """Force and moment of the sand on one wheel, visiting only bins that may be buried.
@@ -421,9 +612,10 @@ def wheel_wrench(
     buried when d = z_s - p_z > 0 (centroid rule), leading when n.v_hat > 1e-9; below 1e-6 m/s
     the element presses straight down; F = w sigma d A plus the dynamic term of §4.3, w the
     leading ramp's weight (1 for the sharp rule, the last slot of params, see ``stress``),
-    F_v = -lambda rho |v|^2 (n.v_hat) A v_hat. Here the burial test runs over the visited
-    bins and collects the buried triangles, in storage order, into chunks that
-    :func:`_chunk_wrench` evaluates and adds up. The clipped rule takes instead every triangle
+    F_v = -lambda rho |v|^2 (n.v_hat) A v_hat. The centroid rule evaluates, sector by sector,
+    the span from the first to the last buried triangle of the bins that may be buried, in place
+    (:func:`_centroid_wrench`); it allocates nothing. The clipped rule collects instead, in
+    storage order, into chunks that :func:`_chunk_wrench` evaluates, every triangle
     whose centroid lies less than its reach (the farthest corner from the centroid, reach_b)
     above the surface, integrates its buried, leading part (:func:`_chunk_clip`) and evaluates
     the stress only where there is one; its cull
@@ -461,9 +653,12 @@ def wheel_wrench(
     at_rest = v_c + spin * far < REST_SPEED_M_S
     for r in range(WRENCH_SIZE):
         out[r] = 0.0
+    if not clipped:
+        return _centroid_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, count, cull, psi_low,
+                                g_planar, I_R_mesh, I_v_centre, I_omega, limit, model, params, dyn_coef, out)
     index = np.empty(CHUNK, dtype=np.int64)
     centroids_flat = centroids_b.reshape(centroids_b.size)  # a view: x, y, z of triangle j at 3j
-    work = np.empty(_ROWS * CHUNK)
+    work = stack_empty(_WORK_SIZE)
     evaluated = 0
     gathered = np.int64(0)  # not a literal 0, which would compile a second _chunk_wrench
     # visit the window in ascending bin order, so that the sum runs in storage order and

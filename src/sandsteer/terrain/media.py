@@ -193,6 +193,7 @@ class Medium:
             params[stress.DRFM_PARAM_LATERAL] = self.lateral
             params[stress.DRFM_PARAM_LI : stress.DRFM_PARAM_RAMP] = self.li_coefficients
             params[stress.DRFM_PARAM_RAMP] = self.leading_ramp_inverse
+            params[stress.DRFM_PARAM_WEIGHTS:] = stress.DRFM_WEIGHT_CONSTANTS
             return params
         params = np.empty(stress.RFT3D_PARAM_SIZE)
         params[stress.RFT3D_PARAM_XI] = self.xi_n
