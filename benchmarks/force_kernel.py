@@ -1,144 +1,144 @@
-"""Speed of the wheel-force kernel: ns per buried triangle, us per wheel evaluation, and the
-speed-up over the NumPy reference and over the full scan, measured in the same run.
+"""Speed of the wheel-force kernel, this checkout against a baseline checkout, side by side.
 
-    python benchmarks/force_kernel.py                 # from the repository root
-    python benchmarks/force_kernel.py --quadratures   # only the second table
+    python benchmarks/force_kernel.py                            # this checkout alone
+    python benchmarks/force_kernel.py --baseline /path/to/main   # and a checkout of main beside it
 
-The second table sets the two quadratures (SPEC §4 step 3) side by side in the same run, timed
-alternately: triangles evaluated per call, us per call and ns per evaluated triangle, and the
-clipped rule's cost over the centroid rule's per call and per triangle.
+For each code, quadrature (SPEC §4 step 3) and sinkage: the mesh's triangles, those whose
+stress was evaluated per call (centroid rule: the buried ones; clipped: those with a buried,
+leading part), us per call and ns per evaluated triangle; and the fixed cost of a call, the wheel
+held 1 mm above the sand (nothing buried). The kernel is called from compiled code, as the
+rover loop calls it, so Python's call overhead (some microseconds) is not in the figures.
 
-Default spiral wheel at its default resolution and at 4x the triangles, rolling at 6 RPM and
-slip 0.2 with its centre 2, 8 and 20 mm below the tip radius, averaged over 16 spin phases of
-one lug pitch. One core (the kernel is single-threaded). Compile time is reported apart.
+Default spiral wheel at its default resolution, rolling at 6 RPM and slip 0.2 with its centre 8
+and 20 mm below the tip radius, averaged over 16 spin phases of one lug pitch. Each code runs in
+a worker process of its own (the baseline's on PYTHONPATH=BASELINE/src); the workers are asked
+in turn, ROUNDS times, and each figure is the minimum over the rounds of a minimum over short
+samples, so that a changing load on the machine hits both codes alike. One core. Compile time
+(or the load from Numba's cache) is reported apart.
 """
 
+import argparse
+import json
 import math
 import os
+import subprocess
 import sys
 import time
 
-import numpy as np
-
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
-
-from sandsteer.force import PreparedWheel, spin_rotation  # noqa: E402
-from sandsteer.geometry.wheels import SpiralWheel  # noqa: E402
-from sandsteer.kernels.wrench import new_wrench_buffer, wheel_wrench  # noqa: E402
-from sandsteer.terrain.media import PRESETS  # noqa: E402
-from tests.reference import numpy_model as ref  # noqa: E402
-
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 PHASES = 16
-SAND = PRESETS["quartz_sand"]
-PARAMS = SAND.model_params("drfm")
-DYN = SAND.dynamic_coefficient()
+SINKAGES_M = (-0.001, 0.008, 0.02)
+RULES = ("centroid", "clipped")
+ROUNDS = 5
 
 
-def _states(wheel, sinkage_m):
+def worker():
+    """Answer one line per request on stdin ("RULE SINKAGE_M") with one JSON line."""
+    import numpy as np
+    from numba import njit
+
+    from sandsteer.force import PreparedWheel, spin_rotation
+    from sandsteer.geometry.wheels import SpiralWheel
+    from sandsteer.kernels.wrench import new_wrench_buffer, wheel_wrench
+    from sandsteer.terrain.media import PRESETS
+
+    sand = PRESETS["quartz_sand"]
+    params = sand.model_params("drfm")
+    dyn = sand.dynamic_coefficient()
+
+    @njit
+    def calls(mesh, rots, centres, velocities, spins, reps, params, dyn, out):
+        evaluated = 0
+        for _ in range(reps):
+            for k in range(rots.shape[0]):
+                evaluated += wheel_wrench(*mesh, rots[k], centres[k], velocities[k], spins[k], 0.0, 0, params, dyn,
+                                          out, True)
+        return evaluated
+
+    wheel = PreparedWheel.from_mesh(SpiralWheel().mesh())
     omega = 6.0 * 2.0 * math.pi / 60.0
     radius = wheel.outer_radius_m
-    velocity = np.array([0.8 * omega * radius, 0.0, 0.0])
-    spin_rate = np.array([0.0, omega, 0.0])
-    centre = np.array([0.0, 0.0, radius - sinkage_m])
-    return [(spin_rotation(2.0 * math.pi / 6 * i / PHASES), centre, velocity, spin_rate) for i in range(PHASES)]
-
-
-def _time(fn, min_seconds=0.3):
-    """Best-of-5 mean seconds per call, each sample running for at least ``min_seconds``/5."""
-    calls = 1
-    while True:
-        start = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        elapsed = time.perf_counter() - start
-        if elapsed > min_seconds / 5:
-            break
-        calls *= 2
-    best = elapsed / calls
-    for _ in range(4):
-        start = time.perf_counter()
-        for _ in range(calls):
-            fn()
-        best = min(best, (time.perf_counter() - start) / calls)
-    return best
-
-
-def main():
+    rots = np.array([spin_rotation(2.0 * math.pi / 6 * i / PHASES) for i in range(PHASES)])
+    velocities = np.tile([0.8 * omega * radius, 0.0, 0.0], (PHASES, 1))
+    spins = np.tile([0.0, omega, 0.0], (PHASES, 1))
     out = new_wrench_buffer()
-    wheels = {"default": SpiralWheel(), "4x": SpiralWheel().refined()}
-    compile_start = time.perf_counter()
-    warm = PreparedWheel.from_mesh(SpiralWheel(segment_mm=4.0, slices=4).mesh())
-    for rot, centre, v, w in _states(warm, 0.008)[:1]:
-        wheel_wrench(*warm.kernel_mesh_args(), rot, centre, v, w, 0.0, 0, PARAMS, DYN, out)
-        wheel_wrench(*warm.kernel_mesh_args(), rot, centre, v, w, 0.0, 0, PARAMS, DYN, out, False)
-    print(f"compile (or load from cache): {time.perf_counter() - compile_start:.2f} s")
-    print(f"{'mesh':>8} {'triangles':>9} {'sinkage':>8} {'buried':>7} {'us/eval':>8} {'ns/buried':>9} "
-          f"{'full scan us':>12} {'x full':>7} {'numpy us':>9} {'x numpy':>8}")
-    for label, generator in wheels.items():
-        wheel = PreparedWheel.from_mesh(generator.mesh())
-        args = wheel.kernel_mesh_args()
-        for sinkage in (0.002, 0.008, 0.02):
-            states = _states(wheel, sinkage)
-            buried = np.mean([wheel_wrench(*args, *s, 0.0, 0, PARAMS, DYN, out) for s in states])
-
-            def culled():
-                for s in states:
-                    wheel_wrench(*args, *s, 0.0, 0, PARAMS, DYN, out)
-
-            def full():
-                for s in states:
-                    wheel_wrench(*args, *s, 0.0, 0, PARAMS, DYN, out, False)
-
-            def reference():
-                for s in states[:2]:
-                    ref.wheel_wrench(wheel.centroids_b, wheel.normals_b, wheel.areas, *s, 0.0, "drfm",
-                                     SAND.zeta_N_per_m3, dyn_coef=DYN)
-
-            t_cull = _time(culled) / len(states)
-            t_full = _time(full) / len(states)
-            t_ref = _time(reference, 1.0) / 2
-            print(f"{label:>8} {wheel.triangle_count:>9} {sinkage * 1e3:>6.0f}mm {buried:>7.0f} {t_cull * 1e6:>8.2f} "
-                  f"{t_cull / buried * 1e9:>9.2f} {t_full * 1e6:>12.1f} {t_full / t_cull:>7.1f} {t_ref * 1e6:>9.0f} "
-                  f"{t_ref / t_cull:>8.0f}")
+    start = time.perf_counter()
+    for rule in RULES:
+        centres = np.tile([0.0, 0.0, radius - 0.008], (PHASES, 1))
+        calls(wheel.kernel_mesh_args(rule), rots, centres, velocities, spins, 1, params, dyn, out)
+    print(json.dumps({"compile_s": time.perf_counter() - start, "triangles": wheel.triangle_count}), flush=True)
+    for line in sys.stdin:
+        rule, sinkage = line.split()
+        centres = np.tile([0.0, 0.0, radius - float(sinkage)], (PHASES, 1))
+        mesh = wheel.kernel_mesh_args(rule)
+        evaluated = calls(mesh, rots, centres, velocities, spins, 1, params, dyn, out) / PHASES
+        # samples of about 0.5 ms: short enough that many of them run without being preempted
+        reps = max(1, int(4000 / (evaluated + 50)))
+        best = math.inf
+        for _ in range(40):
+            t = time.perf_counter()
+            calls(mesh, rots, centres, velocities, spins, reps, params, dyn, out)
+            best = min(best, (time.perf_counter() - t) / (reps * PHASES))
+        print(json.dumps({"evaluated": evaluated, "s_per_call": best}), flush=True)
 
 
-def quadrature_table():
-    out = new_wrench_buffer()
-    wheels = {"default": SpiralWheel(), "4x": SpiralWheel().refined()}
-    warm = PreparedWheel.from_mesh(SpiralWheel(segment_mm=4.0, slices=4).mesh())
-    for rule in ("centroid", "clipped"):
-        for rot, centre, v, w in _states(warm, 0.008)[:1]:
-            wheel_wrench(*warm.kernel_mesh_args(rule), rot, centre, v, w, 0.0, 0, PARAMS, DYN, out)
-    print(f"{'mesh':>8} {'triangles':>9} {'sinkage':>8} {'rule':>9} {'evaluated':>9} {'us/call':>8} "
-          f"{'ns/triangle':>11} {'x call':>7} {'x triangle':>10}")
-    for label, generator in wheels.items():
-        wheel = PreparedWheel.from_mesh(generator.mesh())
-        for sinkage in (0.008, 0.02):
-            states = _states(wheel, sinkage)
-            rows = {}
-            for rule in ("centroid", "clipped"):
-                args = wheel.kernel_mesh_args(rule)
-                rows[rule] = [np.mean([wheel_wrench(*args, *s, 0.0, 0, PARAMS, DYN, out) for s in states]), []]
-            # alternate the two rules, so that a changing load on the machine hits both alike
-            for _ in range(3):
-                for rule in ("centroid", "clipped"):
-                    args = wheel.kernel_mesh_args(rule)
+def _start(src):
+    env = dict(os.environ, PYTHONPATH=src)
+    proc = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--worker"], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+    return proc, json.loads(proc.stdout.readline())
 
-                    def calls(args=args):
-                        for s in states:
-                            wheel_wrench(*args, *s, 0.0, 0, PARAMS, DYN, out)
 
-                    rows[rule][1].append(_time(calls, 0.2) / len(states))
-            base_call = min(rows["centroid"][1])
-            base_tri = base_call / rows["centroid"][0]
-            for rule, (evaluated, times) in rows.items():
-                t = min(times)
-                print(f"{label:>8} {wheel.triangle_count:>9} {sinkage * 1e3:>6.0f}mm {rule:>9} {evaluated:>9.0f} "
-                      f"{t * 1e6:>8.2f} {t / evaluated * 1e9:>11.2f} {t / base_call:>7.2f} "
-                      f"{t / evaluated / base_tri:>10.2f}", flush=True)
+def _ask(proc, rule, sinkage):
+    proc.stdin.write(f"{rule} {sinkage}\n")
+    proc.stdin.flush()
+    return json.loads(proc.stdout.readline())
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--baseline", help="a checkout (e.g. of main) to time beside this one")
+    parser.add_argument("--rounds", type=int, default=ROUNDS)
+    parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    args = parser.parse_args(argv)
+    if args.worker:
+        worker()
+        return 0
+    codes = {"new": os.path.join(ROOT, "src")}
+    if args.baseline:
+        codes = {"old": os.path.join(args.baseline, "src"), **codes}
+    workers = {}
+    for name, src in codes.items():
+        workers[name] = _start(src)
+        print(f"{name}: {src}; compile (or cache load) {workers[name][1]['compile_s']:.2f} s", flush=True)
+    best = {}
+    for _ in range(args.rounds):
+        for rule in RULES:
+            for sinkage in SINKAGES_M:
+                for name, (proc, _) in workers.items():
+                    got = _ask(proc, rule, sinkage)
+                    key = (name, rule, sinkage)
+                    if key not in best or got["s_per_call"] < best[key]["s_per_call"]:
+                        best[key] = got
+    for proc, _ in workers.values():
+        proc.stdin.close()
+        proc.wait()
+    print(f"{'code':>5} {'rule':>9} {'sinkage':>8} {'triangles':>9} {'evaluated':>9} {'us/call':>8} "
+          f"{'ns/triangle':>11} {'x old':>6}")
+    for rule in RULES:
+        for sinkage in SINKAGES_M:
+            for name in codes:
+                row = best[(name, rule, sinkage)]
+                t = row["s_per_call"]
+                per = f"{t / row['evaluated'] * 1e9:>11.2f}" if row["evaluated"] else f"{'(fixed)':>11}"
+                ratio = ""
+                if "old" in codes and name == "new":
+                    ratio = f"{best[('old', rule, sinkage)]['s_per_call'] / t:>6.2f}"
+                label = "above" if sinkage < 0 else f"{sinkage * 1e3:.0f}mm"
+                print(f"{name:>5} {rule:>9} {label:>8} {workers[name][1]['triangles']:>9} {row['evaluated']:>9.0f} "
+                      f"{t * 1e6:>8.3f} {per} {ratio}")
+    return 0
 
 
 if __name__ == "__main__":
-    if "--quadratures" not in sys.argv:
-        main()
-    quadrature_table()
+    sys.exit(main())
