@@ -431,6 +431,9 @@ SUM_BLOCK = 128
 # SPAN_STEP positions only ever receive the +0.0 of triangles beyond a span)
 _SUM_STRIDE = SUM_BLOCK + SPAN_STEP
 _SUM_SIZE = WRENCH_SIZE * _SUM_STRIDE
+# the kinematics of one block (12 rows): lever arm, normal, direction of motion, speed, depth, area
+_KIN_STRIDE = SUM_BLOCK + SPAN_STEP
+_KIN_SIZE = 12 * _KIN_STRIDE
 
 
 def mesh_rows(centroids_b, normals_b, areas):
@@ -465,6 +468,8 @@ def _span_wrench(rows_b, lo, hi, sums, model, I_R_mesh, I_v_centre, I_omega, lim
     # read once, before the loop (see stress.DRFM_WEIGHT_CONSTANTS)
     w = drfm_weight_constants(params) if model == MODEL_DRFM else (0.0,)
     s = np.uint64(_SUM_STRIDE)
+    kin = stack_empty(_KIN_SIZE)
+    t = np.uint64(_KIN_STRIDE)
     buried_count = 0
     block = lo // SUM_BLOCK
     while block * SUM_BLOCK < hi:
@@ -477,6 +482,7 @@ def _span_wrench(rows_b, lo, hi, sums, model, I_R_mesh, I_v_centre, I_omega, lim
         k0 = np.uint64(first)
         lo_u = np.uint64(lo)
         hi_u = np.uint64(end)
+        # kinematics, then stress and sums: two loops (one measured slower: it ran out of registers)
         for i in range(length):
             j = j0 + np.uint64(i)
             bx = flat[j]
@@ -486,35 +492,46 @@ def _span_wrench(rows_b, lo, hi, sums, model, I_R_mesh, I_v_centre, I_omega, lim
             ry = r10 * bx + r11 * by + r12 * bz
             rz = r20 * bx + r21 * by + r22 * bz
             buried = (limit - rz > 0.0) & (j >= lo_u) & (j < hi_u)
-            depth = limit - rz
             vx = vcx + wy * rz - wz * ry
             vy = vcy + wz * rx - wx * rz
             vz = vcz + wx * ry - wy * rx
             speed = math.sqrt(vx * vx + vy * vy + vz * vz)
             at_rest = speed < REST_SPEED_M_S
             inv_speed = 1.0 / (1.0 if at_rest else speed)
-            ux = 0.0 if at_rest else vx * inv_speed
-            uy = 0.0 if at_rest else vy * inv_speed
-            uz = -1.0 if at_rest else vz * inv_speed
-            speed = 0.0 if at_rest else speed
             ax = flat[np.uint64(3) * m + j]
             ay = flat[np.uint64(4) * m + j]
             az = flat[np.uint64(5) * m + j]
-            nx = r00 * ax + r01 * ay + r02 * az
-            ny = r10 * ax + r11 * ay + r12 * az
-            nz = r20 * ax + r21 * ay + r22 * az
-            fx, fy, fz, mx, my, mz, n_dot_u = _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed,
-                                                                depth, flat[np.uint64(6) * m + j], params,
-                                                                ramp_inverse, dyn_coef, w)
-            take = buried & (n_dot_u > LEADING_THRESHOLD)
-            k = k0 + np.uint64(i)
+            q = np.uint64(i)
+            kin[q] = rx
+            kin[t + q] = ry
+            kin[np.uint64(2) * t + q] = rz
+            kin[np.uint64(3) * t + q] = r00 * ax + r01 * ay + r02 * az
+            kin[np.uint64(4) * t + q] = r10 * ax + r11 * ay + r12 * az
+            kin[np.uint64(5) * t + q] = r20 * ax + r21 * ay + r22 * az
+            kin[np.uint64(6) * t + q] = 0.0 if at_rest else vx * inv_speed
+            kin[np.uint64(7) * t + q] = 0.0 if at_rest else vy * inv_speed
+            kin[np.uint64(8) * t + q] = -1.0 if at_rest else vz * inv_speed
+            kin[np.uint64(9) * t + q] = 0.0 if at_rest else speed
+            kin[np.uint64(10) * t + q] = (limit - rz) if buried else 0.0
+            kin[np.uint64(11) * t + q] = flat[np.uint64(6) * m + j]
+            buried_count += 1 if buried else 0
+        for i in range(length):
+            q = np.uint64(i)
+            depth = kin[np.uint64(10) * t + q]
+            fx, fy, fz, mx, my, mz, n_dot_u = _element_wrench(
+                model, kin[q], kin[t + q], kin[np.uint64(2) * t + q], kin[np.uint64(3) * t + q],
+                kin[np.uint64(4) * t + q], kin[np.uint64(5) * t + q], kin[np.uint64(6) * t + q],
+                kin[np.uint64(7) * t + q], kin[np.uint64(8) * t + q], kin[np.uint64(9) * t + q], depth,
+                kin[np.uint64(11) * t + q], params, ramp_inverse, dyn_coef, w)
+            # depth 0 marks a triangle outside the span or not buried
+            take = (depth > 0.0) & (n_dot_u > LEADING_THRESHOLD)
+            k = k0 + q
             sums[k] += fx if take else 0.0
             sums[s + k] += fy if take else 0.0
             sums[np.uint64(2) * s + k] += fz if take else 0.0
             sums[np.uint64(3) * s + k] += mx if take else 0.0
             sums[np.uint64(4) * s + k] += my if take else 0.0
             sums[np.uint64(5) * s + k] += mz if take else 0.0
-            buried_count += 1 if buried else 0
         block += 1
     return buried_count
 
