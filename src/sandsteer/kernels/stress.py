@@ -140,7 +140,6 @@ def _expm1_bounded(y, w):
     Against 50-digit arithmetic within 3e-15 relative over the range, also near y = 0 where
     exp(y) - 1 would cancel.
     """
-    a = _EXPM1_TAYLOR
     z = y * (1.0 / 32.0)
     # Estrin's scheme: the same terms as Horner's with a third of its chain of dependent
     # operations (the element loop ran 4 % faster)
