@@ -72,15 +72,17 @@ StepOutput = namedtuple("StepOutput", ("state", "mech_power_W", "elec_power_W", 
 #: Arrays a step writes, all for the pose at the step's start: I_R_H (3, 3) the heading
 #: rotation and I_R_B (3, 3) the body's; I_force_N (4, 3) each wheel's sand force in I [N];
 #: drive_torque_Nm (4,) the torque each motor applies, -(M . y_w) [N m]; current_A (4,) the
-#: motor currents [A]; raw_wrench (4,) the sand's F_x, F_y, F_z [N] in I and yaw torque tau_z
-#: about the CoM [N m]. Memory carried from step to step: contact_wrench (4,) the low-passed
+#: motor currents [A]; moment_z_Nm (4,) the z part (in I) of each wheel's sand moment about its
+#: centre [N m] (the steering servos' load, ``control.pivot_moment_Nm``); raw_wrench (4,) the
+#: sand's F_x, F_y, F_z [N] in I and yaw torque tau_z about the CoM [N m]. Memory carried from step to step: contact_wrench (4,) the low-passed
 #: wrench the dynamics see, damping (4,) the velocity sensitivity of the linearly implicit
-#: integrator. Work space: probe_I_force_N, probe_drive_torque_Nm (for :func:`wrench_damping`)
+#: integrator. Work space: probe_I_force_N, probe_drive_torque_Nm, probe_moment_z_Nm (for
+#: :func:`wrench_damping`)
 #: and wheel_scratch (:func:`new_wheel_scratch`).
 StepBuffers = namedtuple(
     "StepBuffers",
-    ("I_R_H", "I_R_B", "I_force_N", "drive_torque_Nm", "current_A", "raw_wrench", "contact_wrench", "damping",
-     "probe_I_force_N", "probe_drive_torque_Nm", "wheel_scratch"),
+    ("I_R_H", "I_R_B", "I_force_N", "drive_torque_Nm", "current_A", "moment_z_Nm", "raw_wrench", "contact_wrench",
+     "damping", "probe_I_force_N", "probe_drive_torque_Nm", "probe_moment_z_Nm", "wheel_scratch"),
 )
 
 # integrators (StepSettings.integrator)
@@ -146,7 +148,8 @@ def new_wheel_scratch():
 def new_step_buffers():
     """The :class:`StepBuffers` of one run: outputs and memory zeroed, work space allocated."""
     return StepBuffers(np.empty((3, 3)), np.empty((3, 3)), np.zeros((4, 3)), np.zeros(4), np.zeros(4), np.zeros(4),
-                       np.zeros(4), np.zeros(4), np.empty((4, 3)), np.empty(4), new_wheel_scratch())
+                       np.zeros(4), np.zeros(4), np.zeros(4), np.empty((4, 3)), np.empty(4), np.empty(4),
+                       new_wheel_scratch())
 
 
 @jit
@@ -168,13 +171,14 @@ def body_rotation(heading_rad, H_R_B, I_R_H, I_R_B):
 
 
 @jit
-def sand_on_wheels(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, I_force_N, drive_torque_Nm, scratch):
+def sand_on_wheels(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, I_force_N, drive_torque_Nm, moment_z_Nm,
+                   scratch):
     """Effect 1 (SPEC §4, §5): the wrench of the sand on each wheel at the pose of ``state``.
 
     The mesh of wheel i is turned by I_R_B B_R_W[i] R_y(phi_i); its centre moves with
     v_c = v + omega z x r and turns with Omega = phi_dot y_w + omega z. Writes each wheel's
     force in I into I_force_N (4, 3) [N] and its drive torque -(M . y_w) into drive_torque_Nm
-    (4,) [N m]; returns the total sand force F_x, F_y, F_z in I [N], the yaw torque tau_z about
+    (4,) [N m], and the z part of its moment about its centre into moment_z_Nm (4,) [N m]; returns the total sand force F_x, F_y, F_z in I [N], the yaw torque tau_z about
     the CoM [N m] (r x F plus each wheel's own moment about its centre) and the number of
     triangles whose stress was evaluated on the four wheels. ``scratch`` is
     :func:`new_wheel_scratch`'s buffers, allocated once per run rather than every step.
@@ -216,6 +220,7 @@ def sand_on_wheels(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, I_for
         fz_tot += out[2]
         tz_tot += rx * out[1] - ry * out[0] + out[5]
         drive_torque_Nm[i] = -(out[3] * I_R_W[0, 1] + out[4] * I_R_W[1, 1] + out[5] * I_R_W[2, 1])
+        moment_z_Nm[i] = out[5]
     return fx_tot, fy_tot, fz_tot, tz_tot, evaluated
 
 
@@ -311,12 +316,13 @@ def with_velocity_step(state, j, h):
 
 @jit
 def wrench_damping(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, wrench0, damping, probe_I_force_N,
-                   probe_drive_torque_Nm, scratch):
+                   probe_drive_torque_Nm, probe_moment_z_Nm, scratch):
     """The diagonal of the sand wrench's velocity Jacobian, d(F_x, F_y, F_z, tau_z) /
     d(v_x, v_y, v_z, omega), on all four wheels at the current pose (SPEC §5 "Step size"), by
     forward differences from ``wrench0`` (4,), the wrench at ``state``: four more calls of
     :func:`sand_on_wheels`. Writes damping (4,) [N s/m, N s/m, N s/m, N m s], each clipped at 0
-    from above; probe_I_force_N (4, 3) and probe_drive_torque_Nm (4,) are work buffers.
+    from above; probe_I_force_N (4, 3), probe_drive_torque_Nm (4,) and probe_moment_z_Nm (4,)
+    are work buffers.
 
     Quasi-static resistive forces depend on the direction of each element's velocity, so the
     wrench is a steep function of the chassis velocity (SPEC: dF_z/dv_z about -550 N s/m per
@@ -333,7 +339,7 @@ def wrench_damping(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, wrenc
         h = JACOBIAN_DOMEGA_RAD_S if j == 3 else JACOBIAN_DV_M_S
         probe = with_velocity_step(state, j, h)
         fx, fy, fz, tz, _ = sand_on_wheels(wheels, chassis, probe, I_R_B, wheel_speed_rad_s, sand, probe_I_force_N,
-                                           probe_drive_torque_Nm, scratch)
+                                           probe_drive_torque_Nm, probe_moment_z_Nm, scratch)
         f_j = fx if j == 0 else (fy if j == 1 else (fz if j == 2 else tz))
         damping[j] = min(0.0, (f_j - wrench0[j]) / h)
 
@@ -374,7 +380,7 @@ def rover_step(n, state, wheels, chassis, drive, sand, settings, buffers):
     body_rotation(state.heading_rad, chassis.H_R_B, b.I_R_H, b.I_R_B)
     # 1. the sand on each wheel at the current pose
     b.raw_wrench[0], b.raw_wrench[1], b.raw_wrench[2], b.raw_wrench[3], evaluated = sand_on_wheels(
-        wheels, chassis, state, b.I_R_B, speed, sand, b.I_force_N, b.drive_torque_Nm, b.wheel_scratch)
+        wheels, chassis, state, b.I_R_B, speed, sand, b.I_force_N, b.drive_torque_Nm, b.moment_z_Nm, b.wheel_scratch)
     # 2. what the motors deliver and draw, from the raw (unfiltered) torques
     mech_power_W, elec_power_W = drive_powers(b.drive_torque_Nm, speed, drive.motor, b.current_A)
     # 3. the wrench the dynamics see
@@ -386,7 +392,7 @@ def rover_step(n, state, wheels, chassis, drive, sand, settings, buffers):
     if settings.integrator == INTEGRATOR_LINEARLY_IMPLICIT:
         if n % settings.jacobian_every == 0:
             wrench_damping(wheels, chassis, state, b.I_R_B, speed, sand, b.raw_wrench, b.damping, b.probe_I_force_N,
-                           b.probe_drive_torque_Nm, b.wheel_scratch)
+                           b.probe_drive_torque_Nm, b.probe_moment_z_Nm, b.wheel_scratch)
         new_state = linearly_implicit_euler(state, b.contact_wrench, b.damping, chassis.mass_kg,
                                             chassis.yaw_inertia_kg_m2, settings.dt_s, speed, hold, hold_vertical)
     else:

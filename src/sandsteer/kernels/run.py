@@ -8,7 +8,13 @@ takes state n + 1, in this order:
    SPEC §5 and §7; their limits are the named constants below;
 2. a sample of state n (every ``sample_every`` steps and always the last), and pruning;
 3. if the run goes on: the energy sums E_mech, E_elec over the step (SPEC §6), then state
-   n + 1. The step a run ends on is computed and dropped: its state is never sampled (with
+   n + 1.
+
+With the controller on (``control.ControllerParams.enabled``), a control instant n first sets
+the commands from state n (``control.arc_feedback``, the steering range and rate limits) and
+they are held until the next instant (zero-order hold); the servos' work for the steering
+step at that instant is booked with the energy of step n (issue 16 part 5). Open loop takes
+none of these branches: its arithmetic is the same as before the controller existed. The step a run ends on is computed and dropped: its state is never sampled (with
    the linearly implicit integrator that dropped step may include a refresh of the velocity
    sensitivity, four wrench evaluations that change nothing).
 
@@ -19,10 +25,14 @@ The loop's own settings are the named record :class:`RunRules`; the run's facts 
 import math
 from collections import namedtuple
 
+import numpy as np
+
 from .arc import arc_distance_m, swept_angle_rad
 from .constants import GRAVITY_M_S2
+from .control import (arc_feedback, control_instant, max_steer_step_rad, new_steer_rad, pivot_moment_Nm, servo_work_J,
+                      speed_difference, steer_wheel)
 from .jit import jit, jit_inline
-from .rover import new_step_buffers, rover_step
+from .rover import Chassis, Drive, new_step_buffers, rover_step
 
 # status codes of a run (the upper layer maps them to text)
 STATUS_RUNNING = -1
@@ -62,6 +72,9 @@ SAMPLE_COLUMNS = (
     + [f"{w}_drive_torque_Nm" for w in ("fl", "fr", "rl", "rr")]
     + [f"{w}_current_A" for w in ("fl", "fr", "rl", "rr")]
     + ["mech_power_W", "elec_power_W"]
+    + ["steer_fl_rad", "steer_fr_rad"]
+    + [f"{w}_speed_cmd_rad_s" for w in ("fl", "fr", "rl", "rr")]
+    + [f"{w}_spin_rad" for w in ("fl", "fr", "rl", "rr")]
 )
 N_SAMPLE_COLUMNS = len(SAMPLE_COLUMNS)
 # first column of each block of a sample row
@@ -72,6 +85,9 @@ _COL_DRIVE = SAMPLE_COLUMNS.index("fl_drive_torque_Nm")
 _COL_CURRENT = SAMPLE_COLUMNS.index("fl_current_A")
 _COL_MECH = SAMPLE_COLUMNS.index("mech_power_W")
 _COL_ELEC = SAMPLE_COLUMNS.index("elec_power_W")
+_COL_STEER = SAMPLE_COLUMNS.index("steer_fl_rad")
+_COL_SPEED = SAMPLE_COLUMNS.index("fl_speed_cmd_rad_s")
+_COL_SPIN = SAMPLE_COLUMNS.index("fl_spin_rad")
 
 #: The loop's settings: t_max_s T_max [s]; sample_every the steps between samples;
 #: stop_at_sector ends the run once the sector is swept (SPEC §7); arc_radius_m and
@@ -85,10 +101,12 @@ RunRules = namedtuple(
      "chatter_limit_N", "domain_m", "prune_sse_m2"),
 )
 #: The facts of a run: status (STATUS_*), steps taken, time_s reached [s], energy_mech_J and
-#: energy_elec_J [J] (SPEC §6), samples written, and the triangles whose stress was evaluated,
-#: summed over wheels and steps (the wrench of the last state included).
+#: energy_elec_J [J] (SPEC §6; with the controller on, the steering servos' share included),
+#: samples written, the triangles whose stress was evaluated, summed over wheels and steps (the
+#: wrench of the last state included), and energy_servo_J the servos' mechanical work [J] (0
+#: open loop).
 RunResult = namedtuple("RunResult", ("status", "steps", "time_s", "energy_mech_J", "energy_elec_J", "samples",
-                                     "evaluated"))
+                                     "evaluated", "energy_servo_J"))
 
 
 @jit
@@ -129,9 +147,10 @@ def chatter_mean_square(mean_square, dfz_N, dt_s):
 
 
 @jit_inline
-def write_sample(row, t, state, buffers, mech_power_W, elec_power_W):
+def write_sample(row, t, state, buffers, mech_power_W, elec_power_W, steer_rad, wheel_speed_rad_s):
     """One row of SAMPLE_COLUMNS at time t: the state, the body-frame wheel forces
-    I_R_B^T I_force, the drive torques, the motor currents and the two powers."""
+    I_R_B^T I_force, the drive torques, the motor currents, the two powers, the steering
+    angles steer_rad (2,) and wheel speeds wheel_speed_rad_s (4,) commanded, and the spins."""
     b = buffers
     row[_COL_TIME] = t
     row[_COL_STATE + 0] = state.x_m
@@ -148,17 +167,23 @@ def write_sample(row, t, state, buffers, mech_power_W, elec_power_W):
                                            + b.I_R_B[2, a] * b.I_force_N[i, 2])
         row[_COL_DRIVE + i] = b.drive_torque_Nm[i]
         row[_COL_CURRENT + i] = b.current_A[i]
+        row[_COL_SPEED + i] = wheel_speed_rad_s[i]
+        row[_COL_SPIN + i] = state.spin_rad[i]
     row[_COL_MECH] = mech_power_W
     row[_COL_ELEC] = elec_power_W
+    row[_COL_STEER] = steer_rad[0]
+    row[_COL_STEER + 1] = steer_rad[1]
 
 
 @jit
-def run_rover(state0, wheels, chassis, drive, sand, settings, rules, samples):
+def run_rover(state0, wheels, chassis, drive, sand, settings, rules, control, samples):
     """Integrate the rover from ``state0`` (a ``rover.RoverState``) until the sector is swept,
     T_max, or a failure; returns a :class:`RunResult` and writes samples (n, N_SAMPLE_COLUMNS).
 
     wheels, chassis, drive, sand, settings: the records of :func:`~.rover.rover_step`; rules the
-    loop's :class:`RunRules`. Pruning: with at most M_max samples (``simulate.max_samples``),
+    loop's :class:`RunRules`; control a ``control.ControllerParams`` (disabled: open loop, the
+    records are used as given; enabled: the loop steers and drives copies of the chassis and
+    drive arrays, never the caller's). Pruning: with at most M_max samples (``simulate.max_samples``),
     eps_RMS^2 >= (partial sum of squared distances to the continuous arc) / M_max, so once that
     sum passes rules.prune_sse_m2 = eps_acc^2 M_max the run cannot be accurate enough.
     """
@@ -175,7 +200,23 @@ def run_rover(state0, wheels, chassis, drive, sand, settings, rules, samples):
     evaluated = 0
     step = 0
     t = 0.0
+    # the commands the actuators hold: the feed-forward, then (closed loop) the controller's
+    steer = np.empty(2)
+    steer[0] = control.feedforward_steer_rad[0]
+    steer[1] = control.feedforward_steer_rad[1]
+    steer_step = np.zeros(2)
+    speed_delta = np.zeros(1)  # the yaw-rate integral's state [rad/s]
+    feedforward_speed = drive.wheel_speed_rad_s
+    e_servo = 0.0
+    if control.enabled:
+        chassis = Chassis(chassis.mass_kg, chassis.yaw_inertia_kg_m2, chassis.B_wheel_centre_m.copy(),
+                          chassis.B_R_W.copy(), chassis.H_R_B, chassis.hold_reach_m)
+        drive = Drive(feedforward_speed.copy(), drive.motor)
+    max_step = max_steer_step_rad(control, dt)
     while True:
+        if control.enabled and control_instant(step, control.period_steps):
+            set_commands(state, control, steer, steer_step, speed_delta, max_step, feedforward_speed, chassis, drive,
+                         dt)
         out = rover_step(step, state, wheels, chassis, drive, sand, settings, buffers)
         evaluated += out.evaluated
         # 1. is the run over? failures, chatter (judged after a while), sector swept, T_max
@@ -193,7 +234,8 @@ def run_rover(state0, wheels, chassis, drive, sand, settings, rules, samples):
                 status = STATUS_OK
         # 2. sample the state at time t (always the last one), and pruning
         if (step % rules.sample_every == 0 or status != STATUS_RUNNING) and n_samples < samples.shape[0]:
-            write_sample(samples[n_samples], t, state, buffers, out.mech_power_W, out.elec_power_W)
+            write_sample(samples[n_samples], t, state, buffers, out.mech_power_W, out.elec_power_W, steer,
+                         drive.wheel_speed_rad_s)
             n_samples += 1
             d = arc_distance_m(state.x_m, state.y_m, rules.arc_radius_m, rules.arc_sector_rad)
             sse += d * d
@@ -204,7 +246,55 @@ def run_rover(state0, wheels, chassis, drive, sand, settings, rules, samples):
         # 3. the energy over the step, then the next state
         e_mech += out.mech_power_W * dt
         e_elec += out.elec_power_W * dt
+        if control.enabled and control_instant(step, control.period_steps):
+            work = servo_work_at(buffers, chassis, control, steer_step)
+            e_servo += work
+            e_mech += work
+            e_elec += work / control.servo_efficiency
         state = out.state
         step += 1
         t = step * dt
-    return RunResult(status, step, t, e_mech, e_elec, n_samples, evaluated)
+    return RunResult(status, step, t, e_mech, e_elec, n_samples, evaluated, e_servo)
+
+
+@jit_inline
+def set_commands(state, control, steer, steer_step, speed_delta, max_step, feedforward_speed, chassis, drive, dt_s):
+    """A control instant (issue 16): the feedback at ``state`` (``control.arc_feedback``)
+    around the feed-forward, the steering limited in range and rate (``control.new_steer_rad``)
+    and written into the chassis arrays; steer (2,) the held angles [rad], steer_step (2,)
+    their change at this instant [rad] and speed_delta (1,) the yaw-rate integral [rad/s]
+    (``control.speed_difference``), updated in place, as are the drive's wheel speeds."""
+    delta_fb, yaw_error = arc_feedback(state.x_m, state.y_m, state.heading_rad, state.vx_m_s, state.vy_m_s,
+                                       state.yaw_rate_rad_s, control)
+    speed_delta[0] = speed_difference(speed_delta[0], yaw_error, feedforward_speed[0], control, dt_s)
+    d_omega = speed_delta[0]
+    for j in range(2):
+        new = new_steer_rad(control.feedforward_steer_rad[j] + delta_fb, steer[j], max_step, control.steer_limit_rad)
+        steer_step[j] = new - steer[j]
+        steer[j] = new
+        steer_wheel(j, new, control, chassis.B_wheel_centre_m, chassis.B_R_W)
+    speed = drive.wheel_speed_rad_s
+    # left wheels (FL, RL) slower and right wheels (FR, RR) faster to turn further left
+    speed[0] = feedforward_speed[0] - d_omega
+    speed[1] = feedforward_speed[1] + d_omega
+    speed[2] = feedforward_speed[2] - d_omega
+    speed[3] = feedforward_speed[3] + d_omega
+
+
+@jit_inline
+def servo_work_at(buffers, chassis, control, steer_step):
+    """The steering servos' work [J] for the steps steer_step (2,) [rad] taken at this instant,
+    against the sand's pivot moments at the pose the step's wrench was evaluated at."""
+    b = buffers
+    work = 0.0
+    for j in range(2):
+        if steer_step[j] == 0.0:
+            continue
+        # lever from the pivot to the wheel centre, in B then in I
+        lx = chassis.B_wheel_centre_m[j, 0] - control.B_pivot_m[j, 0]
+        ly = chassis.B_wheel_centre_m[j, 1] - control.B_pivot_m[j, 1]
+        lz = chassis.B_wheel_centre_m[j, 2] - control.B_pivot_m[j, 2]
+        I_lx = b.I_R_B[0, 0] * lx + b.I_R_B[0, 1] * ly + b.I_R_B[0, 2] * lz
+        I_ly = b.I_R_B[1, 0] * lx + b.I_R_B[1, 1] * ly + b.I_R_B[1, 2] * lz
+        work += servo_work_J(pivot_moment_Nm(b.I_force_N[j], b.moment_z_Nm[j], I_lx, I_ly), steer_step[j])
+    return work

@@ -27,8 +27,9 @@ from ..limits import MAX_DURATION_S, MAX_STEER_DEG, MAX_WHEEL_RPM
 from ..task import arc_metrics
 from ..terrain.media import MODELS, model_id
 from ..units import RAD_S_PER_RPM
-from ..validate import check_range
+from ..validate import check_number, check_range
 from .groups import GROUPS  # noqa: F401 - the study's configurations, here as before
+from .controller import check_controller
 from .spec import RoverSpec
 
 RPM = RAD_S_PER_RPM  # rad/s per RPM, the simulator's multiplier form (sandsteer.units)
@@ -115,6 +116,8 @@ class SimulationSettings:
     jacobian_every steps, and is meant with contact_filter_s = 0 (README: measured at 5 ms,
     jacobian_every 8). The failure rules' numbers are SPEC §5's: chatter_fraction 10 % of m g
     for the step-to-step rms of the vertical sand force, judged after chatter_after_s 2 s;
+    controller "none" drives the command open loop (as before the controller existed), "arc"
+    closes the loop around it (``kernels.control``, the rover's [controller] gains);
     domain_m 10 m around the start; rest_hold_m_s 1 mm/s (the limits SPEC §5 gives no number
     for are named in ``kernels.run``)."""
 
@@ -133,8 +136,10 @@ class SimulationSettings:
     quadrature: str = DEFAULT_QUADRATURE
     integrator: str = "semi-implicit"
     jacobian_every: int = 1
+    controller: str = "none"
 
     def __post_init__(self):
+        check_controller(self.controller)
         if self.integrator not in INTEGRATORS:
             raise InputError(f"unknown integrator {self.integrator!r} (choose from {', '.join(INTEGRATORS)})")
         if not (isinstance(self.jacobian_every, int) and self.jacobian_every >= 1):
@@ -343,6 +348,52 @@ def wheel_states(rover, wheels, steer_rad, wheel_speed_rad_s, equilibrium, traje
     return out
 
 
+def wheel_states_commanded(rover, wheels, equilibrium, trajectory):
+    """:func:`wheel_states` for a run whose commands change (closed loop, issue 16): the
+    steering angles, wheel speeds and spin angles of every sample are the kernel's sampled ones
+    (columns ``steer_fl_rad``, ``steer_fr_rad``, ``w_speed_cmd_rad_s``, ``w_spin_rad``) rather
+    than one constant command; the same quantities, the same formulas, per sample."""
+    t = np.asarray(trajectory["time_s"], dtype=float)
+    heading = np.asarray(trajectory["heading_rad"], dtype=float)
+    z = np.asarray(trajectory["z_m"], dtype=float)
+    I_v = np.stack([np.asarray(trajectory[k], dtype=float) for k in ("vx_m_s", "vy_m_s", "vz_m_s")])
+    yaw_rate = np.asarray(trajectory["yaw_rate_rad_s"], dtype=float)
+    cos_h, sin_h = np.cos(heading), np.sin(heading)
+    tilt = _tilt(equilibrium.pitch_rad, equilibrium.roll_rad)
+    pivots = rover.pivots_m()
+    radius = rover.wheel_radius_m
+    out = {}
+    for i, w in enumerate(WHEELS):
+        delta = np.asarray(trajectory[f"steer_{w}_rad"], dtype=float) if i < 2 else np.zeros_like(t)
+        side = 1.0 if i % 2 == 0 else -1.0
+        d = rover.pivot_offset_m if i < 2 else 0.0
+        B_r = np.stack([pivots[i, 0] - np.sin(delta) * side * d, pivots[i, 1] + np.cos(delta) * side * d,
+                        np.full_like(t, pivots[i, 2])])
+        H_r = tilt @ B_r  # (3, n) the centre in the heading frame H
+        I_rx, I_ry = cos_h * H_r[0] - sin_h * H_r[1], sin_h * H_r[0] + cos_h * H_r[1]
+        I_vc = I_v + np.stack([-yaw_rate * I_ry, yaw_rate * I_rx, np.zeros_like(t)])
+        H_vc = np.stack([cos_h * I_vc[0] + sin_h * I_vc[1], -sin_h * I_vc[0] + cos_h * I_vc[1], I_vc[2]])
+        c, s = np.cos(delta), np.sin(delta)
+        B_R_W = np.zeros((len(t), 3, 3))
+        B_R_W[:, 0, 0], B_R_W[:, 0, 1], B_R_W[:, 1, 0], B_R_W[:, 1, 1], B_R_W[:, 2, 2] = c, -s, s, c, 1.0
+        H_R_W = np.einsum("ab,nbc->nac", tilt, B_R_W)  # the wheel frame W in H, per sample
+        W_vc = np.einsum("nba,bn->an", H_R_W, H_vc)
+        omega = np.asarray(trajectory[f"{w}_speed_cmd_rad_s"], dtype=float)
+        spin = np.asarray(trajectory[f"{w}_spin_rad"], dtype=float)
+        a_, b_, c_ = H_R_W[:, 2, 0], H_R_W[:, 2, 1], H_R_W[:, 2, 2]
+        rows = np.stack([a_ * np.cos(spin) - c_ * np.sin(spin), b_, a_ * np.sin(spin) + c_ * np.cos(spin)])
+        points = _lowest_points(wheels[i % 2].mesh)
+        lowest = np.concatenate([(points @ rows[:, k:k + 4096]).min(axis=0) for k in range(0, len(t), 4096)]
+                                or [np.zeros(0)])
+        out[f"{w}_sinkage_m"] = -(z + H_r[2] + lowest)
+        rim = omega * radius
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[f"{w}_slip_ratio"] = np.where(rim != 0.0, 1.0 - W_vc[0] / rim, np.nan)
+        out[f"{w}_slip_angle_rad"] = np.arctan2(W_vc[1], W_vc[0])
+        out[f"{w}_omega_rad_s"] = omega.copy()
+    return out
+
+
 def _lowest_below_centre(points, H_z_of_W, spin_rad, chunk=4096):
     """(n,) lowest height [m] of ``points`` (k, 3) (wheel frame, about the centre) relative to
     the centre, the wheel turned by R_y(spin_rad) (n,) inside a frame whose z row in H is
@@ -393,6 +444,18 @@ def default_duration_s(task, command, wheel_radius_m):
     return duration
 
 
+def plant_medium(medium, model, scale=1.0, plant=None):
+    """The sand the rover drives on when it is not the sand its strategy was chosen on
+    (issue 16 part 3, ``--plant-scale``, ``--plant-medium``): ``plant`` (a medium, None: the
+    model's ``medium``) with the force model's media scale (zeta for drfm, xi_n for rft3d)
+    multiplied by ``scale`` (> 0). Scale 1 without a plant medium returns ``medium`` itself."""
+    base = medium if plant is None else plant
+    check_number("--plant-scale", scale, "positive")
+    if scale == 1.0:
+        return base
+    return base.with_scale(model, scale * base.scale(model))
+
+
 #: How often a ``progress`` callback of :func:`simulate` is called while the time loop runs [s].
 PROGRESS_EVERY_S = 0.5
 
@@ -437,7 +500,8 @@ def max_samples(duration_s, dt_s, sample_every):
 #: The arguments of ``kernels.run.run_rover`` but the samples buffer, in its order: the initial
 #: ``RoverState``, the mesh pair, the chassis, drive, sand and step records (kernels.rover) and
 #: the loop's ``RunRules`` (kernels.run).
-KernelInputs = namedtuple("KernelInputs", ("state0", "wheels", "chassis", "drive", "sand", "settings", "rules"))
+KernelInputs = namedtuple("KernelInputs", ("state0", "wheels", "chassis", "drive", "sand", "settings", "rules",
+                                           "control"))
 
 
 def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t_max_s, sample_every, sample_bound):
@@ -468,7 +532,9 @@ def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t
         float(settings.prune_eps_m**2 * sample_bound * (1.0 + PRUNE_SLACK)))
     mesh_pair = kr.Wheels(wheels[0].kernel_mesh_args(settings.quadrature),
                           wheels[1].kernel_mesh_args(settings.quadrature))
-    return KernelInputs(state0, mesh_pair, chassis, drive, sand, step, rules)
+    control = rover.controller.kernel_params(rover, task.radius_m, steer_rad, settings.dt_s,
+                                             settings.controller != "none")
+    return KernelInputs(state0, mesh_pair, chassis, drive, sand, step, rules, control)
 
 
 # Whether this process has run the compiled loop (see warm_up_loop).
@@ -501,6 +567,8 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     if not isinstance(rover, RoverSpec):
         raise TypeError("rover must be a RoverSpec")
     command.check(rover, allow_out_of_range)
+    if settings.controller != "none":
+        rover.controller.period_steps(settings.dt_s)  # a period that is no whole number of steps is refused first
     wheels = wheels or prepare_wheels(rover)
     steer_rad = tuple(math.radians(a) for a in command.steer_deg)
     eq = equilibrium or static_equilibrium(rover, wheels, medium, settings.model, steer_rad, settings.quadrature)
@@ -524,7 +592,10 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     n = int(result.samples)
     traj = {name: samples[:n, j].copy() for j, name in enumerate(krun.SAMPLE_COLUMNS)}
     traj["supply_current_A"] = traj["elec_power_W"] / rover.motor.supply_voltage_V
-    traj.update(wheel_states(rover, wheels, steer_rad, np.array(command.wheel_rpm) * RPM, eq, traj))
+    if settings.controller == "none":
+        traj.update(wheel_states(rover, wheels, steer_rad, np.array(command.wheel_rpm) * RPM, eq, traj))
+    else:
+        traj.update(wheel_states_commanded(rover, wheels, eq, traj))
     status = STATUS_TEXT[int(result.status)]
     steps = int(result.steps)
     # sand-wrench evaluations of the run (four wheels each): one per step and the last pose, and
@@ -551,6 +622,10 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "e_dist_elec_J_per_m": metrics.e_dist_elec_J_per_m,
         "energy_mech_J": float(result.energy_mech_J),
         "energy_elec_J": float(result.energy_elec_J),
+        # the steering servos' work (in energy_mech_J) and their electrical energy (in energy_elec_J)
+        "energy_servo_J": float(result.energy_servo_J),
+        "energy_servo_elec_J": float(result.energy_servo_J) / rover.controller.servo_efficiency,
+        "controller": settings.controller,
         "completed": bool(metrics.completed),
         "swept_angle_deg": math.degrees(metrics.swept_angle_rad),
         "sim_time_s": float(result.time_s),

@@ -18,6 +18,8 @@ from ..errors import InputError
 from ..geometry.io import FileWheel
 from ..geometry.wheels import WHEEL_TYPES, SpiralWheel
 from ..validate import check_number
+from .controller import NOTES as CONTROLLER_NOTES
+from .controller import ControllerSpec
 from .motor import MotorSpec
 
 #: Wheel order everywhere in sandsteer.
@@ -61,6 +63,7 @@ class RoverSpec:
     steer_limit_deg: float = 15.0
     wheel: object = field(default_factory=SpiralWheel)
     motor: MotorSpec = field(default_factory=MotorSpec)
+    controller: ControllerSpec = field(default_factory=ControllerSpec)
 
     def __post_init__(self):
         if not isinstance(self.name, str):
@@ -118,11 +121,13 @@ class RoverSpec:
 
     # --- TOML ------------------------------------------------------------------------------
 
-    def to_toml(self):
-        """The resolved rover as TOML (``sandsteer simulate --print-rover``)."""
+    def to_toml(self, controller=True):
+        """The resolved rover as TOML (``sandsteer simulate --print-rover``). ``controller``
+        False leaves out the [controller] table: a sweep's identity of an open-loop sweep, in
+        which the gains decide nothing, keeps the text (and hash) it had before the table existed."""
         lines = ["# sandsteer rover (SI units; names carry the unit)"]
         for f in fields(self):
-            if f.name in ("wheel", "motor"):
+            if f.name in ("wheel", "motor", "controller"):
                 continue
             value = getattr(self, f.name)
             if value is None:
@@ -134,6 +139,9 @@ class RoverSpec:
         lines += [f"{k} = {_toml_value(v)}" for k, v in asdict(self.wheel).items() if v is not None]
         lines += ["", "[motor]"]
         lines += [f"{k} = {_toml_value(v)}" for k, v in self.motor.to_dict().items()]
+        if controller:
+            lines += ["", "[controller]  # used with --controller arc (issue 16)"]
+            lines += [f"{k} = {_toml_value(v)}  # {CONTROLLER_NOTES[k]}" for k, v in self.controller.to_dict().items()]
         return "\n".join(lines) + "\n"
 
 
@@ -179,6 +187,8 @@ def rover_from_dict(data, where="rover"):
         if not isinstance(data["motor"], dict):
             raise InputError(f"{where}: [motor] must be a table")
         data["motor"] = MotorSpec.from_dict(data["motor"], where=f"{where} [motor]")
+    if "controller" in data:
+        data["controller"] = ControllerSpec.from_dict(data["controller"], where=f"{where} [controller]")
     try:
         return replace(base, **data)
     except InputError as exc:
@@ -189,9 +199,9 @@ def defaulted_keys(data):
     """The keys a rover mapping (as read from TOML) leaves out, which come from the default
     rover: top-level fields, ``wheel`` and ``motor`` when their tables are missing, and
     ``motor.KEY`` for a [motor] table's missing keys. Not listed: ``yaw_inertia_kg_m2``,
-    computed when absent, a motor's ``source``, and the fields of a given [wheel] table (the
-    wheel type's own defaults)."""
-    missing = [f.name for f in fields(RoverSpec) if f.name not in data and f.name != "yaw_inertia_kg_m2"]
+    computed when absent, a motor's ``source``, the fields of a given [wheel] table (the
+    wheel type's own defaults), and the [controller] table (gains only closed loop uses)."""
+    missing = [f.name for f in fields(RoverSpec) if f.name not in data and f.name not in ("yaw_inertia_kg_m2", "controller")]
     if isinstance(data.get("motor"), dict):
         missing += [f"motor.{f.name}" for f in fields(MotorSpec) if f.name not in data["motor"] and f.name != "source"]
     return missing
