@@ -140,3 +140,23 @@ def add_rover_flag(p):
 
 def add_json_flag(p, help="print JSON only"):
     p.add_argument("--json", action="store_true", help=help)
+
+
+def add_controller_flag(p, defaults=True):
+    """--controller none|arc (issue 16); unset (None) for a sweep when ``defaults`` is False."""
+    p.add_argument("--controller", choices=("none", "arc"), default="none" if defaults else None,
+                   help="none: open loop, the command as given (default); arc: feedback around it "
+                        "(Stanley steering and yaw-rate feedback, the rover's [controller] gains)")
+
+
+def add_plant_flags(p, scales=False):
+    """--plant-scale and --plant-medium: the sand the rover drives on differs from the model's
+    (issue 16 part 3). ``scales`` True takes several scales (``robustness``)."""
+    if scales:
+        p.add_argument("--plant-scale", nargs="+", type=positive, default=None, metavar="F",
+                       help="plant media scales as multiples of the model's (default 0.7 1.0 1.3)")
+    else:
+        p.add_argument("--plant-scale", type=positive, default=1.0, metavar="F",
+                       help="drive on sand whose media scale is F times the model's (default 1)")
+    p.add_argument("--plant-medium", metavar="NAME|FILE.toml",
+                   help="drive on this medium instead of --medium's (scaled by --plant-scale)")

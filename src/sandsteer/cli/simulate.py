@@ -15,8 +15,9 @@ from pathlib import Path
 from ..errors import InputError
 from ..jsonout import dumps
 from ..units import MM_PER_M, mm_to_m
-from .flags import (add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
-                    add_rover_flag, add_wheel_flags, finite, non_negative, positive, said_as_flags)
+from .flags import (add_controller_flag, add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag,
+                    add_plant_flags, add_ramp_flags, add_rover_flag, add_wheel_flags, finite, non_negative, positive,
+                    said_as_flags)
 from .wheel import WHEEL_TYPE_NAMES, generator
 
 #: The measured sinkages of rover.simulate.equilibrium_from_sinkage (fields FL..RR) as
@@ -51,6 +52,8 @@ def add_parsers(sub):
     add_integrator_flags(simulate)
     simulate.add_argument("--sample-hz", type=positive, default=100.0, help="trajectory sampling (default 100)")
     add_no_dynamic_flag(simulate)
+    add_controller_flag(simulate)
+    add_plant_flags(simulate)
     simulate.add_argument("--allow-out-of-range", action="store_true", help="permit steering outside 0-15 deg")
     simulate.add_argument("--out", metavar="DIR", help="write trajectory.parquet, summary.json, forces.png, trajectory.png")
     add_json_flag(simulate, "print the summary as JSON only")
@@ -82,13 +85,19 @@ def cmd_simulate(args):
         print("# keys a rover file leaves out come from the default rover (sandsteer simulate --print-rover)")
         print(rover.to_toml(), end="")
         return 0
-    from ..rover.simulate import Command, SimulationSettings, simulate
+    from ..rover.simulate import Command, SimulationSettings, plant_medium, simulate
     from ..task import ArcTask
     from ..terrain.media import load_medium
 
     medium = load_medium(args.medium)
+    plant = load_medium(args.plant_medium) if args.plant_medium else None
     if args.leading_ramp_deg is not None:
         medium = medium.with_overrides(leading_ramp_deg=args.leading_ramp_deg)
+        plant = plant.with_overrides(leading_ramp_deg=args.leading_ramp_deg) if plant is not None else None
+    model_medium = medium
+    # the rover drives on the plant's sand; nothing of the run reads the model's (the strategy
+    # was chosen on it, the controller reads no sand)
+    medium = plant_medium(medium, args.model, args.plant_scale, plant)
     if args.group is not None:
         radius, steer, rpm = GROUPS[args.group.upper()]
         command = Command(steer, rpm)
@@ -105,10 +114,12 @@ def cmd_simulate(args):
         contact_filter_s=0.0 if args.raw_contact else SimulationSettings.contact_filter_s,
         rest_hold_m_s=0.0 if args.no_rest_hold else SimulationSettings.rest_hold_m_s,
         sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic, quadrature=args.quadrature,
-        integrator=args.integrator, jacobian_every=args.jacobian_every)
+        integrator=args.integrator, jacobian_every=args.jacobian_every, controller=args.controller)
     task = ArcTask(radius)
     # everything that can be refused is checked before the output folder is created
     command.check(rover, args.allow_out_of_range)
+    if settings.controller != "none":
+        rover.controller.period_steps(settings.dt_s)
     if settings.duration_s is None:
         from ..rover.simulate import default_duration_s
 
@@ -132,6 +143,7 @@ def cmd_simulate(args):
     from ..rover.outputs import provenance
 
     recorded = provenance(rover, medium, settings.model)  # in summary.json and --json alike
+    recorded.update(plant_scale=args.plant_scale, model_medium=model_medium.name)
     if args.out:
         from ..rover.outputs import write_run
 
@@ -154,6 +166,9 @@ def cmd_simulate(args):
           f"path {s['distance_m']:.3f} m")
     print(f"energy        {num(s['e_dist_elec_J_per_m'])} J/m electrical, "
           f"{num(s['e_dist_mech_J_per_m'], 1.0, '.2f')} J/m mechanical")
+    if settings.controller != "none" or args.plant_scale != 1.0 or plant is not None:
+        print(f"control       {settings.controller}, plant {medium.name} at {args.plant_scale:g} x the scale "
+              f"of the model's {model_medium.name}, steering servos {s['energy_servo_elec_J']:.3g} J electrical")
     print(f"speed         {s['wall_time_s']:.2f} s wall ({1e6 * s['wall_time_s'] / max(1, s['steps']):.0f} us/step), "
           f"compile {s['compile_time_s']:.1f} s, whole command {time.perf_counter() - args.started_s:.1f} s")
     print(f"triangles     {s['evaluated_triangles_per_wheel_step']:.0f} of {s['triangles_per_wheel']} evaluated "

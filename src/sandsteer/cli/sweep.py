@@ -11,7 +11,8 @@ import sys
 
 from ..errors import InputError
 from ..jsonout import dumps
-from .flags import (add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag, add_ramp_flags,
+from .flags import (add_controller_flag, add_integrator_flags, add_json_flag, add_model_flags, add_no_dynamic_flag,
+                    add_plant_flags, add_ramp_flags,
                     add_rover_flag, add_wheel_flags, positive)
 
 
@@ -37,8 +38,16 @@ def add_parsers(sub):
     compare.add_argument("--out", required=True, metavar="DIR", help="study folder: one sweep folder per radius and strategy")
     add_sweep_flags(compare, radius=False, strategy=False)
     add_selection_flags(compare)
+    robustness = sub.add_parser("robustness", allow_abbrev=False,
+                                help="each sweep's optimum driven on sand scaled from the model's: tracking and energy "
+                                     "against the plant scale, open loop beside closed loop (issue 16)")
+    robustness.add_argument("dirs", nargs="+", metavar="SWEEP_DIR", help="sweep folders with a selected optimum")
+    add_plant_flags(robustness, scales=True)
+    robustness.add_argument("--out", required=True, metavar="DIR",
+                            help="write robustness.csv, robustness.md and robustness.png here")
+    add_json_flag(robustness, "print the rows and savings as JSON only")
     return {"optimize": cmd_optimize, "select": cmd_select,
-            "compare": cmd_compare}
+            "compare": cmd_compare, "robustness": cmd_robustness}
 
 
 def add_sweep_flags(p, radius=True, strategy=True):
@@ -67,6 +76,7 @@ def add_sweep_flags(p, radius=True, strategy=True):
     p.add_argument("--ref-rpm", type=positive, help="FL wheel speed the ratios multiply (default 6)")
     add_no_dynamic_flag(p, defaults=False)
     add_integrator_flags(p, defaults=False)
+    add_controller_flag(p, defaults=False)
     p.add_argument("--allow-out-of-range", action="store_true", default=None, help="permit steering ranges beyond 0-15 deg")
 
 
@@ -200,4 +210,22 @@ def cmd_compare(args):
     if not comparison.any_feasible:
         print("sandsteer: no feasible run for any strategy at any radius: nothing to compare", file=sys.stderr)
         return EXIT_NO_FEASIBLE
+    return 0
+
+
+def cmd_robustness(args):
+    from ..optimize.robustness import check_scales, run_robustness
+
+    scales = check_scales(args.plant_scale)
+    plant = None
+    if args.plant_medium is not None:
+        from ..terrain.media import load_medium
+
+        plant = load_medium(args.plant_medium)
+    rows, savings, paths = run_robustness(args.dirs, scales, args.out, plant)
+    if args.json:
+        print(dumps({"rows": rows, "fs_over_ds_savings": savings}))
+        return 0
+    print(paths[1].read_text(encoding="utf-8"), end="")
+    print(f"written       {args.out}/ (robustness.csv, robustness.md, robustness.png)")
     return 0

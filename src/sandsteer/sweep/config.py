@@ -27,7 +27,8 @@ class SweepConfig:
     duration_s = T_max or None for the default of SPEC §7; contact_filter_s, integrator and
     jacobian_every as in :class:`~sandsteer.rover.simulate.SimulationSettings`), the FL reference
     speed [RPM], the dynamic term, and pruning (prune_eps_m > 0 stops runs whose eps_RMS provably
-    exceeds it)."""
+    exceeds it), and the controller ("none" open loop, "arc" the feedback of issue 16 with the
+    rover's [controller] gains)."""
 
     radius_m: float
     space: ParameterSpace = field(default_factory=ParameterSpace)
@@ -45,9 +46,12 @@ class SweepConfig:
     contact_filter_s: float = 0.01
     integrator: str = "semi-implicit"
     jacobian_every: int = 1
+    controller: str = "none"
 
     def __post_init__(self):
         ArcTask(self.radius_m)  # validates the radius
+        if self.controller != "none":
+            self.rover.controller.period_steps(self.dt_s)  # a control period of whole steps
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples <= 0:
             raise InputError(f"--samples must be a positive whole number, got {self.samples!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -68,7 +72,7 @@ class SweepConfig:
         return SimulationSettings(dt_s=self.dt_s, duration_s=self.duration_s, model=self.model,
                                   dynamic=self.dynamic, prune_eps_m=self.prune_eps_m, quadrature=self.quadrature,
                                   contact_filter_s=self.contact_filter_s, integrator=self.integrator,
-                                  jacobian_every=self.jacobian_every)
+                                  jacobian_every=self.jacobian_every, controller=self.controller)
 
     def task(self):
         return ArcTask(self.radius_m)
@@ -79,12 +83,13 @@ class SweepConfig:
         design's first runs are the same whatever its length, so one sweep may grow. The sharp
         leading rule, the centroid quadrature and the default integration (semi-implicit Euler,
         the 10 ms contact filter) are written as absent keys, as in manifests made before any was
-        a choice, so that those sweeps keep their hash and resume."""
+        a choice, so that those sweeps keep their hash and resume; so is open loop (controller
+        "none"), whose rover TOML also leaves out the [controller] gains it does not use."""
         identity = {
             "radius_m": self.radius_m,
             "space": self.space.to_dict(),
             "seed": self.seed,
-            "rover_toml": self.rover.to_toml(),
+            "rover_toml": self.rover.to_toml(controller=self.controller != "none"),
             "medium_toml": _manifest_medium_toml(self.medium),
             "model": self.model,
             "dt_s": self.dt_s,
@@ -142,7 +147,7 @@ class SweepConfig:
 
 
 #: Integration choices an identity holds only when they differ from the defaults.
-_INTEGRATION_FIELDS = ("contact_filter_s", "integrator", "jacobian_every")
+_INTEGRATION_FIELDS = ("contact_filter_s", "integrator", "jacobian_every", "controller")
 
 
 def _manifest_medium_toml(medium):

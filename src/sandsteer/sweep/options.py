@@ -21,7 +21,7 @@ KEYS = {
     "radius": _NUMBER, "radii": list, "strategy": str, "samples": int, "seed": int, "prune": bool, "workers": int,
     "rover": str, "wheel": str, "mesh_units": str, "axle": str, "centre_mm": list, "medium": str,
     "leading_ramp_deg": _NUMBER, "quadrature": str, "model": str,
-    "duration": _NUMBER, "dt": _NUMBER, "raw_contact": bool, "integrator": str, "jacobian_every": int, "ref_rpm": _NUMBER, "dynamic": bool, "allow_out_of_range": bool,
+    "duration": _NUMBER, "dt": _NUMBER, "raw_contact": bool, "integrator": str, "jacobian_every": int, "controller": str, "ref_rpm": _NUMBER, "dynamic": bool, "allow_out_of_range": bool,
     "eps_acc": _NUMBER, "eps_acc_rel": _NUMBER, "objective": str, "allow_incomplete": bool, "refine": bool,
     "refine_budget": int, "figures": bool, "ranges": dict, "scheduler": str, "cluster": str,
 }
@@ -143,7 +143,7 @@ def sweep_config(opts, base=None, radius_m=None, strategy=None):
     for key, field in (("samples", "samples"), ("seed", "seed"), ("model", "model"), ("dt", "dt_s"),
                        ("duration", "duration_s"), ("ref_rpm", "ref_rpm"), ("dynamic", "dynamic"),
                        ("quadrature", "quadrature"), ("integrator", "integrator"),
-                       ("jacobian_every", "jacobian_every")):
+                       ("jacobian_every", "jacobian_every"), ("controller", "controller")):
         if key in opts:
             values[field] = opts[key]
     if "raw_contact" in opts:

@@ -1,0 +1,108 @@
+"""Sweeps with the arc controller on (issue 16 part 2) and ``sandsteer robustness`` (part 4):
+the controller reaches every run and the manifest, an open-loop sweep keeps the identity it
+had before the controller existed, runs with feedback are the same bits in one worker and in
+two, and robustness re-simulates each optimum on scaled sand, refusing bad input in one line."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from sandsteer.cli import main
+from tests.unit.cli_checks import assert_one_line_error
+
+SMALL = ["--radius", "0.6", "--samples", "4", "--wheel", "smooth", "--duration", "2", "--allow-incomplete",
+         "--no-figures", "--eps-acc-rel", "0.5"]
+
+
+@pytest.fixture(scope="module")
+def sweeps(tmp_path_factory):
+    base = tmp_path_factory.mktemp("ctl")
+    made = {}
+    for name, flags in (("open", ["--workers", "1"]), ("arc1", ["--controller", "arc", "--workers", "1"]),
+                        ("arc2", ["--controller", "arc", "--workers", "2"])):
+        made[name] = base / name
+        assert main(["optimize", *SMALL, *flags, "--out", str(made[name])]) == 0
+    return made
+
+
+def test_the_controller_reaches_the_runs_and_the_identity_and_open_loop_keeps_its_identity(sweeps):
+    from sandsteer.rover.simulate import simulate
+    from sandsteer.sweep.config import SweepConfig
+    from sandsteer.sweep.space import PARAMETERS
+    from sandsteer.sweep.store import read_manifest
+
+    open_id = read_manifest(sweeps["open"])["identity"]
+    arc_id = read_manifest(sweeps["arc1"])["identity"]
+    assert "controller" not in open_id and "[controller]" not in open_id["rover_toml"]
+    assert arc_id["controller"] == "arc" and "[controller]" in arc_id["rover_toml"]
+    config = SweepConfig.from_manifest(read_manifest(sweeps["arc1"]))
+    assert config.controller == "arc" and config.settings().controller == "arc"
+    rows = pd.read_parquet(sweeps["arc1"] / "results").sort_values("run_id")
+    row = rows.iloc[2]
+    s = simulate(config.rover, config.medium, config.command(row[list(PARAMETERS)].to_numpy(float)),
+                 config.task(), config.settings()).summary
+    assert s["eps_rms_m"] == row["eps_rms_m"] and s["e_dist_elec_J_per_m"] == row["e_dist_elec_J_per_m"]
+    opened = pd.read_parquet(sweeps["open"] / "results").sort_values("run_id")
+    assert not (opened["eps_rms_m"].to_numpy() == rows["eps_rms_m"].to_numpy()).all()
+
+
+def test_runs_with_feedback_are_the_same_bits_in_one_worker_and_in_two(sweeps):
+    one = pd.read_parquet(sweeps["arc1"] / "results").sort_values("run_id").reset_index(drop=True)
+    two = pd.read_parquet(sweeps["arc2"] / "results").sort_values("run_id").reset_index(drop=True)
+    for column in ("eps_rms_m", "e_dist_elec_J_per_m", "energy_mech_J", "steps"):
+        assert (one[column].to_numpy() == two[column].to_numpy()).all()
+
+
+def test_robustness_resimulates_each_optimum_on_each_plant_scale(sweeps, tmp_path, capsys):
+    out = tmp_path / "robust"
+    code = main(["robustness", str(sweeps["open"]), str(sweeps["arc1"]), "--plant-scale", "0.8", "1.0",
+                 "--out", str(out), "--json"])
+    printed, err = capsys.readouterr()
+    assert code == 0, err
+    data = json.loads(printed)
+    table = pd.read_csv(out / "robustness.csv")
+    assert len(table) == 4 and list(table["plant_scale"]) == [0.8, 1.0, 0.8, 1.0]
+    assert list(table["controller"]) == ["none", "none", "arc", "arc"]
+    assert (out / "robustness.png").read_bytes().startswith(b"\x89PNG")
+    assert "| plant scale |" in (out / "robustness.md").read_text()
+    # at scale 1 the plant is the model: the optimum's own sweep row, bit for bit
+    for name, rows in (("open", data["rows"][:2]), ("arc1", data["rows"][2:])):
+        best = json.loads((sweeps[name] / "best.json").read_text())
+        assert rows[1]["eps_rms_m"] == best["eps_rms_m"]
+        assert rows[0]["eps_rms_m"] != rows[1]["eps_rms_m"]  # softer sand is another run
+
+
+@pytest.mark.parametrize("argv, match", [
+    (["robustness", "NOWHERE", "--out", "OUT"], "no such sweep folder"),
+    (["robustness", "EMPTY", "--out", "OUT"], "not a sweep folder"),
+    (["robustness", "OPEN", "--plant-scale", "0", "--out", "OUT"], "must be positive"),
+    (["robustness", "OPEN", "--plant-scale", "--out", "OUT"], "--plant-scale"),
+    (["simulate", "--controller", "pid"], "invalid choice"),
+    (["simulate", "--controller", "arc", "--dt", "0.003", "--duration", "1"], "not a whole number of 3 ms time steps"),
+    (["simulate", "--plant-scale", "-1"], "must be positive"),
+    (["optimize", "--radius", "0.6", "--controller", "arc", "--dt", "0.003", "--out", "OUT"],
+     "not a whole number of 3 ms time steps"),
+])
+def test_bad_input_is_one_line_exit_2(sweeps, tmp_path, capsys, argv, match):
+    (tmp_path / "EMPTY").mkdir()
+    names = {"NOWHERE": tmp_path / "nowhere", "EMPTY": tmp_path / "EMPTY", "OPEN": sweeps["open"],
+             "OUT": tmp_path / "out"}
+    code = main([str(names.get(a, a)) for a in argv])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert match in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_rover_file_controller_table_is_read_checked_and_printed(tmp_path, capsys):
+    path = tmp_path / "rover.toml"
+    path.write_text("[controller]\nk_yaw_per_s = 3.5\nrate_hz = 100.0\n", encoding="utf-8")
+    assert main(["simulate", "--rover", str(path), "--print-rover"]) == 0
+    out = capsys.readouterr().out
+    assert "[controller]" in out and "k_yaw_per_s = 3.5" in out and "rate_hz = 100.0" in out
+    path.write_text("[controller]\nk_yawn = 3.5\n", encoding="utf-8")
+    code = main(["simulate", "--rover", str(path), "--print-rover"])
+    out, err = capsys.readouterr()
+    assert_one_line_error(code, out, err)
+    assert "[controller]: unknown key(s) k_yawn" in err
