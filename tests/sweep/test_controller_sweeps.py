@@ -106,3 +106,20 @@ def test_a_rover_file_controller_table_is_read_checked_and_printed(tmp_path, cap
     out, err = capsys.readouterr()
     assert_one_line_error(code, out, err)
     assert "[controller]: unknown key(s) k_yawn" in err
+
+
+def test_the_saving_of_fs_over_ds_pairs_strategies_of_one_radius_controller_and_scale():
+    from sandsteer.optimize.robustness import fs_over_ds_savings, robustness_markdown
+
+    def row(strategy, controller, scale, e):
+        return {"sweep": f"/x/{strategy}{controller}", "radius_m": 0.6, "strategy": strategy, "controller": controller,
+                "plant_scale": scale, "status": "ok", "completed": True, "eps_rms_rel": 0.01,
+                "e_dist_elec_J_per_m": e, "energy_servo_J": 0.0}
+
+    rows = [row("fs", "arc", 1.0, 150.0), row("ds", "arc", 1.0, 200.0), row("fs", "none", 1.0, 180.0),
+            row("fs", "arc", 0.7, 160.0), row("ds", "arc", 0.7, None)]
+    savings = fs_over_ds_savings(rows)
+    assert [(s["controller"], s["plant_scale"]) for s in savings] == [("arc", 0.7), ("arc", 1.0)]
+    assert savings[0]["saving"] is None and savings[1]["saving"] == pytest.approx(0.25)
+    text = robustness_markdown(rows, savings)
+    assert "| 0.6 | arc | 1 | 25.0 |" in text and "| 0.6 | arc | 0.7 | n/a |" in text

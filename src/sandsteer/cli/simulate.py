@@ -142,7 +142,7 @@ def cmd_simulate(args):
                       allow_out_of_range=args.allow_out_of_range, progress=_RunProgress())
     from ..rover.outputs import provenance
 
-    recorded = provenance(rover, medium, settings.model)  # in summary.json and --json alike
+    recorded = provenance(rover, medium, settings.model, settings.controller)  # in summary.json and --json alike
     recorded.update(plant_scale=args.plant_scale, model_medium=model_medium.name)
     if args.out:
         from ..rover.outputs import write_run

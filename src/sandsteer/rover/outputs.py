@@ -69,12 +69,13 @@ def _holds_a_run(out):
     return isinstance(summary, dict) and {"steps", "sim_time_s", "status"} <= set(summary)
 
 
-def provenance(rover, medium, model):
+def provenance(rover, medium, model, controller="none"):
     """What a run was made of, as summary.json records it: ``rover_toml`` and ``medium_toml``
-    (resolved TOML, as in a sweep manifest), ``model`` and ``code_version``."""
+    (resolved TOML, as in a sweep manifest: the [controller] gains only when ``controller`` is
+    not "none"), ``model`` and ``code_version``."""
     from .. import __version__
 
-    return {"rover_toml": rover.to_toml(), "medium_toml": medium.to_toml(), "model": model,
+    return {"rover_toml": rover.to_toml(controller=controller != "none"), "medium_toml": medium.to_toml(), "model": model,
             "code_version": __version__}
 
 
