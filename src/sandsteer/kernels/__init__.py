@@ -10,6 +10,8 @@ Layout, lowest first (each module imports only math, numpy, numba and the ones a
     arc        the reference arc: swept angle, distance, points (SPEC §7)
     rover      rover_step: one step of SPEC §5 (wheel wrenches, motors, contact low-pass,
                integrator) on named records
+    control    the closed-loop arc controller (issue 16): Stanley steering and the yaw-rate
+               integral on the wheel speeds, with the steering's range and rate limits
     run        run_rover: the time loop (stop rules, sampling, pruning, energy sums)
 
 Compiled code lives only here. Numba's on-disk cache (``cache=True``) checks only the file that

@@ -14,6 +14,7 @@ sweep's medium (or ``--plant-medium``'s) with the force model's media scale mult
     robustness.png   eps_RMS / R and E_dist against the plant scale, open loop beside closed
 """
 
+import dataclasses
 import json
 import math
 from dataclasses import dataclass
@@ -86,9 +87,12 @@ def robustness_rows(optima, scales, plant=None):
         config = opt.config
         wheels = prepare_wheels(config.rover)
         command = config.command(opt.params)
+        # never pruned: a run on another sand is scored whole (pruning only stops a run, so the
+        # optimum on the model's sand, which its sweep did not prune, is the same run bit for bit)
+        settings = dataclasses.replace(config.settings(), prune_eps_m=0.0)
         for scale in scales:
             medium = plant_medium(config.medium, config.model, scale, plant)
-            s = simulate(config.rover, medium, command, config.task(), config.settings(), wheels=wheels,
+            s = simulate(config.rover, medium, command, config.task(), settings, wheels=wheels,
                          allow_out_of_range=config.space.allow_out_of_range).summary
             rows.append({"sweep": str(opt.folder), "radius_m": config.radius_m, "strategy": config.space.strategy,
                          "controller": config.controller, "run_id": opt.run_id, "plant_scale": scale,
