@@ -28,7 +28,8 @@ class SweepConfig:
     duration_s = T_max or None for the default of SPEC §7; contact_filter_s, integrator and
     jacobian_every as in :class:`~sandsteer.rover.simulate.SimulationSettings`), the FL reference
     speed [RPM], the dynamic term, and pruning (prune_eps_m > 0 stops runs whose eps_RMS provably
-    exceeds it)."""
+    exceeds it), and the controller ("none" open loop, "arc" the feedback of issue 16 with the
+    rover's [controller] gains)."""
 
     radius_m: float
     space: ParameterSpace = field(default_factory=ParameterSpace)
@@ -46,9 +47,12 @@ class SweepConfig:
     contact_filter_s: float = DEFAULT_INTEGRATION.contact_filter_s
     integrator: str = DEFAULT_INTEGRATION.integrator
     jacobian_every: int = DEFAULT_INTEGRATION.jacobian_every
+    controller: str = "none"
 
     def __post_init__(self):
         ArcTask(self.radius_m)  # validates the radius
+        if self.controller != "none":
+            self.rover.controller.period_steps(self.dt_s)  # a control period of whole steps
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples <= 0:
             raise InputError(f"--samples must be a positive whole number, got {self.samples!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -69,7 +73,7 @@ class SweepConfig:
         return SimulationSettings(dt_s=self.dt_s, duration_s=self.duration_s, model=self.model,
                                   dynamic=self.dynamic, prune_eps_m=self.prune_eps_m, quadrature=self.quadrature,
                                   contact_filter_s=self.contact_filter_s, integrator=self.integrator,
-                                  jacobian_every=self.jacobian_every)
+                                  jacobian_every=self.jacobian_every, controller=self.controller)
 
     def task(self):
         return ArcTask(self.radius_m)
@@ -81,12 +85,14 @@ class SweepConfig:
         leading rule, the centroid quadrature and the study's integration (semi-implicit Euler, the
         10 ms contact filter: :data:`~sandsteer.rover.simulate.STUDY_INTEGRATION`, the only one
         before any was a choice) are written as absent keys, as in manifests made before, so
-        that those sweeps keep their hash and resume; ``dt_s`` is always written."""
+        that those sweeps keep their hash and resume; ``dt_s`` is always written. So is open loop
+        (controller "none"), whose rover TOML also leaves out the [controller] gains it does not
+        use."""
         identity = {
             "radius_m": self.radius_m,
             "space": self.space.to_dict(),
             "seed": self.seed,
-            "rover_toml": self.rover.to_toml(),
+            "rover_toml": self.rover.to_toml(controller=self.controller != "none"),
             "medium_toml": _manifest_medium_toml(self.medium),
             "model": self.model,
             "dt_s": self.dt_s,
@@ -102,6 +108,8 @@ class SweepConfig:
         for name in _INTEGRATION_FIELDS:
             if getattr(self, name) != getattr(STUDY_INTEGRATION, name):
                 identity[name] = getattr(self, name)
+        if self.controller != "none":
+            identity["controller"] = self.controller
         return identity
 
     @classmethod
@@ -130,6 +138,8 @@ class SweepConfig:
                        # a manifest written before the quadrature was a choice used the centroid rule
                        quadrature=identity.get("quadrature", DEFAULT_QUADRATURE),
                        # nor was the integration, which was the study's
+                       # nor the controller: open loop
+                       controller=identity.get("controller", "none"),
                        **{name: identity.get(name, getattr(STUDY_INTEGRATION, name)) for name in _INTEGRATION_FIELDS})
         except (KeyError, TypeError, AttributeError, ValueError, tomllib.TOMLDecodeError) as exc:
             raise InputError(f"sweep manifest: incomplete or malformed ({' '.join(str(exc).split())})") from None
