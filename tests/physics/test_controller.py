@@ -114,15 +114,16 @@ def test_steering_never_leaves_its_range_or_rate_and_the_hold_is_a_zero_order_ho
     rover = dataclasses.replace(ROVER, controller=spec)
     # a straight command on a tight arc: the steering runs to its stop
     straight = Command((0.0, 0.0), (6.0, 6.0, 6.0, 6.0))
-    r = run(wheels, straight, radius=0.3, rover=rover, duration=3.0, sample_hz=500.0).trajectory
+    dt = SimulationSettings.dt_s  # the default step, sampled at every step
+    r = run(wheels, straight, radius=0.3, rover=rover, duration=3.0, sample_hz=1.0 / dt).trajectory
     steer = np.column_stack([r["steer_fl_rad"], r["steer_fr_rad"]])
     limit = math.radians(15.0)
     assert np.abs(steer).max() <= limit
     assert np.isclose(np.abs(steer).max(), limit)  # the stop is reached
-    period = 20  # 25 Hz at 2 ms
-    assert np.abs(np.diff(steer, axis=0)).max() <= math.radians(30.0) * period * 0.002 * (1 + 1e-12)
+    period = round(1.0 / (25.0 * dt))  # 25 Hz: 8 steps at 5 ms
+    assert np.abs(np.diff(steer, axis=0)).max() <= math.radians(30.0) * period * dt * (1 + 1e-12)
     commands = np.column_stack([steer] + [r[f"{w}_speed_cmd_rad_s"] for w in ("fl", "fr", "rl", "rr")])
-    steps = np.rint(r["time_s"] / 0.002).astype(int)
+    steps = np.rint(r["time_s"] / dt).astype(int)
     changed = np.any(np.diff(commands, axis=0) != 0.0, axis=1)
     assert changed.any()
     assert np.all(steps[1:][changed] % period == 0)
@@ -158,7 +159,7 @@ def test_servo_energy_is_booked_closed_loop_and_nothing_changes_open_loop(wheels
 
 
 def test_a_control_period_that_is_not_whole_steps_is_refused(wheels):
-    rover = dataclasses.replace(ROVER, controller=ControllerSpec(rate_hz=30.0))  # 33.3 ms at 2 ms
-    with pytest.raises(InputError, match="not a whole number of 2 ms time steps"):
+    rover = dataclasses.replace(ROVER, controller=ControllerSpec(rate_hz=30.0))  # 33.3 ms at 5 ms
+    with pytest.raises(InputError, match="control period of 33.3333 ms, not a whole number of 5 ms time steps"):
         run(wheels, rover=rover, duration=1.0)
     run(wheels, rover=rover, duration=0.01, controller="none")  # open loop reads no rate
