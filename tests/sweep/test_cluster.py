@@ -344,7 +344,14 @@ def test_ctrl_c_on_a_local_cluster_stops_cleanly_and_the_store_resumes(local_lon
     pd.testing.assert_frame_equal(_frame(SweepStore.open(out)), local_longer)
 
 
-def test_an_unreachable_scheduler_is_refused_in_one_line_within_a_bounded_time(tmp_path, capsys):
+def test_an_unreachable_scheduler_is_refused_in_one_line_within_a_bounded_time(tmp_path, capsys, monkeypatch):
+    """The wait is the executor's connect timeout: the default is checked to be bounded, and
+    the command is run with a 1 s timeout instead of waiting the default 10 s on a refused port
+    (the refusal, its one line and the bound are the same; only the idle wait is shorter)."""
+    from sandsteer.sweep.executors import dask as sweep_dask
+
+    assert sweep_dask.CONNECT_TIMEOUT_S < 30.0
+    monkeypatch.setattr(sweep_dask, "CONNECT_TIMEOUT_S", 1.0)
     start = time.monotonic()
     code = main(["optimize", *CLI_SMALL, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "s")])
     elapsed = time.monotonic() - start

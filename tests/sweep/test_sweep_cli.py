@@ -150,7 +150,12 @@ def test_compare_with_no_feasible_run_for_any_strategy_exits_3_as_optimize_does(
         assert (tmp_path / "study" / name).exists(), name
 
 
-def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path, capsys):
+def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path, capsys, monkeypatch):
+    """With a 1 s connect timeout instead of the default 10 s: the refusal is the same, only
+    the idle wait on the refused port is shorter (the default's bound: test_cluster.py)."""
+    from sandsteer.sweep.executors import dask as sweep_dask
+
+    monkeypatch.setattr(sweep_dask, "CONNECT_TIMEOUT_S", 1.0)
     code = main(["optimize", *SMALL, "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "s")])
     out, err = capsys.readouterr()
     assert_one_line_error(code, out, err)

@@ -27,7 +27,9 @@ from ...errors import InputError, SweepError
 from ..context import WORKER_DIED, RunContext, failed_row
 from .base import batches_of
 
-#: Seconds to wait for a scheduler before giving up (an unreachable address is an input error).
+#: Seconds to wait for a scheduler before giving up (an unreachable address is an input error);
+#: read when :meth:`DaskExecutor.connect` is called, so that a caller (the tests of an unreachable
+#: address) may set a shorter wait.
 CONNECT_TIMEOUT_S = 10.0
 #: Times a run that killed workers is tried again alone before it is stored as failed.
 SUSPECT_TRIES = 2
@@ -89,12 +91,15 @@ class DaskExecutor:
         self.logs = logs or contextlib.ExitStack()
 
     @classmethod
-    def connect(cls, address, timeout_s=CONNECT_TIMEOUT_S, quiet_logs=False):
+    def connect(cls, address, timeout_s=None, quiet_logs=False):
         """The cluster whose scheduler listens at ``address`` (tcp://host:port); an address
-        that does not answer within ``timeout_s`` is refused in one line. ``quiet_logs``: the
-        client's loggers quiet (:func:`quiet_client_logs`) until the executor is closed."""
+        that does not answer within ``timeout_s`` (None: :data:`CONNECT_TIMEOUT_S` as it is
+        now) is refused in one line. ``quiet_logs``: the client's loggers quiet
+        (:func:`quiet_client_logs`) until the executor is closed."""
         from distributed import Client
 
+        if timeout_s is None:
+            timeout_s = CONNECT_TIMEOUT_S
         logs = _logs(quiet_logs)
         try:
             client = Client(address, timeout=timeout_s, set_as_default=False)
