@@ -65,6 +65,22 @@ _REST_SPEED = 1e-6
 _LEADING_EPS = 1e-9
 
 
+def _cross(a, b):
+    """The cross product of 3-vectors (or of rows of (N,3) arrays, broadcast), by the same
+    products and differences as ``np.cross`` and so to the same bits. ``np.cross`` spends some
+    20 us per call on moving axes, which the per-triangle loops of the clipped reference call
+    tens of thousands of times per wheel."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.ndim == 1 and b.ndim == 1:
+        a0, a1, a2 = a.tolist()
+        b0, b1, b2 = b.tolist()
+        return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack(np.broadcast_arrays(a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0), axis=-1)
+
+
 def _dot(a, b):
     """Row-wise dot product of (N,3) arrays -> (N,)."""
     return np.sum(a * b, axis=-1)
@@ -167,7 +183,7 @@ def _drfm_frame(n, v):
     near_vertical = np.abs(n[:, 2]) > _NEAR_VERTICAL
     fallback = np.where((v_h_norm > _TINY_HORIZONTAL)[:, None], v_h, _X_HAT[None, :])
     e2 = np.where(near_vertical[:, None], fallback, n_h)
-    e1 = np.cross(e2, _Z_HAT[None, :])
+    e1 = _cross(e2, _Z_HAT[None, :])
     return e1, e2
 
 
@@ -394,7 +410,7 @@ def wheel_wrench(
     p_w = centre_w[None, :] + r_w
     n_w = normals_b @ R_wb.T
     # step 2
-    vel_w = v_centre_w[None, :] + np.cross(omega_w[None, :], r_w)
+    vel_w = v_centre_w[None, :] + _cross(omega_w[None, :], r_w)
     speed = np.linalg.norm(vel_w, axis=1)
     moving = speed >= _REST_SPEED
     v_hat = np.where(
@@ -439,7 +455,7 @@ def wheel_wrench(
 
     # step 5
     force_w = forces.sum(axis=0)
-    moment_w = np.cross(r_a, forces).sum(axis=0)
+    moment_w = _cross(r_a, forces).sum(axis=0)
     return force_w, moment_w, n_buried
 
 
@@ -483,7 +499,7 @@ def clipped_part(corners_w, surface_z, lead_at):
     area, moment, first = 0.0, 0.0, np.zeros(3)
     for i in range(1, len(points) - 1):
         tri = [points[0], points[i], points[i + 1]]
-        a = 0.5 * np.linalg.norm(np.cross(tri[1] - tri[0], tri[2] - tri[0]))
+        a = 0.5 * np.linalg.norm(_cross(tri[1] - tri[0], tri[2] - tri[0]))
         d = np.array([surface_z - p[2] for p in tri])
         area += a
         moment += a * d.sum() / 3.0
@@ -512,7 +528,7 @@ def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega
     omega_w = np.asarray(omega_w, dtype=float)
     r_corners = corners_b @ R_wb.T  # (N,3,3) corners - c, world frame
     n_w = np.asarray(normals_b, dtype=float) @ R_wb.T
-    speeds = np.linalg.norm(v_centre_w + np.cross(omega_w, r_corners.reshape(-1, 3)), axis=1)
+    speeds = np.linalg.norm(v_centre_w + _cross(omega_w, r_corners.reshape(-1, 3)), axis=1)
     at_rest = speeds.max() < _REST_SPEED
     lowest = (centre_w[2] + r_corners[:, :, 2]).min(axis=1)
     force_w, moment_w, touched = np.zeros(3), np.zeros(3), 0
@@ -523,13 +539,13 @@ def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega
                 return -n[2]
         else:
             def lead_at(p, n=n):
-                return float(n @ (v_centre_w + np.cross(omega_w, p - centre_w)))
+                return float(n @ (v_centre_w + _cross(omega_w, p - centre_w)))
         area, moment, first = clipped_part(centre_w + r_corners[j], surface_z, lead_at)
         if not (area > 0.0 and moment > 0.0):
             continue
         touched += 1
         r = first / moment - centre_w
-        vel = v_centre_w + np.cross(omega_w, r)
+        vel = v_centre_w + _cross(omega_w, r)
         speed = np.linalg.norm(vel)
         v_hat = vel / speed if speed >= _REST_SPEED else -_Z_HAT
         n_dot_v = float(n @ v_hat)
@@ -542,5 +558,5 @@ def clipped_wheel_wrench(corners_b, normals_b, R_wb, centre_w, v_centre_w, omega
         weight = 1.0 if leading_ramp_deg == 0.0 else min(max(n_dot_v / np.sin(np.radians(leading_ramp_deg)), 0.0), 1.0)
         f = weight * sigma * moment - dyn_coef * (speed if speed >= _REST_SPEED else 0.0) ** 2 * n_dot_v * area * v_hat
         force_w += f
-        moment_w += np.cross(r, f)
+        moment_w += _cross(r, f)
     return force_w, moment_w, touched
