@@ -7,6 +7,7 @@ separate scheduler and worker processes share one (``shared``), which is started
 when a test left it dead (a killed scheduler); a worker a test kills is restarted by its nanny,
 as on any cluster. Sweeps are small (smooth wheel, T_max 2 s)."""
 
+import contextlib
 import json
 import multiprocessing.forkserver
 import os
@@ -36,6 +37,22 @@ CLI_SMALL = ["--radius", "0.6", "--samples", "8", "--wheel", "smooth", "--durati
 LONGER = SweepConfig(0.6, samples=48, rover=ROVER, duration_s=2.0)
 CLI_LONGER = ["--radius", "0.6", "--samples", "48", "--wheel", "smooth", "--duration", "2"]
 DEADLINE_S = 240.0
+
+
+@contextlib.contextmanager
+def forked_workers():
+    """While inside, the Dask worker processes started in this process (a LocalCluster's) are
+    forked from a forkserver that imports distributed and sandsteer's Dask executor once; the
+    server is stopped on leaving, as its workers were."""
+    import dask
+    from distributed.utils import get_mp_context
+
+    with dask.config.set({"distributed.worker.multiprocessing-method": "forkserver"}):
+        get_mp_context().set_forkserver_preload(["distributed", "sandsteer.sweep.executors.dask"])
+        try:
+            yield
+        finally:
+            multiprocessing.forkserver._forkserver._stop()
 
 
 def _frame(store):
@@ -200,7 +217,11 @@ def _finish(proc, timeout_s=DEADLINE_S):
 
 
 def test_a_local_cluster_of_two_processes_gives_the_local_table(local_small, tmp_path, capsys):
-    code = main(["optimize", *CLI_SMALL, "--cluster", "local", "--workers", "2", "--out", str(tmp_path / "s")])
+    """The two worker processes are forked from a forkserver that has imported distributed and
+    sandsteer once, instead of each spawned to import them again (each is still a process of
+    its own, as the local cluster makes them)."""
+    with forked_workers():
+        code = main(["optimize", *CLI_SMALL, "--cluster", "local", "--workers", "2", "--out", str(tmp_path / "s")])
     # 2 s of a 50 s arc: no run completes, so no run is feasible (exit 3), but all are stored
     assert code == 3, capsys.readouterr().err
     pd.testing.assert_frame_equal(_frame(SweepStore.open(tmp_path / "s")), local_small)
@@ -236,7 +257,7 @@ def test_a_worker_killed_partway_has_its_runs_redone_elsewhere(local_longer, sha
     pd.testing.assert_frame_equal(frame, local_longer)
 
 
-def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_longer, shared, procs, tmp_path):
+def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_longer, shared, procs, tmp_path, capsys):
     _, address = shared.get()
     out = tmp_path / "s"
     cli = procs.sweep_partway(["--scheduler", address], out, batches=2)
@@ -245,8 +266,10 @@ def test_a_client_killed_partway_resumes_without_redoing_finished_runs(local_lon
     first = {p.name: p.read_bytes() for p in _parts(out)}
     done = _raw_ids(out)
     assert 0 < len(done) < 48, "the sweep ended before the client was killed: the test proved nothing"
-    again = procs.sandsteer(["optimize", "--scheduler", address, "--out", str(out)])  # resumed from the manifest
-    code, _, err = _finish(again)
+    # resumed from the manifest by a new client, here in this process (the killed client was a
+    # process of its own; a new one needs no start-up of its own to resume on the same cluster)
+    code = main(["optimize", "--scheduler", address, "--out", str(out)])
+    err = capsys.readouterr().err
     assert code == 3, err
     assert f"resuming {out}: {len(done)} of 48 runs already stored" in err
     for name, data in first.items():  # what was stored is untouched
