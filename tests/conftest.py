@@ -7,17 +7,24 @@ the order collected here; xdist's default order, by number of tests, put the lon
 on alone at the end. Collected by hand, each file's tests keep their order; with ``-n 0`` only
 the order of the files changes."""
 
-#: By their time on one core, longest first (measured with --durations); every other file
-#: follows in the order collected.
+#: By their CPU time (measured with -n 0, the processes each file starts included), longest
+#: first; every other file (each under about 10 s) follows in the order collected.
 LONGEST_FIRST = (
     "tests/sweep/test_cluster.py",
     "tests/report/test_report.py",
-    "tests/physics/test_rover.py",
-    "tests/regression/test_groups.py",
     "tests/physics/test_quadrature.py",
-    "tests/sweep/test_sweep_cli.py",
-    "tests/sweep/test_sweep.py",
+    "tests/regression/test_groups.py",
     "tests/unit/test_wheels.py",
+    "tests/physics/test_rover.py",
+    "tests/physics/test_resolution.py",
+    "tests/sweep/test_sweep_cli.py",
+    "tests/sweep/test_store_safety.py",
+    "tests/physics/test_rover_step.py",
+    "tests/sweep/test_sweep.py",
+    "tests/unit/test_cli.py",
+    "tests/unit/test_simulate_cli.py",
+    "tests/physics/test_kernel_vs_reference.py",
+    "tests/experiments/test_experiments.py",
 )
 
 
