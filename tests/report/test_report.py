@@ -38,7 +38,10 @@ def built(tmp_path_factory):
                  "--out", str(run["sweep"])]) == 0
     shutil.copytree(run["sweep"], run["nofeas"])  # selected again requiring completion: 2 s runs never complete
     (run["nofeas"] / "best.json").unlink()  # else the failed selection keeps this good one
-    assert main(["select", str(run["nofeas"])]) == 3
+    # --no-figures: with no feasible run there is no optimum to simulate, and the report draws the
+    # sweep's scatter from its results, never from the PNGs select writes (best.json and table.md
+    # are the same bytes with or without them)
+    assert main(["select", str(run["nofeas"]), "--no-figures"]) == 3
     assert main(["compare", "--radii", "0.6", "--samples", "4", *FAST, "--allow-incomplete", "--no-figures",
                  "--out", str(run["study"])]) == 0
     for group in ("G3", "G4"):
