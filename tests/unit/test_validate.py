@@ -71,4 +71,5 @@ def test_the_command_table_has_one_entry_per_command():
     parser, table = build()
     (commands,) = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
     assert list(commands.choices) == list(table) == [
-        "force", "wheel", "sinkage", "simulate", "optimize", "select", "compare", "evaluate", "calibrate", "report"]
+        "force", "wheel", "sinkage", "simulate", "optimize", "select", "compare", "robustness", "evaluate", "calibrate",
+        "report"]
