@@ -320,12 +320,7 @@ def wheel_states(rover, wheels, steer_rad, wheel_speed_rad_s, equilibrium, traje
 
     The wheel-centre velocity is v_c = v + omega_z e_z x r_c (roll and pitch are static), as in
     ``kernels.rover.sand_on_wheels``."""
-    t = np.asarray(trajectory["time_s"], dtype=float)
-    heading = np.asarray(trajectory["heading_rad"], dtype=float)
-    z = np.asarray(trajectory["z_m"], dtype=float)
-    I_v = np.stack([np.asarray(trajectory[k], dtype=float) for k in ("vx_m_s", "vy_m_s", "vz_m_s")])
-    yaw_rate = np.asarray(trajectory["yaw_rate_rad_s"], dtype=float)
-    cos_h, sin_h = np.cos(heading), np.sin(heading)
+    t, z, I_v, yaw_rate, cos_h, sin_h = _sampled_motion(trajectory)
     tilt = _tilt(equilibrium.pitch_rad, equilibrium.roll_rad)
     B_R_steer = _steer_rotations(tuple(steer_rad) + (0.0, 0.0))
     B_centres = rover.wheel_centres_m(steer_rad)
@@ -349,17 +344,24 @@ def wheel_states(rover, wheels, steer_rad, wheel_speed_rad_s, equilibrium, traje
     return out
 
 
-def wheel_states_commanded(rover, wheels, equilibrium, trajectory):
-    """:func:`wheel_states` for a run whose commands change (closed loop, issue 16): the
-    steering angles, wheel speeds and spin angles of every sample are the kernel's sampled ones
-    (columns ``steer_fl_rad``, ``steer_fr_rad``, ``w_speed_cmd_rad_s``, ``w_spin_rad``) rather
-    than one constant command; the same quantities, the same formulas, per sample."""
+def _sampled_motion(trajectory):
+    """The chassis motion of a trajectory's samples, as :func:`wheel_states` and
+    :func:`wheel_states_commanded` read it: time [s], CoM height [m], world velocity (3, n)
+    [m/s], yaw rate [rad/s], and the cosine and sine of the heading."""
     t = np.asarray(trajectory["time_s"], dtype=float)
     heading = np.asarray(trajectory["heading_rad"], dtype=float)
     z = np.asarray(trajectory["z_m"], dtype=float)
     I_v = np.stack([np.asarray(trajectory[k], dtype=float) for k in ("vx_m_s", "vy_m_s", "vz_m_s")])
     yaw_rate = np.asarray(trajectory["yaw_rate_rad_s"], dtype=float)
-    cos_h, sin_h = np.cos(heading), np.sin(heading)
+    return t, z, I_v, yaw_rate, np.cos(heading), np.sin(heading)
+
+
+def wheel_states_commanded(rover, wheels, equilibrium, trajectory):
+    """:func:`wheel_states` for a run whose commands change (closed loop, issue 16): the
+    steering angles, wheel speeds and spin angles of every sample are the kernel's sampled ones
+    (columns ``steer_fl_rad``, ``steer_fr_rad``, ``w_speed_cmd_rad_s``, ``w_spin_rad``) rather
+    than one constant command; the same quantities, the same formulas, per sample."""
+    t, z, I_v, yaw_rate, cos_h, sin_h = _sampled_motion(trajectory)
     tilt = _tilt(equilibrium.pitch_rad, equilibrium.roll_rad)
     pivots = rover.pivots_m()
     radius = rover.wheel_radius_m
