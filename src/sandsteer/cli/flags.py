@@ -110,11 +110,10 @@ def add_no_dynamic_flag(p, defaults=True):
                    help="switch off the dynamic term (SPEC §4.3)")
 
 
-def add_integrator_flags(p, defaults=True):
+def add_integrator_flags(p):
     """--dt, --study-step, --raw-contact, --integrator and --jacobian-every (SPEC §5 'Step
     size'), all unset (None) unless given, so that the default integration, or for a resumed
-    sweep its manifest's, fills what is not (:func:`integration_from`). ``defaults`` only
-    words the help."""
+    sweep its manifest's, fills what is not (:func:`integration_from`)."""
     from ..integration import DEFAULT_INTEGRATION as d
     from ..integration import INTEGRATOR_NAMES
     from ..integration import STUDY_INTEGRATION as s
@@ -133,7 +132,6 @@ def add_integrator_flags(p, defaults=True):
     p.add_argument("--jacobian-every", type=int, metavar="N",
                    help=f"linearly-implicit: steps between refreshes of the sand's velocity sensitivity "
                         f"(default {d.jacobian_every})")
-    del defaults
 
 
 def integration_from(args, base=None):

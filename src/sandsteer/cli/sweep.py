@@ -74,7 +74,7 @@ def add_sweep_flags(p, radius=True, strategy=True):
     p.add_argument("--duration", type=positive, help="T_max [s] (default twice the no-slip arc time)")
     p.add_argument("--ref-rpm", type=positive, help="FL wheel speed the ratios multiply (default 6)")
     add_no_dynamic_flag(p, defaults=False)
-    add_integrator_flags(p, defaults=False)
+    add_integrator_flags(p)
     add_controller_flag(p, defaults=False)
     p.add_argument("--allow-out-of-range", action="store_true", default=None, help="permit steering ranges beyond 0-15 deg")
 
