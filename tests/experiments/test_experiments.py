@@ -668,3 +668,15 @@ def test_evaluate_with_nothing_to_evaluate_says_what_is_missing(capsys):
     code, out, err = run(capsys, "evaluate")
     assert_one_line_error(code, out, err)
     assert "nothing to evaluate: give --trajectory" in err and "not both" not in err
+
+
+def test_an_evaluation_without_figures_removes_those_of_an_earlier_one(capsys, truth, tmp_path):
+    out = tmp_path / "eval"
+    trials = truth["folder"] / "trials.toml"
+    code, _, err = run(capsys, "evaluate", "--trials", trials, "--out", out)
+    assert code == 0, err
+    assert (out / "paths.png").stat().st_size > 0 and (out / "errors.png").stat().st_size > 0
+    code, _, err = run(capsys, "evaluate", "--trials", trials, "--out", out, "--no-figures")
+    assert code == 0, err
+    assert not (out / "paths.png").exists() and not (out / "errors.png").exists()
+    assert (out / "trials.csv").is_file()

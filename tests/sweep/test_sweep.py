@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -17,7 +18,7 @@ import pytest
 
 from sandsteer.geometry.wheels import SmoothWheel
 from sandsteer.rover.spec import RoverSpec
-from sandsteer.optimize.outputs import write_selection
+from sandsteer.optimize.outputs import SWEEP_FIGURES, write_selection
 from sandsteer.sweep.config import SweepConfig
 from sandsteer.sweep.context import RunContext
 from sandsteer.sweep.run import run_sweep
@@ -277,3 +278,14 @@ def test_workers_killed_in_their_start_up_leave_with_their_parent(tmp_path):
     finally:
         for pid in _session_processes(proc.pid):
             os.kill(pid, signal.SIGKILL)
+
+
+def test_a_selection_without_figures_removes_the_figures_of_an_earlier_one(one_worker, tmp_path):
+    copy = tmp_path / "sweep"
+    shutil.copytree(one_worker.dir, copy)
+    store = SweepStore.open(copy)
+    write_selection(store, 0.05, allow_incomplete=True, figures=True, optimum=False)
+    assert all((copy / name).stat().st_size > 0 for name in SWEEP_FIGURES)
+    write_selection(store, 0.05, allow_incomplete=True, figures=False, optimum=False)
+    assert not any((copy / name).exists() for name in SWEEP_FIGURES)
+    assert json.loads((copy / "best.json").read_text())["run_id"] is not None

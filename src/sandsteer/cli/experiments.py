@@ -29,7 +29,7 @@ def add_parsers(sub):
     _add_common(ev)
     ev.add_argument("--simulate", action="store_true", help="also simulate each configuration and set it beside")
     ev.add_argument("--out", metavar="DIR", help="write tables, series, summary.json and figures")
-    ev.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    ev.add_argument("--no-figures", action="store_true", help="skip the PNG figures (and remove those an earlier evaluation drew)")
     add_json_flag(ev, "print one JSON object only")
 
     ca = sub.add_parser("calibrate", allow_abbrev=False,
@@ -42,7 +42,7 @@ def add_parsers(sub):
                     help="what the scale is fitted to (default: static sinkages where given, else paths)")
     _add_common(ca)
     ca.add_argument("--out", required=True, metavar="DIR", help="write medium.toml, rover.toml, fit.json")
-    ca.add_argument("--no-figures", action="store_true", help="skip currents.png")
+    ca.add_argument("--no-figures", action="store_true", help="skip currents.png (and remove an earlier one)")
     add_json_flag(ca, "print fit.json only")
     return {"evaluate": cmd_evaluate,
             "calibrate": cmd_calibrate}

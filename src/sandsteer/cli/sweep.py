@@ -88,7 +88,7 @@ def add_selection_flags(p):
     p.add_argument("--allow-incomplete", action="store_true", default=None, help="also select runs that did not finish the arc")
     p.add_argument("--refine", action="store_true", default=None, help="local search (COBYLA) from the best feasible runs")
     p.add_argument("--refine-budget", type=int, metavar="N", help="extra simulations for --refine (default 200)")
-    p.add_argument("--no-figures", action="store_true", default=None, help="skip the figures")
+    p.add_argument("--no-figures", action="store_true", default=None, help="skip the figures (and remove those an earlier selection drew)")
     add_json_flag(p, "print best.json (compare: the comparison) only")
 
 

@@ -115,6 +115,9 @@ def write_evaluation(out_dir, report, figures=True):
                                                {g: xy for g, (_, xy) in report["simulated_paths"].items()}))
         _figure(out, "errors.png", error_bands_figure(report["bands"], series, report["simulated_errors"]))
         written += [out / "paths.png", out / "errors.png"]
+    else:  # no stale figures of an earlier evaluation beside the new tables
+        for name in ("paths.png", "errors.png"):
+            (out / name).unlink(missing_ok=True)
     return written
 
 
@@ -132,4 +135,6 @@ def write_calibration(out_dir, report, figures=True):
         c = report["currents"]
         _figure(out, "currents.png", current_fit_figure(c["trial"], c["measured_A"], c["before_A"], c["after_A"]))
         written.append(out / "currents.png")
+    else:  # no stale figure of an earlier fit beside the new one
+        (out / "currents.png").unlink(missing_ok=True)
     return written

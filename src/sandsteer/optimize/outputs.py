@@ -64,6 +64,10 @@ class SelectionChoice:
                 "refine_budget": self.refine_budget if self.refine else 0}
 
 
+#: The figures of a selection, drawn into the sweep folder unless ``figures`` is False.
+SWEEP_FIGURES = ("scatter.png", "parameters.png")
+
+
 def write_selection(store, eps_acc_m, objective="elec", allow_incomplete=False, figures=True, optimum=True,
                     refine_budget=0, refine_starts=3, runs=None):
     """Select on the finished runs and write the files above; returns (best record, refined
@@ -120,6 +124,9 @@ def _write_selection(store, eps_acc_m, objective, allow_incomplete, figures, opt
             fig = sweep_scatter(results, selection, front, eps_acc_m, prune_eps_m=config.prune_eps_m or None)
             save_figure(fig, store.dir / "scatter.png")
             save_figure(parameter_panels(results, objective), store.dir / "parameters.png")
+        else:  # no stale figures of an earlier selection beside the new one
+            for name in SWEEP_FIGURES:
+                (store.dir / name).unlink(missing_ok=True)
         if selection.best is None or not optimum:
             remove_optimum(store.dir)  # no stale optimum beside a new selection
         elif staged is not None:
