@@ -60,7 +60,10 @@ def add_sweep_flags(p, radius=True, strategy=True):
     p.add_argument("--samples", type=int, help="Sobol points (default 8000)")
     p.add_argument("--seed", type=int, help="Sobol scrambling seed (default 0)")
     p.add_argument("--range", nargs=3, action="append", metavar=("NAME", "LO", "HI"),
-                   help="range of a parameter (steer_fl_deg, steer_fr_deg, ratio_fr, ratio_rl, ratio_rr), repeatable")
+                   help="range of a parameter (steer_fl_deg, steer_fr_deg, ratio_fr, ratio_rl, ratio_rr) or, with "
+                        "--controller arc, of a [controller] gain swept with them (gain_k_heading, gain_k_cross_per_s, "
+                        "gain_soft_speed_m_s, gain_k_yaw_per_s, gain_speed_authority, gain_steer_rate_deg_per_s), "
+                        "repeatable")
     p.add_argument("--prune", action="store_true", default=None,
                    help="stop runs whose eps_RMS provably exceeds eps_acc (recorded as pruned)")
     p.add_argument("--workers", type=int, help="processes (default: every core)")

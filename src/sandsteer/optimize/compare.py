@@ -26,7 +26,7 @@ from ..sweep.space import STRATEGIES
 from ..sweep.store import different_sweep, folder_lock, read_manifest, sweep_folder
 from ..validate import check_number
 from .outputs import runs_note, save_figure, write_selection
-from .select import _fmt, _markdown, _plain
+from .select import _fmt, _markdown, _plain, gains_text
 
 #: The radii [m] of the study when none are given.
 DEFAULT_RADII_M = (0.45, 0.6, 0.9)
@@ -63,6 +63,8 @@ def comparison_rows(pairs):
             if r is not None and not math.isclose(r, radius_m, rel_tol=1e-9):
                 raise InputError(f"the {strategy.upper()} record is for R = {r:g} m, listed under R = {radius_m:g} m")
             row = {k: record.get(k) for k in COMPARISON_KEYS}
+            if "gains" in record:  # a sweep of [controller] gains: the ones its optimum ran with
+                row["gains"] = record["gains"]
             row.update(radius_m=radius_m, strategy=strategy, saving_rel=None)
             rows.append(row)
         rows[-2]["saving_rel"] = saving_rel(fs.get("e_dist_J_per_m"), ds.get("e_dist_J_per_m"))
@@ -72,9 +74,15 @@ def comparison_rows(pairs):
 def comparison_table(rows):
     """The comparison rows (from ``comparison_rows``) as (Markdown table, DataFrame for CSV). The
     DataFrame has one column per scalar: the lists become steer_fl_deg, steer_fr_deg and
-    rpm_fl..rpm_rr; undefined values are NaN (or None for run_id)."""
+    rpm_fl..rpm_rr, and swept [controller] gains, where the sweeps swept any, gain_NAME columns
+    (a "gains" column of the table); undefined values are NaN (or None for run_id)."""
+    swept = []
+    for r in rows:
+        swept += [name for name in (r.get("gains") or {}) if name not in swept]
     header = ["R [m]", "strategy", "run", "steering FL/FR [deg]", "FL, FR, RL, RR [RPM]", "eps_RMS [mm]",
               "eps_RMS/R [%]", "E_dist [J/m]", "objective", "feasible/total", "FS saving [%]"]
+    if swept:
+        header.append("gains")
     lines, flat = [], []
     for r in rows:
         steer = r.get("steer_deg") or [None] * 2
@@ -88,20 +96,22 @@ def comparison_table(rows):
             _fmt(r.get("e_dist_J_per_m"), ".1f"), str(r.get("objective")),
             f"{r.get('feasible_runs')}/{r.get('total_runs')}",
             "" if r["strategy"] != "fs" else _fmt(r.get("saving_rel"), ".1f", 1e2),
-        ])
+        ] + ([gains_text(r["gains"]) if r.get("gains") else "n/a"] if swept else []))
         flat.append({
             "radius_m": r["radius_m"], "strategy": r["strategy"], "run_id": r.get("run_id"),
             "steer_fl_deg": steer[0], "steer_fr_deg": steer[1],
             **{f"rpm_{w}": v for w, v in zip(("fl", "fr", "rl", "rr"), rpm)},
             **{k: r.get(k) for k in ("eps_rms_m", "eps_rms_rel", "e_dist_J_per_m", "objective",
                                      "feasible_runs", "total_runs", "saving_rel")},
+            **{f"gain_{name}": (r.get("gains") or {}).get(name) for name in swept},
         })
+    gain_columns = [f"gain_{name}" for name in swept]
     frame = pd.DataFrame(flat, columns=["radius_m", "strategy", "run_id", "steer_fl_deg", "steer_fr_deg",
                                         "rpm_fl", "rpm_fr", "rpm_rl", "rpm_rr", "eps_rms_m", "eps_rms_rel",
                                         "e_dist_J_per_m", "objective", "feasible_runs", "total_runs",
-                                        "saving_rel"])
+                                        "saving_rel", *gain_columns])
     float_columns = ["steer_fl_deg", "steer_fr_deg", "rpm_fl", "rpm_fr", "rpm_rl", "rpm_rr", "eps_rms_m",
-                     "eps_rms_rel", "e_dist_J_per_m", "saving_rel"]
+                     "eps_rms_rel", "e_dist_J_per_m", "saving_rel", *gain_columns]
     frame[float_columns] = frame[float_columns].astype(float)
     frame["run_id"] = frame["run_id"].astype("Int64")
     return _markdown(header, lines), frame

@@ -114,15 +114,18 @@ def sweep_scatter(results, selection, front, eps_acc_m, ax=None, prune_eps_m=Non
 
 
 def parameter_panels(results, objective="elec", ax=None):
-    """Each of the five parameters against eps_RMS [mm] (top row) and E_dist [J/m] (bottom row):
-    the status-ok runs, and the pruned runs faded (their part run's values, see
-    :func:`sweep_scatter`). ``ax``: ten axes (2 x 5) to draw in, or None. Returns the figure."""
-    fig, axes = _figure_and_axes(ax, (2, 5), (16, 6))
+    """Each of the five parameters, and each swept [controller] gain (its ``gain_NAME`` column),
+    against eps_RMS [mm] (top row) and E_dist [J/m] (bottom row): the status-ok runs, and the
+    pruned runs faded (their part run's values, see :func:`sweep_scatter`). ``ax``: 2 x (5 +
+    gains) axes to draw in (ten without gains), or None. Returns the figure."""
+    labels = dict(PARAMETER_LABELS)
+    labels.update({c: f"{c[len('gain_'):]} (swept gain)" for c in results.columns if str(c).startswith("gain_")})
+    fig, axes = _figure_and_axes(ax, (2, len(labels)), (3.2 * len(labels), 6))
     column = OBJECTIVES[objective]
     ok = _ok_runs(results)
     pruned = _pruned_runs(results)
     size = float(np.clip(2000.0 / max(1, len(ok) + len(pruned)), 4.0, 25.0))
-    for j, name in enumerate(PARAMETER_LABELS):
+    for j, name in enumerate(labels):
         for i, (key, scale, label) in enumerate((("eps_rms_m", 1e3, "eps_RMS [mm]"),
                                                  (column, 1.0, f"E_dist, {objective} [J/m]"))):
             a = axes[i, j]
@@ -132,7 +135,7 @@ def parameter_panels(results, objective="elec", ax=None):
                 a.scatter(pruned[name].to_numpy(float), scale * pruned[key].to_numpy(float), s=size,
                           marker=PRUNED_MARKER, c="tab:brown", alpha=PRUNED_ALPHA, lw=0,
                           label=_pruned_label(len(pruned), None))
-            a.set_xlabel(PARAMETER_LABELS[name])
+            a.set_xlabel(labels[name])
             if j == 0:
                 a.set_ylabel(label)
             a.grid(alpha=0.3)

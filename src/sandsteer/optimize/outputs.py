@@ -27,7 +27,6 @@ from ..errors import InputError
 from ..files import atomic_write
 from ..sweep.config import SweepConfig
 from ..sweep.context import RunContext
-from ..sweep.space import PARAMETERS
 from ..sweep.store import OPTIMUM, OPTIMUM_FILES, STAGING, folder_lock, remove_optimum
 from ..validate import is_count
 from . import select as sel
@@ -110,6 +109,8 @@ def _write_selection(store, eps_acc_m, objective, allow_incomplete, figures, opt
             _write_source(store, selection.best["run_id"], staged)
         label = f"{config.space.strategy.upper()} optimum, R = {config.radius_m:g} m"
         table = sel.study_table([{**record, "label": label}], config.ref_rpm, config.radius_m)
+        if record.get("gains"):
+            table += f"\nswept [controller] gains of the optimum: {sel.gains_text(record['gains'])}\n"
         atomic_write(store.dir / "table.md", lambda p: Path(p).write_text(table + "\n", encoding="utf-8"))
         front = pareto_front(results, objective, allow_incomplete) if len(results) else None
         if front is not None:
@@ -187,11 +188,13 @@ def _write_optimum(context, best, out_dir):
     from ..rover.outputs import write_run
     from ..rover.simulate import simulate
 
-    params = [best[name] for name in PARAMETERS]
     config = context.config
-    result = simulate(config.rover, config.medium, config.command(params), context.task, context.settings,
+    params = [best[name] for name in config.space.columns]
+    # the optimum's own swept gains, if any: the run its sweep row records
+    result = simulate(config.rover_for(params), config.medium, config.command(params), context.task, context.settings,
                       wheels=context.wheels, allow_out_of_range=config.space.allow_out_of_range)
-    write_run(result, context.task, out_dir)
+    gains = config.space.gains_of(params)
+    write_run(result, context.task, out_dir, extra={"gains": gains} if gains else None)
 
 
 def save_figure(fig, path):
@@ -227,6 +230,8 @@ def summary_lines(record, refined=None):
         lines.append(f"optimum       run {record['run_id']}: steering {steer} deg, wheels {rpm} RPM (FL, FR, RL, RR)")
         lines.append(f"              eps_RMS {1e3 * record['eps_rms_m']:.1f} mm = {100 * record['eps_rms_rel']:.2f} % of R, "
                      f"E_dist {record['e_dist_J_per_m']:.1f} J/m ({record['objective']})")
+        if record.get("gains"):
+            lines.append(f"              gains {sel.gains_text(record['gains'])} (swept, [controller])")
     if refined and refined.get("refined"):
         r = refined["refined"]
         imp = refined["improvement_rel"]

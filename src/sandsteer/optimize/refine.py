@@ -1,7 +1,7 @@
 """Local refinement of a sweep's optimum (``--refine``): a bounded, derivative-free search.
 
 From the best feasible sampled points, SciPy's COBYLA minimises E_dist over the free
-parameters (scaled to the unit cube, so one trust radius fits steering and ratios alike)
+parameters and the swept [controller] gains, if any (scaled to the unit cube, so one trust radius fits steering and ratios alike)
 subject to eps_RMS <= eps_acc and the parameter bounds, with at most ``budget`` extra
 simulations in all. A run that fails, is pruned or (by default) does not complete the arc
 counts as violating the constraint. The result never enters the sweep's results: it is
@@ -32,7 +32,7 @@ def refine(config, starts, eps_acc_m, objective="elec", budget=200, allow_incomp
     column = OBJECTIVES[objective]
     context = context or RunContext(config)
     space = config.space
-    n_free = len(space.free)
+    n_free = len(space.dimensions)
     runs = []
     stop_at = [budget]
 
@@ -72,7 +72,7 @@ def refine(config, starts, eps_acc_m, objective="elec", budget=200, allow_incomp
                 return -1.0
             return (eps_acc_m - row["eps_rms_m"]) / eps_acc_m
 
-        u0 = space.unit([start[name] for name in PARAMETERS])[0]
+        u0 = space.unit([start[name] for name in space.columns])[0]
         stop_at[0] = min(budget, len(runs) + share)
         try:
             # COBYLA wants at least n + 2 evaluations; the budget stops it wherever it stands
@@ -107,14 +107,14 @@ def refine(config, starts, eps_acc_m, objective="elec", budget=200, allow_incomp
 def _point(row, config, column):
     if row is None:
         return None
-    params = [float(row[name]) for name in PARAMETERS]
+    params = [float(row[name]) for name in config.space.columns]
     command = config.command(params)
     return {
         "run_id": int(row["run_id"]) if row["run_id"] >= 0 else None,
-        "parameters": dict(zip(PARAMETERS, params)),
+        "parameters": dict(zip(config.space.columns, params)),
         "steer_deg": list(command.steer_deg),
         "rpm": list(command.wheel_rpm),
-        "ratios": params[2:],
+        "ratios": params[2:len(PARAMETERS)],
         "eps_rms_m": float(row["eps_rms_m"]),
         "eps_rms_rel": float(row["eps_rms_rel"]),
         "e_dist_J_per_m": float(row[column]),

@@ -1,13 +1,15 @@
 """``sandsteer robustness``: each sweep's optimum driven on sand that is not the model's
 (issue 16 part 4).
 
-For every sweep folder given, its optimum (the run best.json names, with its parameters as the
-folder's results store them) is simulated again on each plant scale F: the same rover,
+For every sweep folder given, its optimum (the run best.json names, with its parameters, and
+its swept [controller] gains if the sweep swept any, as the folder's results store them) is
+simulated again on each plant scale F: the same rover,
 controller setting ("none" or "arc", as the sweep ran) and integration as the sweep, on the
 sweep's medium (or ``--plant-medium``'s) with the force model's media scale multiplied by F
 (``rover.simulate.plant_medium``). Written into the output folder:
 
-    robustness.csv   one row per sweep and plant scale
+    robustness.csv   one row per sweep and plant scale; a gain_NAME column per gain some sweep
+                     swept, holding the gain each closed-loop optimum ran with
     robustness.md    the same as a table, and the saving of front over differential steering
                      1 - E_FS / E_DS at each scale where both strategies are given for a radius
                      and controller
@@ -25,14 +27,15 @@ from ..files import atomic_write
 
 #: The plant scales of the issue's criterion when none are given.
 DEFAULT_PLANT_SCALES = (0.7, 1.0, 1.3)
-#: Columns of robustness.csv.
+#: Columns of robustness.csv (the swept gains' gain_NAME columns follow run_id where any sweep swept one).
 COLUMNS = ("sweep", "radius_m", "strategy", "controller", "run_id", "plant_scale", "status", "completed",
            "eps_rms_m", "eps_rms_rel", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m", "energy_servo_J")
 
 
 @dataclass(frozen=True)
 class SweepOptimum:
-    """One sweep folder's optimum: the folder, its configuration, run_id and the five parameters."""
+    """One sweep folder's optimum: the folder, its configuration, run_id and the design row's
+    values (the five parameters, then the swept gains: ``config.space.columns``)."""
 
     folder: Path
     config: object
@@ -44,7 +47,6 @@ def read_optimum(folder):
     """The :class:`SweepOptimum` of the sweep ``folder``; ``InputError`` (one line naming the
     folder) when it is no sweep folder or has no selected optimum (``sandsteer select`` makes one)."""
     from ..sweep.config import SweepConfig
-    from ..sweep.space import PARAMETERS
     from ..sweep.store import SweepStore, read_manifest
 
     folder = Path(folder)
@@ -65,7 +67,7 @@ def read_optimum(folder):
     row = results[results["run_id"] == int(best["run_id"])]
     if len(row) != 1:
         raise InputError(f"robustness: {folder}: best.json names run {best['run_id']}, which its results do not hold")
-    params = tuple(float(row.iloc[0][name]) for name in PARAMETERS)
+    params = tuple(float(row.iloc[0][name]) for name in config.space.columns)
     return SweepOptimum(folder, config, int(best["run_id"]), params)
 
 
@@ -77,25 +79,39 @@ def check_scales(scales):
     return tuple(float(f) for f in scales)
 
 
+def gain_columns(optima):
+    """The gain_NAME columns of the gains any of ``optima``'s sweeps swept, in GAINS order."""
+    from ..sweep.space import GAINS, gain_column
+
+    swept = {name for opt in optima for name in opt.config.space.gains}
+    return tuple(gain_column(name) for name in GAINS if name in swept)
+
+
 def robustness_rows(optima, scales, plant=None):
-    """One row (:data:`COLUMNS`) per optimum and plant scale: the optimum simulated on the plant
-    (``plant``, a medium, or None: each sweep's own, with its scale times each of ``scales``)."""
+    """One row (:data:`COLUMNS`, and :func:`gain_columns`) per optimum and plant scale: the
+    optimum, with its own swept gains, simulated on the plant (``plant``, a medium, or None:
+    each sweep's own, with its scale times each of ``scales``)."""
     from ..rover.simulate import plant_medium, prepare_wheels, simulate
 
+    gains = gain_columns(optima)
     rows = []
     for opt in optima:
         config = opt.config
-        wheels = prepare_wheels(config.rover)
+        head = {"sweep": str(opt.folder), "radius_m": config.radius_m, "strategy": config.space.strategy,
+                "controller": config.controller, "run_id": opt.run_id}
+        rover = config.rover_for(opt.params)
+        wheels = prepare_wheels(rover)
         command = config.command(opt.params)
+        # the gains the optimum ran with (closed loop: its swept ones, else the rover's; open loop reads none)
+        ran = {g: (getattr(rover.controller, g[len("gain_"):]) if config.controller != "none" else None) for g in gains}
         # never pruned: a run on another sand is scored whole (pruning only stops a run, so the
         # optimum on the model's sand, which its sweep did not prune, is the same run bit for bit)
         settings = dataclasses.replace(config.settings(), prune_eps_m=0.0)
         for scale in scales:
             medium = plant_medium(config.medium, config.model, scale, plant)
-            s = simulate(config.rover, medium, command, config.task(), settings, wheels=wheels,
+            s = simulate(rover, medium, command, config.task(), settings, wheels=wheels,
                          allow_out_of_range=config.space.allow_out_of_range).summary
-            rows.append({"sweep": str(opt.folder), "radius_m": config.radius_m, "strategy": config.space.strategy,
-                         "controller": config.controller, "run_id": opt.run_id, "plant_scale": scale,
+            rows.append({**head, **ran, "plant_scale": scale,
                          "status": s["status"], "completed": s["completed"], "eps_rms_m": s["eps_rms_m"],
                          "eps_rms_rel": s["eps_rms_rel"], "e_dist_elec_J_per_m": s["e_dist_elec_J_per_m"],
                          "e_dist_mech_J_per_m": s["e_dist_mech_J_per_m"], "energy_servo_J": s["energy_servo_J"]})
@@ -124,13 +140,16 @@ def _cell(value, scale=1.0, fmt=".2f"):
 
 def robustness_markdown(rows, savings):
     """The table of robustness.md (and the FS-over-DS savings when there are any)."""
+    gains = [k for k in (rows[0] if rows else {}) if k.startswith("gain_")]
     lines = ["| sweep | R (m) | strategy | controller | plant scale | status | eps_RMS/R (%) | E_dist elec (J/m) |"
-             " servo (J) |", "|---|---|---|---|---|---|---|---|---|"]
+             " servo (J) |" + (" swept gains |" if gains else ""), "|---|---|---|---|---|---|---|---|---|"
+             + ("---|" if gains else "")]
     for r in rows:
+        swept = ", ".join(f"{k[len('gain_'):]} {r[k]:.4g}" for k in gains if r.get(k) is not None)
         lines.append(f"| {Path(r['sweep']).name} | {r['radius_m']:g} | {r['strategy'].upper()} | {r['controller']} | "
                      f"{r['plant_scale']:g} | {r['status']}{'' if r['completed'] else ' (incomplete)'} | "
                      f"{_cell(r['eps_rms_rel'], 100)} | {_cell(r['e_dist_elec_J_per_m'], 1, '.1f')} | "
-                     f"{_cell(r['energy_servo_J'], 1, '.3g')} |")
+                     f"{_cell(r['energy_servo_J'], 1, '.3g')} |" + (f" {swept} |" if gains else ""))
     if savings:
         lines += ["", "Saving of front over differential steering, 1 - E_FS / E_DS (electrical):", "",
                   "| R (m) | controller | plant scale | saving (%) |", "|---|---|---|---|"]
@@ -186,7 +205,8 @@ def run_robustness(folders, scales, out_dir, plant=None):
     rows = robustness_rows(optima, scales, plant)
     savings = fs_over_ds_savings(rows)
     out.mkdir(parents=True, exist_ok=True)
-    frame = pd.DataFrame(rows, columns=list(COLUMNS))
+    gains = gain_columns(optima)
+    frame = pd.DataFrame(rows, columns=list(COLUMNS[:5] + gains + COLUMNS[5:]))
     text = robustness_markdown(rows, savings)
     fig = robustness_figure(rows)
     paths = [out / "robustness.csv", out / "robustness.md", out / "robustness.png"]

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import InputError
-from ..sweep.space import PARAMETERS
+from ..sweep.space import GAIN_PREFIX, PARAMETERS
 from ..validate import check_number
 
 #: Objective name -> results column minimised by the selection.
@@ -167,13 +167,26 @@ def run_values(row, ref_rpm=6.0):
     }
 
 
+def run_gains(row):
+    """{gain name: value} of the swept [controller] gains in a results row (its ``gain_NAME``
+    columns; issue 16), {} for a sweep that swept none."""
+    return {k[len(GAIN_PREFIX):]: float(v) for k, v in row.items() if k.startswith(GAIN_PREFIX)}
+
+
+def gains_text(gains):
+    """The swept gains of an optimum for people: "k_yaw_per_s 12.3, k_heading 0.85"."""
+    return ", ".join(f"{name} {value:.4g}" for name, value in gains.items())
+
+
 def best_record(selection, ref_rpm=6.0, radius_m=None):
     """The optimum as written to best.json: JSON-serialisable, None for anything undefined (no
     NaN). Keys: run_id, steer_deg [FL, FR] [deg], rpm [FL, FR, RL, RR], ratios [FR, RL, RR],
     eps_rms_m, eps_rms_rel (fraction of R), e_dist_J_per_m (the objective's value),
     e_dist_elec_J_per_m, e_dist_mech_J_per_m, objective, feasible_runs, total_runs, eps_acc_m,
-    radius_m, allow_incomplete. With no feasible run the run-specific keys (``RUN_KEYS``) are None
-    and feasible_runs is 0. ``ref_rpm`` is the FL wheel speed the ratios multiply."""
+    radius_m, allow_incomplete; where the sweep swept [controller] gains (``gain_NAME``
+    columns), also ``gains``: {name: value} the optimum ran with. With no feasible run the
+    run-specific keys (``RUN_KEYS``, and gains) are None and feasible_runs is 0. ``ref_rpm`` is
+    the FL wheel speed the ratios multiply."""
     ref_rpm = check_number("ref_rpm", ref_rpm, "positive")
     if radius_m is not None:
         radius_m = check_number("radius_m", radius_m, "positive")
@@ -185,6 +198,8 @@ def best_record(selection, ref_rpm=6.0, radius_m=None):
         for key in ("eps_rms_m", "eps_rms_rel", *OBJECTIVES.values()):
             record[key] = _plain(best.get(key))
         record["e_dist_J_per_m"] = record[selection.objective_column]
+    if any(str(c).startswith(GAIN_PREFIX) for c in selection.feasible.columns):
+        record["gains"] = run_gains(best) if best is not None else None
     record.update(
         objective=selection.objective,
         feasible_runs=len(selection.feasible),

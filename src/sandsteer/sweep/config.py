@@ -7,6 +7,7 @@ part of the identity: the first N points of the design are the same for any long
 so asking a folder for more runs grows its sweep, and for fewer selects over its first ones.
 """
 
+import dataclasses
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -29,7 +30,7 @@ class SweepConfig:
     jacobian_every as in :class:`~sandsteer.rover.simulate.SimulationSettings`), the FL reference
     speed [RPM], the dynamic term, and pruning (prune_eps_m > 0 stops runs whose eps_RMS provably
     exceeds it), and the controller ("none" open loop, "arc" the feedback of issue 16 with the
-    rover's [controller] gains)."""
+    rover's [controller] gains, or with each run's own where the space sweeps gains)."""
 
     radius_m: float
     space: ParameterSpace = field(default_factory=ParameterSpace)
@@ -53,6 +54,9 @@ class SweepConfig:
         ArcTask(self.radius_m)  # validates the radius
         if self.controller != "none":
             self.rover.controller.period_steps(self.dt_s)  # a control period of whole steps
+        elif self.space.gains:
+            raise InputError(f"--range {self.space.gain_columns[0]}: sweeping a gain needs --controller arc "
+                             "(open loop reads no gain)")
         if isinstance(self.samples, bool) or not isinstance(self.samples, int) or self.samples <= 0:
             raise InputError(f"--samples must be a positive whole number, got {self.samples!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, int) or self.seed < 0:
@@ -148,9 +152,19 @@ class SweepConfig:
         return sobol_design(self.space, self.samples, self.seed)
 
     def command(self, params):
-        """The command of one design row: params = the five parameters (PARAMETERS order)."""
+        """The command of one design row: params = the five parameters (PARAMETERS order; the
+        swept gains that may follow them are the rover's, :meth:`rover_for`)."""
         steer = (float(params[0]), float(params[1]))
-        return Command.from_ratios(steer, tuple(float(p) for p in params[2:]), self.ref_rpm)
+        return Command.from_ratios(steer, tuple(float(p) for p in params[2:5]), self.ref_rpm)
+
+    def rover_for(self, values):
+        """The rover one design row runs: ``values`` in ``space.columns`` order, the five
+        parameters and then the swept gains, which replace the rover's [controller] gains of
+        those names. Without swept gains it is :attr:`rover` itself."""
+        gains = self.space.gains_of(values)
+        if not gains:
+            return self.rover
+        return dataclasses.replace(self.rover, controller=dataclasses.replace(self.rover.controller, **gains))
 
 
 #: Integration choices an identity holds only when they differ from the study's (the only

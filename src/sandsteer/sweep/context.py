@@ -10,9 +10,9 @@ import numpy as np
 
 from ..rover.simulate import prepare_wheels, simulate
 from .config import SweepConfig
-from .space import PARAMETERS
-
-#: Columns of a result row (the contract of DIR/results/), after the five parameters.
+from .space import PARAMETERS, ParameterSpace
+#: Columns of a result row (the contract of DIR/results/), after the five parameters and the
+#: swept gains (``gain_NAME``, only where a sweep sweeps gains).
 RESULT_COLUMNS = ("status", "completed", "eps_rms_m", "eps_rms_rel", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m",
                   "distance_m", "sim_time_s", "wall_time_s", "steps", "swept_angle_deg", "energy_elec_J",
                   "energy_mech_J", "initial_sinkage_m")
@@ -28,21 +28,23 @@ class RunContext:
         self.settings = config.settings()
 
     def run(self, run_id, params):
-        """One simulation of the design row ``run_id`` with ``params`` (PARAMETERS order), as
-        a result row. Never raises: a run that cannot be done is a row with the reason."""
+        """One simulation of the design row ``run_id`` with ``params`` (``space.columns``
+        order: the five parameters, then the swept gains), as a result row, the gains it ran
+        with in their ``gain_NAME`` columns. Never raises: a run that cannot be done is a row
+        with the reason."""
         params = [float(v) for v in np.asarray(params, dtype=float)]
         row = {"run_id": int(run_id)}
-        row.update(zip(PARAMETERS, params))
+        row.update(zip(self.config.space.columns, params))
         try:
             command = self.config.command(params)
-            result = simulate(self.config.rover, self.config.medium, command, self.task, self.settings,
+            result = simulate(self.config.rover_for(params), self.config.medium, command, self.task, self.settings,
                               wheels=self.wheels, allow_out_of_range=self.config.space.allow_out_of_range)
             s = result.summary
             for key in RESULT_COLUMNS:
                 value = s[key]
                 row[key] = float("nan") if value is None else value
         except Exception as exc:  # noqa: BLE001 - a run never takes the sweep down: it is recorded with its reason
-            row = failed_row(run_id, params, f"{type(exc).__name__}: {exc}")
+            row = failed_row(run_id, params, f"{type(exc).__name__}: {exc}", self.config.space.columns)
         row["completed"] = bool(row["completed"])
         row["steps"] = int(row["steps"])
         return row
@@ -66,13 +68,21 @@ def worker_batch(batch):
     return _CONTEXT.run_batch(batch)
 
 
+def run_columns(identity):
+    """The values of a design row of the sweep ``identity`` (after run_id): the five parameters,
+    then the swept gains' ``gain_NAME`` columns."""
+    return ParameterSpace.from_dict(identity["space"]).columns
+
+
 WORKER_DIED = "the worker process running it died"
 
 
-def failed_row(run_id, params, reason=WORKER_DIED):
-    """The result row of a run that could not be done, with the reason in its status."""
+def failed_row(run_id, params, reason=WORKER_DIED, columns=None):
+    """The result row of a run that could not be done, with the reason in its status; ``params``
+    in the order of ``columns`` (the sweep's ``space.columns``, :func:`run_columns`; None: the
+    five parameters of a sweep without gains)."""
     row = {"run_id": int(run_id)}
-    row.update({name: float(v) for name, v in zip(PARAMETERS, params)})
+    row.update({name: float(v) for name, v in zip(columns or PARAMETERS, params)})
     row.update({key: float("nan") for key in RESULT_COLUMNS})
     row.update(status=f"failed: {' '.join(str(reason).split())}", completed=False, steps=0)
     return row

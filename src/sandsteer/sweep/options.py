@@ -3,7 +3,8 @@
 Precedence, highest first: flags, the ``--config`` file, the manifest of the sweep being
 resumed, the built-in defaults. Keys of the file are the long option names with underscores
 (``radius``, ``samples``, ``eps_acc_rel``, ``ref_rpm``, ...); ``[ranges]`` gives
-``name = [lower, upper]`` per parameter; ``dynamic = false`` is ``--no-dynamic``.
+``name = [lower, upper]`` per parameter (and per swept [controller] gain, ``gain_NAME``, with
+``controller = "arc"``); ``dynamic = false`` is ``--no-dynamic``.
 """
 
 import dataclasses
@@ -14,7 +15,7 @@ from ..config import read_toml
 from ..errors import InputError
 from ..integration import DEFAULT_INTEGRATION, Integration, integration_with
 from .config import SweepConfig
-from .space import PARAMETERS, ParameterSpace
+from .space import GAIN_PREFIX, PARAMETERS, ParameterSpace, check_gain_name
 
 _NUMBER = (int, float)
 #: Keys a sweep file may hold, with the types they take.
@@ -62,8 +63,11 @@ def read_sweep_file(path):
 def _ranges(items, where):
     out = {}
     for name, value in items:
-        if name not in PARAMETERS:
-            raise InputError(f"{where}: unknown parameter {name!r} (choose from {', '.join(PARAMETERS)})")
+        if name.startswith(GAIN_PREFIX):
+            check_gain_name(name, where)
+        elif name not in PARAMETERS:
+            raise InputError(f"{where}: unknown parameter {name!r} (choose from {', '.join(PARAMETERS)}, "
+                             f"or gain_NAME for a [controller] gain)")
         if not isinstance(value, (list, tuple)) or len(value) != 2:
             raise InputError(f"{where}: {name} needs [lower, upper]")
         try:
@@ -132,9 +136,12 @@ def sweep_config(opts, base=None, radius_m=None, strategy=None):
         from .space import TABLE_I
 
         ranges.update({k: TABLE_I[k] for k in ("steer_fl_deg", "steer_fr_deg")})
-    ranges.update(opts.get("ranges", {}))
+    given = opts.get("ranges", {})
+    ranges.update({k: v for k, v in given.items() if not k.startswith(GAIN_PREFIX)})
+    gains = dict(base_space.gains)  # a resumed sweep keeps the gains it swept, as it keeps its ranges
+    gains.update({k[len(GAIN_PREFIX):]: v for k, v in given.items() if k.startswith(GAIN_PREFIX)})
     allow = opts.get("allow_out_of_range", base_space.allow_out_of_range)
-    values["space"] = ParameterSpace(strategy, ranges, bool(allow))
+    values["space"] = ParameterSpace(strategy, ranges, bool(allow), gains)
     if "medium" in opts:
         values["medium"] = load_medium(opts["medium"])
     if "leading_ramp_deg" in opts:

@@ -12,7 +12,6 @@ import sys
 from .context import RunContext
 from .executors import open_executor
 from .progress import Progress
-from .space import PARAMETERS
 from .store import SweepStore, sweep_folder
 
 
@@ -42,7 +41,7 @@ def _sweep(config, out_dir, fresh, progress, executor):
 def _sweep_locked(config, out_dir, fresh, progress, executor, design):
     store = SweepStore.create_or_resume(out_dir, config.identity(), design, fresh=fresh)
     done = store.done_ids()
-    values = design[list(PARAMETERS)].to_numpy()
+    values = design[list(config.space.columns)].to_numpy()
     pending = [(int(i), tuple(values[k])) for k, i in enumerate(design["run_id"]) if int(i) not in done]
     bar = Progress(len(design), len(design) - len(pending)) if progress else None
     if bar and done:

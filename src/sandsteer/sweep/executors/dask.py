@@ -29,7 +29,7 @@ import uuid
 from distributed.diagnostics.plugin import WorkerPlugin
 
 from ...errors import InputError, SweepError
-from ..context import WORKER_DIED, RunContext, failed_row
+from ..context import WORKER_DIED, RunContext, failed_row, run_columns
 from .base import batches_of
 
 #: Seconds to wait for a scheduler before giving up (an unreachable address is an input error);
@@ -215,7 +215,7 @@ class DaskExecutor:
                     elif stage == "single" or tries < SUSPECT_TRIES:
                         suspects.append((batch, tries))
                     else:
-                        rows = [failed_row(run_id, params, WORKER_DIED) for run_id, params in batch]
+                        rows = [failed_row(run_id, params, WORKER_DIED, run_columns(store.identity)) for run_id, params in batch]
                     next_suspect()
                     if rows is None:
                         continue
@@ -229,7 +229,7 @@ class DaskExecutor:
                 except Exception as exc:  # noqa: BLE001 - the task itself raised on the worker
                     if stored == 0:
                         raise SweepError(f"Dask workers cannot run the sweep ({_one_line(exc)})") from None
-                    rows = [failed_row(run_id, params, f"on a Dask worker: {_one_line(exc)}")
+                    rows = [failed_row(run_id, params, f"on a Dask worker: {_one_line(exc)}", run_columns(store.identity))
                             for run_id, params in batch]
                 store.write_batch(rows)
                 stored += len(rows)
