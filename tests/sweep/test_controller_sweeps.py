@@ -123,3 +123,49 @@ def test_the_saving_of_fs_over_ds_pairs_strategies_of_one_radius_controller_and_
     assert savings[0]["saving"] is None and savings[1]["saving"] == pytest.approx(0.25)
     text = robustness_markdown(rows, savings)
     assert "| 0.6 | arc | 1 | 25.0 |" in text and "| 0.6 | arc | 0.7 | n/a |" in text
+
+
+def test_robustness_lists_a_folder_without_an_optimum_and_computes_the_rest(sweeps, tmp_path, capsys):
+    import shutil
+
+    from sandsteer.optimize.robustness import robustness_figure
+    from sandsteer.sweep.options import sweep_config
+    from sandsteer.sweep.store import SweepStore
+
+    # a DS sweep of the same radius and controller as arc1 whose runs never finished (never selected)
+    unselected = tmp_path / "ds_unselected"
+    config = sweep_config({"radius": 0.6, "strategy": "ds", "controller": "arc", "samples": 2, "wheel": "smooth",
+                           "duration": 2})
+    SweepStore.create_or_resume(unselected, config.identity(), config.design())
+    # the open-loop sweep selected at a threshold no run meets
+    infeasible = tmp_path / "open_infeasible"
+    shutil.copytree(sweeps["open"], infeasible)
+    (infeasible / "best.json").unlink()
+    shutil.rmtree(infeasible / "optimum")
+    assert main(["select", str(infeasible), "--eps-acc", "1e-9", "--no-figures"]) == 3
+    capsys.readouterr()
+    out = tmp_path / "robust"
+    code = main(["robustness", str(sweeps["arc1"]), str(unselected), str(infeasible), "--plant-scale", "1.0",
+                 "--out", str(out), "--json"])
+    printed, err = capsys.readouterr()
+    assert code == 0
+    assert len(err.splitlines()) == 1
+    assert f"no optimum in {unselected} (never selected), {infeasible} (no feasible run)" in err
+    data = json.loads(printed)
+    best = json.loads((sweeps["arc1"] / "best.json").read_text())
+    assert data["rows"][0]["eps_rms_m"] == best["eps_rms_m"]  # the rest is still computed
+    table = pd.read_csv(out / "robustness.csv")
+    assert list(table["status"])[1:] == ["no optimum", "no optimum"] and table.loc[0, "status"] != "no optimum"
+    assert table.loc[1:, ["run_id", "eps_rms_m", "e_dist_elec_J_per_m"]].isna().all().all()
+    # the pair (R 0.6, arc, scale 1) has no DS optimum: no saving
+    assert data["fs_over_ds_savings"] == [{"radius_m": 0.6, "controller": "arc", "plant_scale": 1.0, "saving": None,
+                                           "note": "no DS optimum"}]
+    text = (out / "robustness.md").read_text()
+    assert "| 1 | no optimum | n/a | n/a | n/a |" in text and "| 0.6 | arc | 1 | n/a (no DS optimum) |" in text
+    assert (out / "robustness.png").read_bytes().startswith(b"\x89PNG")
+    legend = [t.get_text() for t in robustness_figure(data["rows"]).axes[1].get_legend().get_texts()]
+    assert len(legend) == 3 and sum(t.endswith(": no optimum") for t in legend) == 2
+    # no optimum anywhere: the table is still written, and the exit status says nothing was driven
+    assert main(["robustness", str(unselected), "--out", str(tmp_path / "none")]) == 3
+    assert "no optimum" in capsys.readouterr().err
+    assert len(pd.read_csv(tmp_path / "none" / "robustness.csv")) == 3

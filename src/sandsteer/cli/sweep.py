@@ -224,10 +224,12 @@ def cmd_robustness(args):
         from ..terrain.media import load_medium
 
         plant = load_medium(args.plant_medium)
-    rows, savings, paths = run_robustness(args.dirs, scales, args.out, plant)
+    rows, savings, paths = run_robustness(args.dirs, scales, args.out, plant,
+                                          say=lambda line: print(f"sandsteer: {line}", file=sys.stderr))
     if args.json:
         print(dumps({"rows": rows, "fs_over_ds_savings": savings}))
-        return 0
-    print(paths[1].read_text(encoding="utf-8"), end="")
-    print(f"written       {args.out}/ (robustness.csv, robustness.md, robustness.png)")
-    return 0
+    else:
+        print(paths[1].read_text(encoding="utf-8"), end="")
+        print(f"written       {args.out}/ (robustness.csv, robustness.md, robustness.png)")
+    # the table is written either way; with no optimum anywhere there was nothing to drive
+    return EXIT_NO_FEASIBLE if all(r["run_id"] is None for r in rows) else 0

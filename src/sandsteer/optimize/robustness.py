@@ -3,16 +3,18 @@
 
 For every sweep folder given, its optimum (the run best.json names, with its parameters, and
 its swept [controller] gains if the sweep swept any, as the folder's results store them) is
-simulated again on each plant scale F: the same rover,
-controller setting ("none" or "arc", as the sweep ran) and integration as the sweep, on the
-sweep's medium (or ``--plant-medium``'s) with the force model's media scale multiplied by F
-(``rover.simulate.plant_medium``). Written into the output folder:
+simulated again on each plant scale F: the same rover, controller setting ("none" or "arc", as
+the sweep ran) and integration as the sweep, on the sweep's medium (or ``--plant-medium``'s)
+with the force model's media scale multiplied by F (``rover.simulate.plant_medium``). A folder
+with no optimum (no feasible run, or never selected) is listed as "no optimum" and everything
+else is still computed. Written into the output folder:
 
-    robustness.csv   one row per sweep and plant scale; a gain_NAME column per gain some sweep
-                     swept, holding the gain each closed-loop optimum ran with
+    robustness.csv   one row per sweep and plant scale (a folder without an optimum: status
+                     "no optimum", no numbers); a gain_NAME column per gain some sweep swept,
+                     holding the gain each closed-loop optimum ran with
     robustness.md    the same as a table, and the saving of front over differential steering
                      1 - E_FS / E_DS at each scale where both strategies are given for a radius
-                     and controller
+                     and controller (n/a where either has no optimum)
     robustness.png   eps_RMS / R and E_dist against the plant scale, open loop beside closed
 """
 
@@ -30,22 +32,28 @@ DEFAULT_PLANT_SCALES = (0.7, 1.0, 1.3)
 #: Columns of robustness.csv (the swept gains' gain_NAME columns follow run_id where any sweep swept one).
 COLUMNS = ("sweep", "radius_m", "strategy", "controller", "run_id", "plant_scale", "status", "completed",
            "eps_rms_m", "eps_rms_rel", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m", "energy_servo_J")
+#: The status of a folder's rows when it has no optimum.
+NO_OPTIMUM = "no optimum"
 
 
 @dataclass(frozen=True)
 class SweepOptimum:
     """One sweep folder's optimum: the folder, its configuration, run_id and the design row's
-    values (the five parameters, then the swept gains: ``config.space.columns``)."""
+    values (the five parameters, then the swept gains: ``config.space.columns``). run_id and
+    params are None where the folder has no optimum; ``reason`` then says why."""
 
     folder: Path
     config: object
-    run_id: int
-    params: tuple
+    run_id: int | None
+    params: tuple | None
+    reason: str | None = None
 
 
 def read_optimum(folder):
-    """The :class:`SweepOptimum` of the sweep ``folder``; ``InputError`` (one line naming the
-    folder) when it is no sweep folder or has no selected optimum (``sandsteer select`` makes one)."""
+    """The :class:`SweepOptimum` of the sweep ``folder`` (run_id None, with the reason, when it
+    has no selected optimum: no feasible run, or ``sandsteer select`` has not run);
+    ``InputError`` (one line naming the folder) when it is no sweep folder or its best.json
+    names a run its results do not hold."""
     from ..sweep.config import SweepConfig
     from ..sweep.store import SweepStore, read_manifest
 
@@ -58,13 +66,14 @@ def read_optimum(folder):
         best = json.loads((folder / "best.json").read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         best = None
-    if not isinstance(best, dict) or best.get("run_id") is None:
-        raise InputError(f"robustness: {folder}: no optimum selected (no feasible run, or sandsteer select {folder} "
-                         "has not run)")
     store = SweepStore.open(folder)
     config = SweepConfig.from_manifest(store.manifest)
+    if not isinstance(best, dict):
+        return SweepOptimum(folder, config, None, None, "never selected")
+    if best.get("run_id") is None:
+        return SweepOptimum(folder, config, None, None, "no feasible run")
     results = store.results()
-    row = results[results["run_id"] == int(best["run_id"])]
+    row = results[results["run_id"] == int(best["run_id"])] if len(results) else results
     if len(row) != 1:
         raise InputError(f"robustness: {folder}: best.json names run {best['run_id']}, which its results do not hold")
     params = tuple(float(row.iloc[0][name]) for name in config.space.columns)
@@ -90,7 +99,8 @@ def gain_columns(optima):
 def robustness_rows(optima, scales, plant=None):
     """One row (:data:`COLUMNS`, and :func:`gain_columns`) per optimum and plant scale: the
     optimum, with its own swept gains, simulated on the plant (``plant``, a medium, or None:
-    each sweep's own, with its scale times each of ``scales``)."""
+    each sweep's own, with its scale times each of ``scales``). A folder without an optimum
+    gets rows of status :data:`NO_OPTIMUM` and no numbers."""
     from ..rover.simulate import plant_medium, prepare_wheels, simulate
 
     gains = gain_columns(optima)
@@ -99,6 +109,10 @@ def robustness_rows(optima, scales, plant=None):
         config = opt.config
         head = {"sweep": str(opt.folder), "radius_m": config.radius_m, "strategy": config.space.strategy,
                 "controller": config.controller, "run_id": opt.run_id}
+        if opt.run_id is None:
+            rows += [{**head, **dict.fromkeys(gains), "plant_scale": scale, "status": NO_OPTIMUM, "completed": None,
+                      **dict.fromkeys(COLUMNS[8:])} for scale in scales]
+            continue
         rover = config.rover_for(opt.params)
         wheels = prepare_wheels(rover)
         command = config.command(opt.params)
@@ -120,7 +134,9 @@ def robustness_rows(optima, scales, plant=None):
 
 def fs_over_ds_savings(rows):
     """1 - E_FS / E_DS (electrical E_dist) per radius, controller and plant scale, where both an
-    fs and a ds optimum of that radius and controller are among ``rows``: a list of dicts."""
+    fs and a ds sweep of that radius and controller are among ``rows``: a list of dicts. The
+    saving is None where either energy is undefined, and then ``note`` says when it is because
+    a strategy has no optimum ("no DS optimum")."""
     by_key = {}
     for r in rows:
         by_key.setdefault((r["radius_m"], r["controller"], r["plant_scale"]), {})[r["strategy"]] = r
@@ -129,7 +145,10 @@ def fs_over_ds_savings(rows):
         if "fs" in pair and "ds" in pair:
             fs, ds = pair["fs"]["e_dist_elec_J_per_m"], pair["ds"]["e_dist_elec_J_per_m"]
             saving = None if fs is None or ds is None or not ds else 1.0 - fs / ds
-            out.append({"radius_m": radius, "controller": controller, "plant_scale": scale, "saving": saving})
+            missing = [k.upper() for k in ("fs", "ds") if pair[k]["status"] == NO_OPTIMUM]
+            note = f"no {' or '.join(missing)} optimum" if missing else None
+            out.append({"radius_m": radius, "controller": controller, "plant_scale": scale, "saving": saving,
+                        "note": note})
     return out
 
 
@@ -145,15 +164,17 @@ def robustness_markdown(rows, savings):
              " servo (J) |" + (" swept gains |" if gains else ""), "|---|---|---|---|---|---|---|---|---|"
              + ("---|" if gains else "")]
     for r in rows:
+        status = r["status"] if r["status"] == NO_OPTIMUM or r["completed"] else f"{r['status']} (incomplete)"
         swept = ", ".join(f"{k[len('gain_'):]} {r[k]:.4g}" for k in gains if r.get(k) is not None)
         lines.append(f"| {Path(r['sweep']).name} | {r['radius_m']:g} | {r['strategy'].upper()} | {r['controller']} | "
-                     f"{r['plant_scale']:g} | {r['status']}{'' if r['completed'] else ' (incomplete)'} | "
+                     f"{r['plant_scale']:g} | {status} | "
                      f"{_cell(r['eps_rms_rel'], 100)} | {_cell(r['e_dist_elec_J_per_m'], 1, '.1f')} | "
                      f"{_cell(r['energy_servo_J'], 1, '.3g')} |" + (f" {swept} |" if gains else ""))
     if savings:
         lines += ["", "Saving of front over differential steering, 1 - E_FS / E_DS (electrical):", "",
                   "| R (m) | controller | plant scale | saving (%) |", "|---|---|---|---|"]
-        lines += [f"| {s['radius_m']:g} | {s['controller']} | {s['plant_scale']:g} | {_cell(s['saving'], 100, '.1f')} |"
+        lines += [f"| {s['radius_m']:g} | {s['controller']} | {s['plant_scale']:g} | "
+                  f"{_cell(s['saving'], 100, '.1f')}{' (' + s['note'] + ')' if s.get('note') else ''} |"
                   for s in savings]
     return "\n".join(lines) + "\n"
 
@@ -174,6 +195,9 @@ def robustness_figure(rows):
         first = mine[0]
         label = f"R = {first['radius_m']:g} m {first['strategy'].upper()} {first['controller']} ({Path(sweep).name})"
         style = "-o" if first["controller"] != "none" else "--s"
+        if first["status"] == NO_OPTIMUM:  # in the legend, with nothing to draw
+            ax_e.plot([], [], style, color="lightgrey", label=f"{label}: {NO_OPTIMUM}")
+            continue
         scales = [r["plant_scale"] for r in mine]
         ax_eps.plot(scales, [math.nan if r["eps_rms_rel"] is None else 100 * r["eps_rms_rel"] for r in mine], style,
                     label=label)
@@ -190,15 +214,28 @@ def robustness_figure(rows):
     return fig
 
 
-def run_robustness(folders, scales, out_dir, plant=None):
+def no_optimum_line(optima):
+    """One line naming the folders without an optimum (and why), or None when every one has one."""
+    missing = [opt for opt in optima if opt.run_id is None]
+    if not missing:
+        return None
+    return ("robustness: no optimum in " + ", ".join(f"{opt.folder} ({opt.reason})" for opt in missing)
+            + f": listed as \"{NO_OPTIMUM}\", with no numbers and no FS-over-DS saving")
+
+
+def run_robustness(folders, scales, out_dir, plant=None, say=None):
     """Read every folder's optimum (all checked before any simulation), simulate each on every
-    plant scale and write the three files into ``out_dir``; returns (rows, savings, paths)."""
+    plant scale and write the three files into ``out_dir``; returns (rows, savings, paths).
+    ``say(line)``, if given, is told in one line which folders have no optimum."""
     import pandas as pd
 
     scales = check_scales(scales)
     if not folders:
         raise InputError("robustness: give at least one sweep folder")
     optima = [read_optimum(f) for f in folders]
+    line = no_optimum_line(optima)
+    if line and say:
+        say(line)
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise InputError(f"robustness: --out {out}: is a file, not a folder")
