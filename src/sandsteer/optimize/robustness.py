@@ -158,10 +158,12 @@ def _cell(value, scale=1.0, fmt=".2f"):
 
 
 def robustness_markdown(rows, savings):
-    """The table of robustness.md (and the FS-over-DS savings when there are any)."""
+    """The table of robustness.md (and the FS-over-DS savings when there are any); where some
+    sweep swept [controller] gains, a "gains" column: those gains as each closed-loop optimum ran
+    them (its own swept values, else the rover's)."""
     gains = [k for k in (rows[0] if rows else {}) if k.startswith("gain_")]
     lines = ["| sweep | R (m) | strategy | controller | plant scale | status | eps_RMS/R (%) | E_dist elec (J/m) |"
-             " servo (J) |" + (" swept gains |" if gains else ""), "|---|---|---|---|---|---|---|---|---|"
+             " servo (J) |" + (" gains |" if gains else ""), "|---|---|---|---|---|---|---|---|---|"
              + ("---|" if gains else "")]
     for r in rows:
         status = r["status"] if r["status"] == NO_OPTIMUM or r["completed"] else f"{r['status']} (incomplete)"
