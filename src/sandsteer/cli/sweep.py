@@ -60,7 +60,10 @@ def add_sweep_flags(p, radius=True, strategy=True):
     p.add_argument("--samples", type=int, help="Sobol points (default 8000)")
     p.add_argument("--seed", type=int, help="Sobol scrambling seed (default 0)")
     p.add_argument("--range", nargs=3, action="append", metavar=("NAME", "LO", "HI"),
-                   help="range of a parameter (steer_fl_deg, steer_fr_deg, ratio_fr, ratio_rl, ratio_rr), repeatable")
+                   help="range of a parameter (steer_fl_deg, steer_fr_deg, ratio_fr, ratio_rl, ratio_rr) or, with "
+                        "--controller arc, of a [controller] gain swept with them (gain_k_heading, gain_k_cross_per_s, "
+                        "gain_soft_speed_m_s, gain_k_yaw_per_s, gain_speed_authority, gain_steer_rate_deg_per_s), "
+                        "repeatable")
     p.add_argument("--prune", action="store_true", default=None,
                    help="stop runs whose eps_RMS provably exceeds eps_acc (recorded as pruned)")
     p.add_argument("--workers", type=int, help="processes (default: every core)")
@@ -221,10 +224,12 @@ def cmd_robustness(args):
         from ..terrain.media import load_medium
 
         plant = load_medium(args.plant_medium)
-    rows, savings, paths = run_robustness(args.dirs, scales, args.out, plant)
+    rows, savings, paths = run_robustness(args.dirs, scales, args.out, plant,
+                                          say=lambda line: print(f"sandsteer: {line}", file=sys.stderr))
     if args.json:
         print(dumps({"rows": rows, "fs_over_ds_savings": savings}))
-        return 0
-    print(paths[1].read_text(encoding="utf-8"), end="")
-    print(f"written       {args.out}/ (robustness.csv, robustness.md, robustness.png)")
-    return 0
+    else:
+        print(paths[1].read_text(encoding="utf-8"), end="")
+        print(f"written       {args.out}/ (robustness.csv, robustness.md, robustness.png)")
+    # the table is written either way; with no optimum anywhere there was nothing to drive
+    return EXIT_NO_FEASIBLE if all(r["run_id"] is None for r in rows) else 0
