@@ -9,7 +9,8 @@ Prints the wall time, microseconds per step, the real-time factor against the st
 evaluation and the rest of the step. The force share is measured by timing the force kernel
 alone on the poses the run visited (every 100 Hz sample), in the same process, times the run's
 wrench evaluations per step (more than one where the linearly implicit step refreshes its
-velocity sensitivity).
+velocity sensitivity; its probes are timed on their own mesh, by default the coarse one at a
+quarter of the triangles, ``--jacobian-mesh run`` the run's own as before).
 """
 
 import argparse
@@ -25,10 +26,10 @@ from numba import njit
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 
 from sandsteer.geometry.wheels import SpiralWheel  # noqa: E402
-from sandsteer.integration import DEFAULT_INTEGRATION, STUDY_INTEGRATION  # noqa: E402
+from sandsteer.integration import DEFAULT_INTEGRATION, JACOBIAN_MESHES, STUDY_INTEGRATION  # noqa: E402
 from sandsteer.kernels.wrench import new_wrench_buffer, wheel_wrench  # noqa: E402
 from sandsteer.rover.simulate import (GROUPS, RPM, Command, SimulationSettings, _steer_rotations,  # noqa: E402
-                                      _tilt, prepare_wheels, simulate)
+                                      _tilt, prepare_wheels, probe_wheels, simulate)
 from sandsteer.rover.spec import RoverSpec  # noqa: E402
 from sandsteer.task import ArcTask  # noqa: E402
 from sandsteer.terrain.media import PRESETS  # noqa: E402
@@ -90,22 +91,33 @@ def main():
     parser.add_argument("--segment-mm", type=float, default=SpiralWheel.segment_mm)
     parser.add_argument("--slices", type=int, default=SpiralWheel.slices)
     parser.add_argument("--study-step", action="store_true", help="the study's integration instead of the default")
+    parser.add_argument("--jacobian-mesh", choices=JACOBIAN_MESHES, help="the Jacobian probes' mesh (default: the default's)")
     args = parser.parse_args()
     rover = RoverSpec(wheel=SpiralWheel(segment_mm=args.segment_mm, slices=args.slices))
     wheels = prepare_wheels(rover)
     radius, steer, rpm = GROUPS["G3"]
     command = Command(steer, rpm)
     integration = STUDY_INTEGRATION if args.study_step else DEFAULT_INTEGRATION
+    if args.jacobian_mesh:
+        integration = dataclasses.replace(integration, jacobian_mesh=args.jacobian_mesh)
     settings = SimulationSettings(duration_s=30.0, stop_at_sector=False, **dataclasses.asdict(integration))
     result = simulate(rover, PRESETS["quartz_sand"], command, ArcTask(radius), settings, wheels=wheels)
     s = result.summary
     wall, steps = s["wall_time_s"], s["steps"]
     per_step = wall / steps
-    force = force_time_per_step(rover, wheels, result, command) * s["wrench_evaluations"] / steps
+    own = s["wrench_evaluations"] - s["jacobian_evaluations"]
+    probes, apart = probe_wheels(rover, wheels, integration.jacobian_mesh)
+    if not apart:
+        own += s["jacobian_evaluations"]
+    force = force_time_per_step(rover, wheels, result, command) * own / steps
+    if apart and s["jacobian_evaluations"]:
+        force += force_time_per_step(rover, probes, result, command) * s["jacobian_evaluations"] / steps
     print(f"wheel: spiral, {wheels[0].triangle_count} triangles per wheel (segment {args.segment_mm} mm, "
           f"{args.slices} slices); status {s['status']}")
     print(f"integration: {integration.integrator} at {integration.dt_s * 1e3:g} ms, contact filter "
-          f"{integration.contact_filter_s * 1e3:g} ms, {s['wrench_evaluations'] / steps:.3f} wrench evaluations per step")
+          f"{integration.contact_filter_s * 1e3:g} ms, {s['wrench_evaluations'] / steps:.3f} wrench evaluations per step, "
+          f"{s['jacobian_evaluations'] / steps:.3f} of them the Jacobian's, on {s['jacobian_triangles_per_wheel']} "
+          f"triangles per wheel")
     print(f"compile (or cache load): {s['compile_time_s']:.2f} s (not in the wall time)")
     print(f"simulated {s['sim_time_s']:.1f} s in {steps} steps: wall {wall:.3f} s, {per_step * 1e6:.0f} us/step")
     rtf = s["sim_time_s"] / wall

@@ -3,17 +3,20 @@ dt = 0.25 ms with no contact remedy, and its cost against today's default (2 ms 
 low-pass) measured in the same process.
 
     nice python benchmarks/step_convergence.py --cases G3 G6 --models drfm \\
-        --configs 2:10:semi 5:10:semi 5:0:li:1 10:0:li:4 [--refs /tmp/step_refs.json]
+        --configs 2:10:semi 5:10:semi 5:0:li:8:run 5:0:li:8:coarse [--refs /tmp/step_refs.json]
 
-A config is ``dt_ms:filter_ms:integrator[:jacobian_every]`` (integrator ``semi``: today's
-semi-implicit Euler; ``li``: the linearly implicit Euler of
-``kernels.rover.linearly_implicit_euler``). Reference runs (about 140,000 steps each on the
-default wheel) are computed once and cached in the --refs file, keyed by case, model and wheel.
+A config is ``dt_ms:filter_ms:integrator[:jacobian_every[:jacobian_mesh]]`` (integrator
+``semi``: semi-implicit Euler; ``li``: the linearly implicit Euler of
+``kernels.rover.linearly_implicit_euler``; jacobian_mesh ``run`` (the default of this script,
+the run's own mesh) or ``coarse`` (the wheel at a quarter of its triangles,
+``rover.simulate.probe_wheels``, the simulator's default) for the Jacobian's probes). Reference runs (about 140,000 steps each on the
+default wheel) are computed once and cached in the --refs file, keyed by case, model and wheel
+(not by the code: a cache made before a change of the model is stale; give another file).
 SPEC §5 asks for eps_RMS within 1 % and both E_dist within 0.3 % of the reference; the table
 marks a deviation beyond that with '!'. Cost: wall time per simulated second relative to the
 baseline config run once per case in the same process (noisy on a shared machine; see
 benchmarks/step_cost.py for alternated rounds), and sand-wrench evaluations per simulated
-second (four wheels each; the baseline makes 500).
+second (four wheels each, on whichever mesh; the baseline makes 500).
 """
 
 import argparse
@@ -44,14 +47,16 @@ def parse_config(text):
     parts = text.split(":")
     dt_ms, filter_ms, integrator = float(parts[0]), float(parts[1]), parts[2]
     every = int(parts[3]) if len(parts) > 3 else 1
-    return dt_ms, filter_ms, integrator, every
+    mesh = parts[4] if len(parts) > 4 else "run"
+    return dt_ms, filter_ms, integrator, every, mesh
 
 
 def settings_for(config, model, duration):
-    dt_ms, filter_ms, integrator, every = config
+    dt_ms, filter_ms, integrator, every, mesh = config
     extra = {"integrator": "semi-implicit", "jacobian_every": 1}
     if integrator != "semi":
-        extra = {"integrator": {"li": "linearly-implicit"}.get(integrator, integrator), "jacobian_every": every}
+        extra = {"integrator": {"li": "linearly-implicit"}.get(integrator, integrator), "jacobian_every": every,
+                 "jacobian_mesh": mesh}
     return SimulationSettings(dt_s=dt_ms * 1e-3, contact_filter_s=filter_ms * 1e-3, model=model,
                               duration_s=duration, stop_at_sector=duration is None, **extra)
 

@@ -2,14 +2,17 @@
 fixed-duration mode, default wheel, one core) for each integration config, as a ratio against
 the study's integration (2 ms, semi-implicit Euler, 10 ms contact low-pass, the default before the linearly implicit one) measured in the same run.
 
-    nice python benchmarks/step_cost.py [--rounds 3] [--configs 5:0:li:8 6:0:li:8 5:10:semi]
+    nice python benchmarks/step_cost.py [--rounds 3] [--configs 5:0:li:8:coarse 5:0:li:8 5:10:semi]
 
-Configs as in benchmarks/step_convergence.py (``dt_ms:filter_ms:integrator[:jacobian_every]``).
+Configs as in benchmarks/step_convergence.py (``dt_ms:filter_ms:integrator[:jacobian_every[:mesh]]``;
+``--baseline 5:0:li:8:run --configs 5:0:li:8:coarse`` sets the Jacobian's coarse probe mesh,
+the default, against probes of the run's own mesh, the default before).
 The configs run in alternated rounds, baseline first in each, so that a machine shared with
 other work slows them alike; each ratio is the median over rounds of the per-round ratio.
 Compile time is outside the wall time (``simulate`` compiles on a one-step run first). Also
-printed: sand-wrench evaluations per simulated second (four wheels each), the cost that does
-not depend on the machine.
+printed: sand-wrench evaluations per simulated second (four wheels each, on whichever mesh:
+a coarse probe costs about a quarter of one on the run's mesh), the count that does not depend
+on the machine.
 """
 
 import argparse
@@ -29,7 +32,7 @@ from sandsteer.terrain.media import PRESETS  # noqa: E402
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--configs", nargs="+", default=["5:0:li:8", "6:0:li:8", "5:10:semi"])
+    parser.add_argument("--configs", nargs="+", default=["5:0:li:8:coarse", "5:0:li:8", "5:10:semi"])
     parser.add_argument("--baseline", default="2:10:semi")
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--model", default="drfm")

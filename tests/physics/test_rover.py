@@ -13,8 +13,8 @@ import pytest
 
 from sandsteer.geometry.wheels import SpiralWheel
 from sandsteer.integration import DEFAULT_INTEGRATION, STUDY_INTEGRATION
-from sandsteer.rover.simulate import (GROUPS, Command, SimulationSettings, prepare_wheels, simulate,
-                                      static_equilibrium)
+from sandsteer.rover.simulate import (GROUPS, Command, SimulationSettings, prepare_wheels, probe_wheels,
+                                      simulate, static_equilibrium)
 from sandsteer.rover.spec import RoverSpec
 from sandsteer.task import ArcTask
 from sandsteer.terrain.media import PRESETS
@@ -229,9 +229,10 @@ def test_contact_filter_is_converged_against_small_steps(step_wheels, fine_run, 
 
 
 #: SPEC §5 "Step size": the larger step, linearly implicit Euler at 5 ms on the raw contact with
-#: the wrench's velocity sensitivity refreshed every 8 steps (3 wrench evaluations per 10 ms
-#: where the study's step makes 5): the default integration.
-LARGE_STEP = {"dt_s": 0.005, "contact_filter_s": 0.0, "integrator": "linearly-implicit", "jacobian_every": 8}
+#: the wrench's velocity sensitivity refreshed every 8 steps from probes of the coarse mesh (the
+#: wheel at a quarter of its triangles): the default integration.
+LARGE_STEP = {"dt_s": 0.005, "contact_filter_s": 0.0, "integrator": "linearly-implicit", "jacobian_every": 8,
+              "jacobian_mesh": "coarse"}
 assert LARGE_STEP == dataclasses.asdict(DEFAULT_INTEGRATION)
 
 
@@ -249,6 +250,30 @@ def test_linearly_implicit_large_steps_are_converged_against_small_steps(step_wh
     fine = fine_run(group, model)
     assert large["status"] == fine["status"] == "ok"
     assert large["steps"] < fine["steps"] / 19
+    assert large["eps_rms_m"] == pytest.approx(fine["eps_rms_m"], rel=0.01)
+    assert large["e_dist_elec_J_per_m"] == pytest.approx(fine["e_dist_elec_J_per_m"], rel=0.003)
+    assert large["e_dist_mech_J_per_m"] == pytest.approx(fine["e_dist_mech_J_per_m"], rel=0.003)
+
+
+#: A wheel finer than the coarse probe mesh's floor (2.5 mm, 10 slices; 13,780 triangles), on
+#: which the default's probes take that mesh (6,372 triangles) instead of the run's.
+FINER = RoverSpec(wheel=SpiralWheel(segment_mm=1.5, slices=12))
+
+
+def test_coarse_jacobian_probes_are_converged_against_small_steps():
+    """SPEC §5 "Step size" with the default's probes on a mesh apart from the run's (the wheel
+    at half its resolution each way): G3 keeps eps_RMS within 1 % and both E_dist within 0.3 %
+    of the same run at 0.25 ms with no remedy, as the probes of the run's own mesh do (measured
+    on the default 23,240-triangle wheel for G1-G6, LS1 and rft3d G3/G6: the two differ by at
+    most 0.02 % of eps_RMS, README "Simulating the rover")."""
+    radius, steer, rpm = GROUPS["G3"]
+    wheels = prepare_wheels(FINER)
+    assert probe_wheels(FINER, wheels, LARGE_STEP["jacobian_mesh"])[1]
+    large = _run(wheels, Command(steer, rpm), radius=radius, rover=FINER, **LARGE_STEP).summary
+    fine = _run(wheels, Command(steer, rpm), radius=radius, rover=FINER, dt_s=0.00025, contact_filter_s=0.0,
+                integrator="semi-implicit", jacobian_every=1).summary
+    assert large["status"] == fine["status"] == "ok"
+    assert large["jacobian_triangles_per_wheel"] == 6372
     assert large["eps_rms_m"] == pytest.approx(fine["eps_rms_m"], rel=0.01)
     assert large["e_dist_elec_J_per_m"] == pytest.approx(fine["e_dist_elec_J_per_m"], rel=0.003)
     assert large["e_dist_mech_J_per_m"] == pytest.approx(fine["e_dist_mech_J_per_m"], rel=0.003)
@@ -344,15 +369,20 @@ def test_sand_that_cannot_carry_the_rover_at_rest_is_reported(wheels):
     assert r.summary["steps"] == 0
 
 
-def test_mirrored_command_gives_the_mirrored_run(wheels):
+@pytest.mark.parametrize("fine", [False, True], ids=["test wheel", "coarse probes"])
+def test_mirrored_command_gives_the_mirrored_run(wheels, fine):
     """The rover is its own mirror image: steering (a, b) with speeds (FL, FR, RL, RR) and
     steering (-b, -a) with (FR, FL, RR, RL) drive mirror-image paths (y -> -y, heading ->
     -heading) with the same energy. Checks steering geometry, the mirrored right-hand mesh
-    and every sign of the yaw dynamics at once."""
+    and every sign of the yaw dynamics at once; on a wheel finer than the coarse probe mesh's
+    floor also that the probes' own mirrored mesh keeps the symmetry."""
     s = SimulationSettings(duration_s=6.0, stop_at_sector=False)
     task = ArcTask(0.6)
-    a = simulate(COARSE, SAND, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), task, s, wheels=wheels).trajectory
-    b = simulate(COARSE, SAND, Command((-12.0, -7.0), (7.2, 6.0, 7.2, 4.8)), task, s, wheels=wheels,
+    rover = FINER if fine else COARSE
+    wheels = prepare_wheels(FINER) if fine else wheels
+    assert probe_wheels(rover, wheels, s.jacobian_mesh)[1] == fine
+    a = simulate(rover, SAND, Command((7.0, 12.0), (6.0, 7.2, 4.8, 7.2)), task, s, wheels=wheels).trajectory
+    b = simulate(rover, SAND, Command((-12.0, -7.0), (7.2, 6.0, 7.2, 4.8)), task, s, wheels=wheels,
                  allow_out_of_range=True).trajectory
     assert np.max(np.abs(a["heading_rad"])) > 0.05  # it does turn
     scale = np.max(np.abs(a["x_m"]))

@@ -11,7 +11,8 @@ import pytest
 
 from sandsteer.geometry.wheels import SpiralWheel
 from sandsteer.kernels import rover as kr
-from sandsteer.rover.simulate import Command, Equilibrium, SimulationSettings, kernel_inputs, prepare_wheels
+from sandsteer.rover.simulate import (Command, Equilibrium, SimulationSettings, kernel_inputs, prepare_wheels,
+                                      probe_wheels)
 from sandsteer.rover.spec import RoverSpec
 from sandsteer.task import ArcTask
 from sandsteer.terrain.media import PRESETS
@@ -35,13 +36,13 @@ def _moving_state(com_z_m):
     return kr.RoverState(0.12, 0.03, com_z_m, 0.4, 0.031, 0.006, -0.004, 0.12, (0.3, 1.1, 2.0, 4.0))
 
 
-def _setup(wheels, command, settings, com_z_m):
+def _setup(wheels, command, settings, com_z_m, spec=COARSE):
     pose = dataclasses.replace(POSE, com_z_m=com_z_m)
-    inputs = kernel_inputs(COARSE, SAND, command, ArcTask(0.6), settings, wheels, pose, 10.0, 5, 100)
+    inputs = kernel_inputs(spec, SAND, command, ArcTask(0.6), settings, wheels, pose, 10.0, 5, 100)
     steer = [math.radians(a) for a in command.steer_deg] + [0.0, 0.0]
-    rover = ref.Rover(COARSE.mass_kg, COARSE.yaw_inertia, COARSE.wheel_centres_m(tuple(steer[:2])), np.array(steer),
+    rover = ref.Rover(spec.mass_kg, spec.yaw_inertia, spec.wheel_centres_m(tuple(steer[:2])), np.array(steer),
                       pose.pitch_rad, pose.roll_rad, np.array(command.wheel_rpm) * 2.0 * math.pi / 60.0,
-                      COARSE.motor.params() + (COARSE.motor.base_load_W,),
+                      spec.motor.params() + (spec.motor.base_load_W,),
                       (wheels[0].centroids_b, wheels[0].normals_b, wheels[0].areas),
                       (wheels[1].centroids_b, wheels[1].normals_b, wheels[1].areas))
     sand = ref.Sand(settings.model, SAND.scale(settings.model), SAND.mu_surface, SAND.dynamic_coefficient(),
@@ -55,12 +56,14 @@ def _as_reference(state):
                      np.array(state.spin_rad))
 
 
-def _check_step(inputs, rover, sand, state, n, buffers, memory, implicit=False, jacobian_every=1, hold=0.0):
+def _check_step(inputs, rover, sand, state, n, buffers, memory, implicit=False, jacobian_every=1, hold=0.0,
+                probe_rover=None):
     """One kernel step and one reference step from the same state; returns the kernel's new state."""
     settings = inputs.settings
     out = kr.rover_step(n, state, inputs.wheels, inputs.chassis, inputs.drive, inputs.sand, settings, buffers)
     new, seen = ref.step(_as_reference(state), rover, sand, settings.dt_s, settings.contact_filter_s, memory,
-                         first=n == 0, hold_speed=hold, implicit=implicit, refresh=n % jacobian_every == 0)
+                         first=n == 0, hold_speed=hold, implicit=implicit, refresh=n % jacobian_every == 0,
+                         probe_rover=probe_rover)
     force_scale = np.linalg.norm(seen["raw"][:3])
     assert force_scale > 1.0  # the sand carries the rover
     torque_scale = force_scale * COARSE.wheel_radius_m
@@ -105,13 +108,33 @@ def test_semi_implicit_step_matches_the_spec(wheels, filter_s):
         assert buried >= 2 and clear >= 1
 
 
-def test_linearly_implicit_step_matches_the_spec(wheels):
-    settings = SimulationSettings(dt_s=0.005, contact_filter_s=0.0, integrator="linearly-implicit", jacobian_every=2)
-    inputs, rover, sand = _setup(wheels, DRIVING, settings, COM_Z_M)
+#: A wheel finer than the coarse probe mesh's floor (2.5 mm, 10 slices), which its probes use.
+FINER = RoverSpec(wheel=SpiralWheel(segment_mm=1.5, slices=12))
+
+
+@pytest.mark.parametrize("jacobian_mesh", ["run", "coarse", "coarse on a finer wheel"])
+def test_linearly_implicit_step_matches_the_spec(wheels, jacobian_mesh):
+    """The sensitivity's probes on the run's mesh, or on the coarse probe mesh: the test wheel
+    is at its floor already, so that is its own mesh (the same bits as "run"); a finer wheel's
+    probes take the floor's mesh, their forward differences from its own wrench at the state."""
+    spec = FINER if jacobian_mesh.endswith("finer wheel") else COARSE
+    mesh = jacobian_mesh.split()[0]
+    wheels = prepare_wheels(spec) if spec is FINER else wheels
+    settings = SimulationSettings(dt_s=0.005, contact_filter_s=0.0, integrator="linearly-implicit", jacobian_every=2,
+                                  jacobian_mesh=mesh)
+    inputs, rover, sand = _setup(wheels, DRIVING, settings, COM_Z_M, spec)
+    probe_rover = None
+    (left, right), apart = probe_wheels(spec, wheels, mesh)
+    assert apart == inputs.settings.probe_apart == (spec is FINER)
+    if apart:
+        assert left.triangle_count == 6372 < wheels[0].triangle_count / 2
+        probe_rover = dataclasses.replace(rover, left_mesh=(left.centroids_b, left.normals_b, left.areas),
+                                          right_mesh=(right.centroids_b, right.normals_b, right.areas))
     buffers, memory = kr.new_step_buffers(), {}
     state = _moving_state(COM_Z_M)
     for n in range(3):  # refresh the sensitivity, reuse it, refresh again
-        state, _ = _check_step(inputs, rover, sand, state, n, buffers, memory, implicit=True, jacobian_every=2)
+        state, _ = _check_step(inputs, rover, sand, state, n, buffers, memory, implicit=True, jacobian_every=2,
+                               probe_rover=probe_rover)
         assert np.all(memory["damping"] <= 0.0) and np.any(memory["damping"] < 0.0)
         np.testing.assert_allclose(buffers.damping, memory["damping"], rtol=1e-9, atol=1e-6)
 

@@ -130,10 +130,19 @@ class State:
     spin: np.ndarray
 
 
-def step(state, rover, sand, dt, filter_s, memory, first, hold_speed=0.0, implicit=False, refresh=True):
+def sum_wrench(rover, sand, state):
+    """(F_x, F_y, F_z, tau_z) of the sand on ``rover`` at ``state``."""
+    force, tau_z, _, _ = sand_wrench(rover, sand, state.position, state.heading, state.velocity, state.yaw_rate,
+                                     state.spin)
+    return (*force, tau_z)
+
+
+def step(state, rover, sand, dt, filter_s, memory, first, hold_speed=0.0, implicit=False, refresh=True, probe_rover=None):
     """One step of SPEC §5 from ``state``. ``memory`` is a dict carried between steps ("filtered":
     the low-passed wrench, "damping": the linearised integrator's D); ``first`` starts the
-    filter; ``refresh`` recomputes D. Returns (new state, a dict of what the step saw)."""
+    filter; ``refresh`` recomputes D, from ``probe_rover`` (the rover with the probes' meshes) when
+    given, its forward differences then from that rover's own wrench at the state. Returns
+    (new state, a dict of what the step saw)."""
     force, tau_z, forces, drive = sand_wrench(rover, sand, state.position, state.heading, state.velocity,
                                               state.yaw_rate, state.spin)
     mech, supply, currents = drive_powers(drive, rover)
@@ -152,15 +161,17 @@ def step(state, rover, sand, dt, filter_s, memory, first, hold_speed=0.0, implic
     if implicit:
         if refresh:
             damping = np.zeros(4)
+            prober = rover if probe_rover is None else probe_rover
+            base = raw if probe_rover is None else np.array(sum_wrench(probe_rover, sand, state))
             for j, h in enumerate(JACOBIAN_STEPS):
                 def probe(step):
                     du = np.zeros(4)
                     du[j] = step
-                    f, t, _, _ = sand_wrench(rover, sand, state.position, state.heading, u[:3] + du[:3],
+                    f, t, _, _ = sand_wrench(prober, sand, state.position, state.heading, u[:3] + du[:3],
                                              u[3] + du[3], state.spin)
                     return np.array([*f, t])[j]
                 # v_y and omega (odd in the mirror y -> -y) centrally, v_x and v_z forward
-                slope = (probe(h) - probe(-h)) / (2 * h) if j in (1, 3) else (probe(h) - raw[j]) / h
+                slope = (probe(h) - probe(-h)) / (2 * h) if j in (1, 3) else (probe(h) - base[j]) / h
                 damping[j] = min(0.0, slope)
             memory["damping"] = damping
         u_new = u + dt * (filtered + gravity) / (inertia - dt * memory["damping"])

@@ -50,7 +50,8 @@ def run_group(group, wheels, medium=PRESETS["quartz_sand"], duration_s=None, int
     radius, steer, rpm = GROUPS[group]
     settings = SimulationSettings(duration_s=duration_s, dt_s=integration.dt_s,
                                   contact_filter_s=integration.contact_filter_s, integrator=integration.integrator,
-                                  jacobian_every=integration.jacobian_every)
+                                  jacobian_every=integration.jacobian_every,
+                                  jacobian_mesh=integration.jacobian_mesh)
     return simulate(ROVER, medium, Command(steer, rpm), ArcTask(radius), settings, wheels=wheels).summary
 
 

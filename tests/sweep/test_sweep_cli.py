@@ -389,6 +389,44 @@ def test_a_stored_design_that_is_not_the_drawn_one_is_refused(sweep, tmp_path, c
     assert _snapshot(copy) == before
 
 
+def test_a_linearly_implicit_sweep_made_before_the_coarse_probes_resumes_as_it_ran(sweep, tmp_path, capsys):
+    """A linearly implicit sweep whose Jacobian probes evaluated the run's own mesh (the default
+    before the coarse probe mesh, whose manifests have no "jacobian_mesh" key: that is what
+    --jacobian-mesh run writes) keeps that mesh when it is resumed and grown without the flag:
+    its hash is unchanged, its first runs are byte-identical, the new ones are the own-mesh
+    simulations, and the default sweep (coarse probes) is another one."""
+    import pandas as pd
+
+    from sandsteer.sweep.config import SweepConfig
+    from sandsteer.sweep.context import RunContext
+    from sandsteer.sweep.store import read_manifest
+
+    out = tmp_path / "own_mesh"
+    small = [a if a != "4" else "2" for a in SMALL]  # two runs, then grown to four
+    assert main(["optimize", *small, "--jacobian-mesh", "run", "--allow-incomplete", "--no-figures",
+                 "--out", str(out)]) == 0
+    manifest = read_manifest(out)
+    assert "jacobian_mesh" not in manifest["identity"] and manifest["identity"]["integrator"] == "linearly-implicit"
+    before = _snapshot(out / "results")
+    capsys.readouterr()
+    assert main(["optimize", "--out", str(out), "--samples", "4", "--allow-incomplete", "--no-figures"]) == 0
+    grown = read_manifest(out)
+    assert grown["identity"] == manifest["identity"]
+    config = SweepConfig.from_manifest(grown)
+    assert RunContext(config).settings.jacobian_mesh == "run"
+    after = _snapshot(out / "results")
+    assert all(after[name] == data for name, data in before.items())
+    rows = pd.read_parquet(out / "results").sort_values("run_id")
+    defaults = pd.read_parquet(sweep / "results").sort_values("run_id")
+    assert len(rows) == len(defaults) == 4
+    fresh = tmp_path / "own_mesh_fresh"
+    assert main(["optimize", *SMALL, "--jacobian-mesh", "run", "--allow-incomplete", "--no-figures",
+                 "--out", str(fresh)]) == 0
+    fresh_rows = pd.read_parquet(fresh / "results").sort_values("run_id")
+    assert (rows["eps_rms_m"].to_numpy() == fresh_rows["eps_rms_m"].to_numpy()).all()
+    assert not (rows["eps_rms_m"].to_numpy() == defaults["eps_rms_m"].to_numpy()).all()
+
+
 def test_a_sweep_runs_the_integration_it_is_given_and_keeps_it_on_resume(sweep, tmp_path, capsys):
     """The default sweep runs the default integration (linearly implicit Euler at 5 ms on the
     raw contact, SPEC §5 'Step size') and records it; --study-step (the study's 2 ms
@@ -405,12 +443,13 @@ def test_a_sweep_runs_the_integration_it_is_given_and_keeps_it_on_resume(sweep, 
     from sandsteer.sweep.store import read_manifest
 
     identity = read_manifest(sweep)["identity"]
-    assert (identity["integrator"], identity["contact_filter_s"], identity["jacobian_every"], identity["dt_s"]) == \
-        ("linearly-implicit", 0.0, 8, 0.005)
+    assert (identity["integrator"], identity["contact_filter_s"], identity["jacobian_every"], identity["dt_s"],
+            identity["jacobian_mesh"]) == ("linearly-implicit", 0.0, 8, 0.005, "coarse")
     out = tmp_path / "study"
     assert main(["optimize", *SMALL, "--study-step", "--allow-incomplete", "--no-figures", "--out", str(out)]) == 0
     study = read_manifest(out)["identity"]
-    assert not {"integrator", "contact_filter_s", "jacobian_every"} & set(study) and study["dt_s"] == 0.002
+    assert not {"integrator", "contact_filter_s", "jacobian_every", "jacobian_mesh"} & set(study)
+    assert study["dt_s"] == 0.002
     config = SweepConfig.from_manifest(read_manifest(out))
     settings = RunContext(config).settings
     assert (settings.integrator, settings.contact_filter_s, settings.jacobian_every, settings.dt_s) == \

@@ -285,15 +285,22 @@ def test_raw_contact_runs(capsys, rover_file):
 def test_the_default_integration_and_the_study_step_reach_the_run(capsys, rover_file):
     """SPEC §5 "Step size": the default is the larger-step integration, 2 s at 5 ms in 400 steps,
     401 wrench evaluations plus 6 for each of the 50 refreshes of the velocity sensitivity, and
-    the same as the flags that spell it out; --study-step is the study's 2 ms semi-implicit step
-    behind the 10 ms contact low-pass, one wrench evaluation per step."""
+    the same as the flags that spell it out; the coarse probe mesh is this coarse wheel's own
+    (it is at the floor, rover.simulate.coarse_probe_wheel), so --jacobian-mesh run gives the
+    same numbers; --study-step is the study's 2 ms semi-implicit step behind the 10 ms contact
+    low-pass, one wrench evaluation per step."""
     s = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector")
     assert s["status"] == "ok"
     assert (s["integrator"], s["jacobian_every"], s["dt_s"], s["contact_filter_s"]) == ("linearly-implicit", 8, 0.005, 0)
+    assert s["jacobian_mesh"] == "coarse" and s["jacobian_evaluations"] == 6 * 50
     assert s["steps"] == 400 and s["wrench_evaluations"] == 401 + 6 * 50
+    assert s["jacobian_triangles_per_wheel"] == s["triangles_per_wheel"]
     spelt = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--raw-contact", "--dt", "0.005",
-                          "--integrator", "linearly-implicit", "--jacobian-every", "8")
+                          "--integrator", "linearly-implicit", "--jacobian-every", "8", "--jacobian-mesh", "coarse")
     assert_same_numbers(s, spelt)
+    own = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--jacobian-mesh", "run")
+    assert own.pop("jacobian_mesh") == "run"
+    assert_same_numbers({k: v for k, v in s.items() if k != "jacobian_mesh"}, own)
     study = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--study-step")
     assert (study["integrator"], study["dt_s"], study["contact_filter_s"]) == ("semi-implicit", 0.002, 0.01)
     assert study["steps"] == 1000 and study["wrench_evaluations"] == study["steps"] + 1
@@ -447,7 +454,8 @@ def test_wheel_flag_with_a_mesh_file_equals_the_built_in_wheel(tmp_path, capsys)
 
     stl = tmp_path / "smooth.stl"
     export_stl(SmoothWheel().mesh(), stl)
-    common = ["simulate", "--group", "G3", "--duration", "1", "--json"]
+    # the built-in wheel's Jacobian probes may take a coarser mesh of it, a file's take its own
+    common = ["simulate", "--group", "G3", "--duration", "1", "--json", "--jacobian-mesh", "run"]
     assert main(common + ["--wheel", "smooth"]) == 0
     built_in = json.loads(capsys.readouterr().out)
     assert main(common + ["--wheel", str(stl)]) == 0

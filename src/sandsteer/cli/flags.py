@@ -111,11 +111,11 @@ def add_no_dynamic_flag(p, defaults=True):
 
 
 def add_integrator_flags(p):
-    """--dt, --study-step, --raw-contact, --integrator and --jacobian-every (SPEC §5 'Step
+    """--dt, --study-step, --raw-contact, --integrator, --jacobian-every and --jacobian-mesh (SPEC §5 'Step
     size'), all unset (None) unless given, so that the default integration, or for a resumed
     sweep its manifest's, fills what is not (:func:`integration_from`)."""
     from ..integration import DEFAULT_INTEGRATION as d
-    from ..integration import INTEGRATOR_NAMES
+    from ..integration import INTEGRATOR_NAMES, JACOBIAN_MESHES
     from ..integration import STUDY_INTEGRATION as s
 
     p.add_argument("--dt", type=positive, metavar="S",
@@ -132,6 +132,9 @@ def add_integrator_flags(p):
     p.add_argument("--jacobian-every", type=int, metavar="N",
                    help=f"linearly-implicit: steps between refreshes of the sand's velocity sensitivity "
                         f"(default {d.jacobian_every})")
+    p.add_argument("--jacobian-mesh", choices=JACOBIAN_MESHES,
+                   help=f"linearly-implicit: the wheel mesh the sensitivity's probes evaluate, the run's own or the "
+                        f"built-in wheel at a quarter of its triangles (default {d.jacobian_mesh})")
 
 
 def integration_from(args, base=None):
@@ -140,7 +143,7 @@ def integration_from(args, base=None):
     from ..integration import DEFAULT_INTEGRATION, integration_with
 
     return integration_with(base or DEFAULT_INTEGRATION, args.study_step, args.dt, args.raw_contact,
-                            args.integrator, args.jacobian_every)
+                            args.integrator, args.jacobian_every, args.jacobian_mesh)
 
 
 def add_ramp_flags(p, defaults=True):

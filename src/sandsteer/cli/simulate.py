@@ -114,7 +114,8 @@ def cmd_simulate(args):
         contact_filter_s=integration.contact_filter_s,
         rest_hold_m_s=0.0 if args.no_rest_hold else SimulationSettings.rest_hold_m_s,
         sample_hz=args.sample_hz, model=args.model, dynamic=not args.no_dynamic, quadrature=args.quadrature,
-        integrator=integration.integrator, jacobian_every=integration.jacobian_every, controller=args.controller)
+        integrator=integration.integrator, jacobian_every=integration.jacobian_every,
+        jacobian_mesh=integration.jacobian_mesh, controller=args.controller)
     task = ArcTask(radius)
     # everything that can be refused is checked before the output folder is created
     command.check(rover, args.allow_out_of_range)

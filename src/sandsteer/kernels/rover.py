@@ -58,13 +58,18 @@ Drive = namedtuple("Drive", ("wheel_speed_rad_s", "motor"))
 #: ``stress``), dyn_coef lambda rho_c of the dynamic term [kg/m^3] (0: off; SPEC §4.3).
 Sand = namedtuple("Sand", ("surface_z_m", "model", "params", "dyn_coef"))
 #: The binned-mesh argument tuples (``PreparedWheel.kernel_mesh_args()``) of the left-hand wheel
-#: and of its mirror image.
-Wheels = namedtuple("Wheels", ("left", "right"))
+#: and of its mirror image, and probe_left, probe_right the pair the velocity sensitivity's
+#: probes evaluate (:func:`wrench_damping`): the same tuples, or a coarser mesh of the same
+#: wheel (``StepSettings.probe_apart`` says which).
+Wheels = namedtuple("Wheels", ("left", "right", "probe_left", "probe_right"))
 #: How a step integrates: dt_s [s]; contact_filter_s the low-pass time constant [s] (0: raw
 #: contact); integrator INTEGRATOR_SEMI_IMPLICIT or INTEGRATOR_LINEARLY_IMPLICIT;
 #: jacobian_every (>= 1) the steps between refreshes of the velocity sensitivity (linearly
-#: implicit only); rest_hold_m_s the rest hold's speed [m/s] (0: off; :func:`parked`).
-StepSettings = namedtuple("StepSettings", ("dt_s", "contact_filter_s", "integrator", "jacobian_every", "rest_hold_m_s"))
+#: implicit only); rest_hold_m_s the rest hold's speed [m/s] (0: off; :func:`parked`);
+#: probe_apart True when the probes' meshes (``Wheels.probe_left``, ``probe_right``) are not
+#: the run's, so that the probes difference against a wrench of their own mesh.
+StepSettings = namedtuple("StepSettings", ("dt_s", "contact_filter_s", "integrator", "jacobian_every", "rest_hold_m_s",
+                                           "probe_apart"))
 #: What a step reports besides the new state: the mechanical and supply power of the drive at
 #: the step's start [W] and the number of triangles whose stress was evaluated on the four
 #: wheels. Its per-wheel outputs are in :class:`StepBuffers`.
@@ -319,14 +324,23 @@ def with_velocity_step(state, j, h):
 
 @jit
 def wrench_damping(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, wrench0, damping, probe_I_force_N,
-                   probe_drive_torque_Nm, probe_moment_z_Nm, scratch):
+                   probe_drive_torque_Nm, probe_moment_z_Nm, scratch, probe_apart):
     """The diagonal of the sand wrench's velocity Jacobian, d(F_x, F_y, F_z, tau_z) /
     d(v_x, v_y, v_z, omega), on all four wheels at the current pose (SPEC §5 "Step size"):
-    :data:`JACOBIAN_PROBES` more calls of :func:`sand_on_wheels`. Writes damping (4,) [N s/m,
-    N s/m, N s/m, N m s], each clipped at 0 from above; probe_I_force_N (4, 3),
-    probe_drive_torque_Nm (4,) and probe_moment_z_Nm (4,) are work buffers.
+    :data:`JACOBIAN_PROBES` more calls of :func:`sand_on_wheels` on the probe meshes
+    (``wheels.probe_left``, ``probe_right``), one more when ``probe_apart`` (they are not the
+    run's meshes). Writes damping (4,) [N s/m, N s/m, N s/m, N m s], each clipped at 0 from
+    above; probe_I_force_N (4, 3), probe_drive_torque_Nm (4,) and probe_moment_z_Nm (4,) are
+    work buffers.
 
-    v_x and v_z by forward differences from ``wrench0`` (4,), the wrench at ``state``; v_y and
+    The linearly implicit step is first-order consistent with any sensitivity; this one only
+    has to be close enough to damp the contact stably, so it may come from a coarser mesh of
+    the same wheel (measured: G1-G6, a low-speed run and rft3d within SPEC §5 with the wheel at
+    a quarter of its triangles, README "Simulating the rover"). A difference must then not mix
+    meshes: with ``probe_apart`` the forward differences start from the probe mesh's own wrench
+    at ``state``, else from ``wrench0`` (4,), the run's wrench there.
+
+    v_x and v_z by forward differences; v_y and
     omega, which change sign in the mirror image y -> -y, by central differences, so that a
     mirrored run gets the mirrored sensitivity (a forward step would probe +v_y in both, and
     the two runs' paths parted by about 1e-4 of their length in 6 s).
@@ -342,16 +356,21 @@ def wrench_damping(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, wrenc
     the first step), while with a non-positive diagonal M - dt J is always invertible and no
     velocity change exceeds the explicit one.
     """
+    probe = Wheels(wheels.probe_left, wheels.probe_right, wheels.probe_left, wheels.probe_right)
+    base_x, base_z = wrench0[0], wrench0[2]
+    if probe_apart:
+        base_x, _, base_z, _, _ = sand_on_wheels(probe, chassis, state, I_R_B, wheel_speed_rad_s, sand,
+                                                 probe_I_force_N, probe_drive_torque_Nm, probe_moment_z_Nm, scratch)
     for j in range(4):
         h = JACOBIAN_DOMEGA_RAD_S if j == 3 else JACOBIAN_DV_M_S
-        ahead = _wrench_component(wheels, chassis, with_velocity_step(state, j, h), I_R_B, wheel_speed_rad_s, sand,
+        ahead = _wrench_component(probe, chassis, with_velocity_step(state, j, h), I_R_B, wheel_speed_rad_s, sand,
                                   probe_I_force_N, probe_drive_torque_Nm, probe_moment_z_Nm, scratch, j)
         if j == 1 or j == 3:
-            behind = _wrench_component(wheels, chassis, with_velocity_step(state, j, -h), I_R_B, wheel_speed_rad_s,
+            behind = _wrench_component(probe, chassis, with_velocity_step(state, j, -h), I_R_B, wheel_speed_rad_s,
                                        sand, probe_I_force_N, probe_drive_torque_Nm, probe_moment_z_Nm, scratch, j)
             damping[j] = min(0.0, (ahead - behind) / (2.0 * h))
         else:
-            damping[j] = min(0.0, (ahead - wrench0[j]) / h)
+            damping[j] = min(0.0, (ahead - (base_x if j == 0 else base_z)) / h)
 
 
 @jit_inline
@@ -411,7 +430,7 @@ def rover_step(n, state, wheels, chassis, drive, sand, settings, buffers):
     if settings.integrator == INTEGRATOR_LINEARLY_IMPLICIT:
         if n % settings.jacobian_every == 0:
             wrench_damping(wheels, chassis, state, b.I_R_B, speed, sand, b.raw_wrench, b.damping, b.probe_I_force_N,
-                           b.probe_drive_torque_Nm, b.probe_moment_z_Nm, b.wheel_scratch)
+                           b.probe_drive_torque_Nm, b.probe_moment_z_Nm, b.wheel_scratch, settings.probe_apart)
         new_state = linearly_implicit_euler(state, b.contact_wrench, b.damping, chassis.mass_kg,
                                             chassis.yaw_inertia_kg_m2, settings.dt_s, speed, hold, hold_vertical)
     else:

@@ -8,6 +8,8 @@ exception; bad inputs raise :class:`InputError` before anything runs.
 """
 
 import contextlib
+import dataclasses
+import functools
 import math
 import threading
 import time
@@ -19,7 +21,7 @@ from scipy.optimize import least_squares
 
 from ..errors import InputError
 from ..force import DEFAULT_QUADRATURE, PreparedWheel, quadrature_id
-from ..integration import DEFAULT_INTEGRATION
+from ..integration import DEFAULT_INTEGRATION, JACOBIAN_MESHES
 from ..kernels import rover as kr
 from ..kernels import run as krun
 from ..kernels.constants import GRAVITY_M_S2
@@ -113,8 +115,10 @@ class SimulationSettings:
     continuous arc, which no sampled arc point undercuts; quadrature the per-triangle rule of
     SPEC §4 step 3 (``force.QUADRATURES``), static equilibrium included.
     integrator names the velocity update (:data:`INTEGRATORS`); "linearly-implicit" refreshes
-    the diagonal of the wrench's velocity Jacobian (six extra wrench evaluations) every
-    jacobian_every steps, and is meant with contact_filter_s = 0. The integration defaults are
+    the diagonal of the wrench's velocity Jacobian every jacobian_every steps, from six extra
+    wrench evaluations on the wheel mesh jacobian_mesh names (:func:`probe_wheels`: "coarse", a
+    quarter of the triangles, seven evaluations then; "run", the run's own), and is meant with
+    contact_filter_s = 0. The integration defaults are
     :data:`DEFAULT_INTEGRATION`'s; :data:`STUDY_INTEGRATION` is the study's. The failure rules' numbers are SPEC §5's: chatter_fraction 10 % of m g
     for the step-to-step rms of the vertical sand force, judged after chatter_after_s 2 s;
     controller "none" drives the command open loop (as before the controller existed), "arc"
@@ -137,6 +141,7 @@ class SimulationSettings:
     quadrature: str = DEFAULT_QUADRATURE
     integrator: str = DEFAULT_INTEGRATION.integrator
     jacobian_every: int = DEFAULT_INTEGRATION.jacobian_every
+    jacobian_mesh: str = DEFAULT_INTEGRATION.jacobian_mesh
     controller: str = "none"
 
     def __post_init__(self):
@@ -145,6 +150,8 @@ class SimulationSettings:
             raise InputError(f"unknown integrator {self.integrator!r} (choose from {', '.join(INTEGRATORS)})")
         if not (isinstance(self.jacobian_every, int) and self.jacobian_every >= 1):
             raise InputError(f"--jacobian-every must be a whole number of steps >= 1, got {self.jacobian_every!r}")
+        if self.jacobian_mesh not in JACOBIAN_MESHES:
+            raise InputError(f"unknown --jacobian-mesh {self.jacobian_mesh!r} (choose from {', '.join(JACOBIAN_MESHES)})")
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
             raise InputError(f"--dt {self.dt_s:g} s: must lie in (0, 0.01] s (larger steps are unstable on sand)")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
@@ -205,6 +212,46 @@ def prepare_wheels(rover):
     triangulation included (SPEC §3)."""
     mesh = rover.wheel.mesh()
     return PreparedWheel.from_mesh(mesh), PreparedWheel.from_mesh(mesh.mirrored_y())
+
+
+#: The coarsest resolution the "coarse" Jacobian mesh takes: segment length [mm] and slices
+#: across the width. It is the default wheel's (1.25 mm, 20 slices) at half its resolution
+#: each way, a quarter of its triangles, with which G1-G6, a low-speed run and rft3d G3/G6 stay
+#: within SPEC §5 (README "Simulating the rover"); coarser, the 3 mm, 8-slice test wheel's
+#: probes at 6 mm and 4 slices let straight drives chatter.
+COARSE_PROBE_SEGMENT_MM = 2.5
+COARSE_PROBE_SLICES = 10
+
+
+def coarse_probe_wheel(generator):
+    """The built-in wheel ``generator`` at half its resolution each way (twice the segment
+    length, half the slices: about a quarter of the triangles), but no coarser than
+    :data:`COARSE_PROBE_SEGMENT_MM` and :data:`COARSE_PROBE_SLICES` and never finer than
+    itself; ``generator`` itself when it is that coarse already."""
+    segment_mm = min(2.0 * generator.segment_mm, max(generator.segment_mm, COARSE_PROBE_SEGMENT_MM))
+    slices = max(generator.slices // 2, min(generator.slices, COARSE_PROBE_SLICES))
+    slices += slices % 2  # the generators take an even count
+    return dataclasses.replace(generator, segment_mm=segment_mm, slices=slices)
+
+
+@functools.lru_cache(maxsize=8)
+def _coarse_pair(generator):
+    mesh = coarse_probe_wheel(generator).mesh()
+    return PreparedWheel.from_mesh(mesh), PreparedWheel.from_mesh(mesh.mirrored_y())
+
+
+def probe_wheels(rover, wheels, jacobian_mesh):
+    """The (left, right) prepared meshes the linearly implicit step's Jacobian probes evaluate
+    (SPEC §5 "Step size"), and whether they are apart from the run's ``wheels``: for "coarse"
+    and a built-in wheel finer than the floor, :func:`coarse_probe_wheel` of the rover's wheel,
+    the right one its mirror image as for the run (built once per process and wheel); else (a
+    wheel from a mesh file, one at the floor already, or "run") the run's own pair. The step
+    stays first-order consistent with any sensitivity; a coarser mesh's only has to be close
+    enough to keep the contact's damping stable (benchmarks/step_convergence.py)."""
+    wheel = rover.wheel
+    if jacobian_mesh == "coarse" and wheel.kind != "file" and coarse_probe_wheel(wheel) != wheel:
+        return _coarse_pair(wheel), True
+    return wheels, False
 
 
 def _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature=DEFAULT_QUADRATURE):
@@ -507,11 +554,13 @@ KernelInputs = namedtuple("KernelInputs", ("state0", "wheels", "chassis", "drive
                                            "control"))
 
 
-def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t_max_s, sample_every, sample_bound):
+def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t_max_s, sample_every, sample_bound,
+                  probes=None):
     """The kernels' records for one run (:class:`KernelInputs`): the rover at rest at the arc's
     start at the static pose ``equilibrium``, driving ``command`` on ``medium`` under
     ``settings`` until t_max_s [s], sampled every ``sample_every`` steps; sample_bound is M_max
-    (:func:`max_samples`), the count the pruning bound divides by. Every field has one fixed
+    (:func:`max_samples`), the count the pruning bound divides by; probes the Jacobian probes'
+    (pair, apart) of :func:`probe_wheels` (None: from ``settings.jacobian_mesh``). Every field has one fixed
     type (floats as float, counts as int, arrays float64 and C-ordered), so the compiled loop
     has one specialisation (see :func:`warm_up_loop`)."""
     steer_rad = tuple(math.radians(a) for a in command.steer_deg)
@@ -525,8 +574,9 @@ def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t
     drive = kr.Drive(np.array(command.wheel_rpm) * RPM, rover.motor.kernel_params())
     sand = kr.Sand(0.0, MODELS[settings.model], np.ascontiguousarray(medium.model_params(settings.model), dtype=float),
                    float(medium.dynamic_coefficient()) if settings.dynamic else 0.0)
+    probe_pair, probe_apart = probes or probe_wheels(rover, wheels, settings.jacobian_mesh)
     step = kr.StepSettings(float(settings.dt_s), float(settings.contact_filter_s), INTEGRATORS[settings.integrator],
-                           int(settings.jacobian_every), float(settings.rest_hold_m_s))
+                           int(settings.jacobian_every), float(settings.rest_hold_m_s), bool(probe_apart))
     rules = krun.RunRules(
         float(t_max_s), int(sample_every), bool(settings.stop_at_sector), float(task.radius_m), float(task.sector_rad),
         float(settings.chatter_after_s), float(settings.chatter_fraction * rover.mass_kg * GRAVITY_M_S2),
@@ -534,7 +584,9 @@ def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t
         # the true M_max, not the buffer's length (which keeps a row to spare)
         float(settings.prune_eps_m**2 * sample_bound * (1.0 + PRUNE_SLACK)))
     mesh_pair = kr.Wheels(wheels[0].kernel_mesh_args(settings.quadrature),
-                          wheels[1].kernel_mesh_args(settings.quadrature))
+                          wheels[1].kernel_mesh_args(settings.quadrature),
+                          probe_pair[0].kernel_mesh_args(settings.quadrature),
+                          probe_pair[1].kernel_mesh_args(settings.quadrature))
     control = rover.controller.kernel_params(rover, task.radius_m, steer_rad, settings.dt_s,
                                              settings.controller != "none")
     return KernelInputs(state0, mesh_pair, chassis, drive, sand, step, rules, control)
@@ -605,9 +657,13 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     # four per refresh of the velocity sensitivity the run used (the loop also takes the step
     # it ends on and drops it, kernels.run; when that step is due a refresh, its four are not
     # counted: the run did not need them)
+    # (probes on a mesh apart from the run's add one of their own for the forward differences'
+    # base, and are counted apart too, with that mesh's triangle count)
     evaluations = steps + 1
+    probe_evaluations = 0
     if settings.integrator == "linearly-implicit":
-        evaluations += kr.JACOBIAN_PROBES * -(-steps // settings.jacobian_every)
+        probe_evaluations = (kr.JACOBIAN_PROBES + int(inputs.settings.probe_apart)) * -(-steps // settings.jacobian_every)
+        evaluations += probe_evaluations
     if unbalanced:
         status = (f"failed: the sand cannot carry the rover at rest (static equilibrium off by "
                   f"{100 * eq.residual:.2g} % of the weight)")
@@ -653,6 +709,10 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "integrator": settings.integrator,
         "jacobian_every": settings.jacobian_every,
         "wrench_evaluations": evaluations,
+        "jacobian_mesh": settings.jacobian_mesh,
+        "jacobian_evaluations": probe_evaluations,
+        "jacobian_triangles_per_wheel": (probe_wheels(rover, wheels, settings.jacobian_mesh)[0][0].triangle_count
+                                         if settings.integrator == "linearly-implicit" else 0),
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
         # the wheels are evaluated once per step and once more at the end: steps + 1 times

@@ -26,7 +26,7 @@ class SweepConfig:
     """Everything that decides a sweep's numbers: the arc radius [m], the parameter space and
     its design (samples: the first that many runs, seed), the rover, the medium and model, the integration (dt_s,
     duration_s = T_max or None for the default of SPEC §7; contact_filter_s, integrator and
-    jacobian_every as in :class:`~sandsteer.rover.simulate.SimulationSettings`), the FL reference
+    jacobian_every, jacobian_mesh as in :class:`~sandsteer.rover.simulate.SimulationSettings`), the FL reference
     speed [RPM], the dynamic term, and pruning (prune_eps_m > 0 stops runs whose eps_RMS provably
     exceeds it), and the controller ("none" open loop, "arc" the feedback of issue 16 with the
     rover's [controller] gains)."""
@@ -47,6 +47,7 @@ class SweepConfig:
     contact_filter_s: float = DEFAULT_INTEGRATION.contact_filter_s
     integrator: str = DEFAULT_INTEGRATION.integrator
     jacobian_every: int = DEFAULT_INTEGRATION.jacobian_every
+    jacobian_mesh: str = DEFAULT_INTEGRATION.jacobian_mesh
     controller: str = "none"
 
     def __post_init__(self):
@@ -73,7 +74,8 @@ class SweepConfig:
         return SimulationSettings(dt_s=self.dt_s, duration_s=self.duration_s, model=self.model,
                                   dynamic=self.dynamic, prune_eps_m=self.prune_eps_m, quadrature=self.quadrature,
                                   contact_filter_s=self.contact_filter_s, integrator=self.integrator,
-                                  jacobian_every=self.jacobian_every, controller=self.controller)
+                                  jacobian_every=self.jacobian_every, jacobian_mesh=self.jacobian_mesh,
+                                  controller=self.controller)
 
     def task(self):
         return ArcTask(self.radius_m)
@@ -155,7 +157,7 @@ class SweepConfig:
 
 #: Integration choices an identity holds only when they differ from the study's (the only
 #: integration of the manifests made before these were choices).
-_INTEGRATION_FIELDS = ("contact_filter_s", "integrator", "jacobian_every")
+_INTEGRATION_FIELDS = ("contact_filter_s", "integrator", "jacobian_every", "jacobian_mesh")
 
 
 def _manifest_medium_toml(medium):

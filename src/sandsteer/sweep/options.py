@@ -22,7 +22,7 @@ KEYS = {
     "radius": _NUMBER, "radii": list, "strategy": str, "samples": int, "seed": int, "prune": bool, "workers": int,
     "rover": str, "wheel": str, "mesh_units": str, "axle": str, "centre_mm": list, "medium": str,
     "leading_ramp_deg": _NUMBER, "quadrature": str, "model": str,
-    "duration": _NUMBER, "dt": _NUMBER, "study_step": bool, "raw_contact": bool, "integrator": str, "jacobian_every": int, "controller": str, "ref_rpm": _NUMBER, "dynamic": bool, "allow_out_of_range": bool,
+    "duration": _NUMBER, "dt": _NUMBER, "study_step": bool, "raw_contact": bool, "integrator": str, "jacobian_every": int, "jacobian_mesh": str, "controller": str, "ref_rpm": _NUMBER, "dynamic": bool, "allow_out_of_range": bool,
     "eps_acc": _NUMBER, "eps_acc_rel": _NUMBER, "objective": str, "allow_incomplete": bool, "refine": bool,
     "refine_budget": int, "figures": bool, "ranges": dict, "scheduler": str, "cluster": str,
 }
@@ -147,10 +147,13 @@ def sweep_config(opts, base=None, radius_m=None, strategy=None):
         if key in opts:
             values[field] = opts[key]
     integration = integration_with(
-        Integration(base.dt_s, base.contact_filter_s, base.integrator, base.jacobian_every) if base else DEFAULT_INTEGRATION,
-        opts.get("study_step"), opts.get("dt"), opts.get("raw_contact"), opts.get("integrator"), opts.get("jacobian_every"))
+        Integration(base.dt_s, base.contact_filter_s, base.integrator, base.jacobian_every, base.jacobian_mesh)
+        if base else DEFAULT_INTEGRATION,
+        opts.get("study_step"), opts.get("dt"), opts.get("raw_contact"), opts.get("integrator"), opts.get("jacobian_every"),
+        opts.get("jacobian_mesh"))
     values.update(dt_s=integration.dt_s, contact_filter_s=integration.contact_filter_s,
-                  integrator=integration.integrator, jacobian_every=integration.jacobian_every)
+                  integrator=integration.integrator, jacobian_every=integration.jacobian_every,
+                  jacobian_mesh=integration.jacobian_mesh)
     for key in ("dt_s", "duration_s", "ref_rpm"):
         if key in values:
             values[key] = float(values[key])
