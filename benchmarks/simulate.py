@@ -91,7 +91,8 @@ def main():
     parser.add_argument("--segment-mm", type=float, default=SpiralWheel.segment_mm)
     parser.add_argument("--slices", type=int, default=SpiralWheel.slices)
     parser.add_argument("--study-step", action="store_true", help="the study's integration instead of the default")
-    parser.add_argument("--jacobian-mesh", choices=JACOBIAN_MESHES, help="the Jacobian probes' mesh (default: the default's)")
+    parser.add_argument("--jacobian-mesh", choices=JACOBIAN_MESHES,
+                        help="the Jacobian probes' mesh (default: the default integration's)")
     args = parser.parse_args()
     rover = RoverSpec(wheel=SpiralWheel(segment_mm=args.segment_mm, slices=args.slices))
     wheels = prepare_wheels(rover)
@@ -115,7 +116,8 @@ def main():
     print(f"wheel: spiral, {wheels[0].triangle_count} triangles per wheel (segment {args.segment_mm} mm, "
           f"{args.slices} slices); status {s['status']}")
     print(f"integration: {integration.integrator} at {integration.dt_s * 1e3:g} ms, contact filter "
-          f"{integration.contact_filter_s * 1e3:g} ms, {s['wrench_evaluations'] / steps:.3f} wrench evaluations per step, "
+          f"{integration.contact_filter_s * 1e3:g} ms, {s['wrench_evaluations'] / steps:.3f} wrench evaluations "
+          f"per step, "
           f"{s['jacobian_evaluations'] / steps:.3f} of them the Jacobian's, on {s['jacobian_triangles_per_wheel']} "
           f"triangles per wheel")
     print(f"compile (or cache load): {s['compile_time_s']:.2f} s (not in the wall time)")

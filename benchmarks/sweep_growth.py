@@ -47,7 +47,8 @@ def _files(folder):
 
 def _table(store):
     results = store.results()
-    return results.drop(columns=[c for c in TIMINGS if c in results.columns]).sort_values("run_id").reset_index(drop=True)
+    results = results.drop(columns=[c for c in TIMINGS if c in results.columns])
+    return results.sort_values("run_id").reset_index(drop=True)
 
 
 def growth(n, full, workers):
@@ -65,7 +66,8 @@ def growth(n, full, workers):
         table, fresh_table = _table(grown), _table(fresh)
         distinct = table["run_id"].nunique() == len(table) == 2 * n
         same = table.equals(fresh_table)
-        print(f"growth      {n} -> {2 * n} runs ({'default wheel, default T_max, prune 0.05 R' if full else 'smooth wheel, T_max 2 s'}, "
+        settings = "default wheel, default T_max, prune 0.05 R" if full else "smooth wheel, T_max 2 s"
+        print(f"growth      {n} -> {2 * n} runs ({settings}, "
               f"{workers} workers, {wall:.0f} s): the first {n} runs' {len(before)} files byte-identical: {kept}; "
               f"{len(table)} runs stored, distinct: {distinct}; equals a fresh {2 * n}-run sweep: {same}")
         return kept and distinct and same

@@ -16,7 +16,7 @@ they are held until the next instant (zero-order hold); the servos' work for the
 step at that instant is booked with the energy of step n (issue 16 part 5). Open loop takes
 none of these branches: its arithmetic is the same as before the controller existed. The step a run ends on is computed and dropped: its state is never sampled (with
    the linearly implicit integrator that dropped step may include a refresh of the velocity
-   sensitivity, four wrench evaluations that change nothing).
+   sensitivity, its probes' wrench evaluations that change nothing).
 
 The loop's own settings are the named record :class:`RunRules`; the run's facts come back as a
 :class:`RunResult`, the trajectory in ``samples`` (columns :data:`SAMPLE_COLUMNS`).

@@ -151,7 +151,8 @@ class SimulationSettings:
         if not (isinstance(self.jacobian_every, int) and self.jacobian_every >= 1):
             raise InputError(f"--jacobian-every must be a whole number of steps >= 1, got {self.jacobian_every!r}")
         if self.jacobian_mesh not in JACOBIAN_MESHES:
-            raise InputError(f"unknown --jacobian-mesh {self.jacobian_mesh!r} (choose from {', '.join(JACOBIAN_MESHES)})")
+            raise InputError(f"unknown --jacobian-mesh {self.jacobian_mesh!r} "
+                             f"(choose from {', '.join(JACOBIAN_MESHES)})")
         if not (math.isfinite(self.dt_s) and 0 < self.dt_s <= 0.01):
             raise InputError(f"--dt {self.dt_s:g} s: must lie in (0, 0.01] s (larger steps are unstable on sand)")
         if self.duration_s is not None and not (math.isfinite(self.duration_s) and self.duration_s > 0):
@@ -654,15 +655,16 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
     status = STATUS_TEXT[int(result.status)]
     steps = int(result.steps)
     # sand-wrench evaluations of the run (four wheels each): one per step and the last pose, and
-    # four per refresh of the velocity sensitivity the run used (the loop also takes the step
-    # it ends on and drops it, kernels.run; when that step is due a refresh, its four are not
-    # counted: the run did not need them)
-    # (probes on a mesh apart from the run's add one of their own for the forward differences'
-    # base, and are counted apart too, with that mesh's triangle count)
+    # the probes of each refresh of the velocity sensitivity the run used: six, seven on a mesh
+    # apart from the run's (its own base for the forward differences), which are also counted
+    # apart with that mesh's triangle count (the loop also takes the step it ends on and drops
+    # it, kernels.run; when that step is due a refresh, its probes are not counted: the run did
+    # not need them)
     evaluations = steps + 1
     probe_evaluations = 0
     if settings.integrator == "linearly-implicit":
-        probe_evaluations = (kr.JACOBIAN_PROBES + int(inputs.settings.probe_apart)) * -(-steps // settings.jacobian_every)
+        per_refresh = kr.JACOBIAN_PROBES + int(inputs.settings.probe_apart)
+        probe_evaluations = per_refresh * -(-steps // settings.jacobian_every)
         evaluations += probe_evaluations
     if unbalanced:
         status = (f"failed: the sand cannot carry the rover at rest (static equilibrium off by "

@@ -149,8 +149,8 @@ def sweep_config(opts, base=None, radius_m=None, strategy=None):
     integration = integration_with(
         Integration(base.dt_s, base.contact_filter_s, base.integrator, base.jacobian_every, base.jacobian_mesh)
         if base else DEFAULT_INTEGRATION,
-        opts.get("study_step"), opts.get("dt"), opts.get("raw_contact"), opts.get("integrator"), opts.get("jacobian_every"),
-        opts.get("jacobian_mesh"))
+        opts.get("study_step"), opts.get("dt"), opts.get("raw_contact"), opts.get("integrator"),
+        opts.get("jacobian_every"), opts.get("jacobian_mesh"))
     values.update(dt_s=integration.dt_s, contact_filter_s=integration.contact_filter_s,
                   integrator=integration.integrator, jacobian_every=integration.jacobian_every,
                   jacobian_mesh=integration.jacobian_mesh)
