@@ -555,13 +555,12 @@ KernelInputs = namedtuple("KernelInputs", ("state0", "wheels", "chassis", "drive
                                            "control"))
 
 
-def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t_max_s, sample_every, sample_bound,
-                  probes=None):
+def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t_max_s, sample_every, sample_bound):
     """The kernels' records for one run (:class:`KernelInputs`): the rover at rest at the arc's
     start at the static pose ``equilibrium``, driving ``command`` on ``medium`` under
     ``settings`` until t_max_s [s], sampled every ``sample_every`` steps; sample_bound is M_max
-    (:func:`max_samples`), the count the pruning bound divides by; probes the Jacobian probes'
-    (pair, apart) of :func:`probe_wheels` (None: from ``settings.jacobian_mesh``). Every field has one fixed
+    (:func:`max_samples`), the count the pruning bound divides by; the Jacobian's probes take
+    the meshes of :func:`probe_wheels` for ``settings.jacobian_mesh``. Every field has one fixed
     type (floats as float, counts as int, arrays float64 and C-ordered), so the compiled loop
     has one specialisation (see :func:`warm_up_loop`)."""
     steer_rad = tuple(math.radians(a) for a in command.steer_deg)
@@ -575,7 +574,7 @@ def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t
     drive = kr.Drive(np.array(command.wheel_rpm) * RPM, rover.motor.kernel_params())
     sand = kr.Sand(0.0, MODELS[settings.model], np.ascontiguousarray(medium.model_params(settings.model), dtype=float),
                    float(medium.dynamic_coefficient()) if settings.dynamic else 0.0)
-    probe_pair, probe_apart = probes or probe_wheels(rover, wheels, settings.jacobian_mesh)
+    probe_pair, probe_apart = probe_wheels(rover, wheels, settings.jacobian_mesh)
     step = kr.StepSettings(float(settings.dt_s), float(settings.contact_filter_s), INTEGRATORS[settings.integrator],
                            int(settings.jacobian_every), float(settings.rest_hold_m_s), bool(probe_apart))
     rules = krun.RunRules(
