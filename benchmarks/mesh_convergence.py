@@ -7,7 +7,7 @@ K_ref times (``sandsteer wheel --refine``). The base wheel is the default spiral
 the options give; the meshes checked are it refined K times.
 
     nice python benchmarks/mesh_convergence.py [K ...] [--ref K_REF] [--phases N] [--ramp DEG]
-        [--segment-mm S] [--slices N] [--side-factor F]
+        [--segment-mm S] [--slices N] [--side-factor F] [--steep-factor F]
 """
 
 import dataclasses
@@ -92,5 +92,6 @@ if __name__ == "__main__":
     default = SpiralWheel()
     base = SpiralWheel(segment_mm=option("--segment-mm", default.segment_mm),
                        slices=option("--slices", default.slices, int),
-                       side_factor=option("--side-factor", default.side_factor))
+                       side_factor=option("--side-factor", default.side_factor),
+                       steep_factor=option("--steep-factor", default.steep_factor))
     main(factors, option("--ref", 8.0), int(option("--phases", 16)), option("--ramp", 6.0), base)

@@ -4,7 +4,7 @@ together), eps_RMS and both E_dist, and their change against the finest mesh run
 the default to agree with a mesh of at least 8x its triangles within 1 % in eps_RMS and 0.3 % in
 both E_dist; issue 12 asks G6's eps_RMS to move by no more than 1 % under any finer mesh.
 
-    nice python benchmarks/mesh_rover.py [K ...] [--segment-mm S] [--slices N] [--side-factor F]
+    nice python benchmarks/mesh_rover.py [K ...] [--segment-mm S] [--slices N] [--side-factor F] [--steep-factor F]
         [--quadrature centroid|clipped] [--groups G3 G6] [--duration-s T]
 """
 
@@ -68,5 +68,6 @@ if __name__ == "__main__":
                if i not in skip and not a.startswith("-") and not a.startswith("G")] or [1.0, 8.0]
     base = SpiralWheel()
     wheel = SpiralWheel(segment_mm=option("--segment-mm", base.segment_mm), slices=option("--slices", base.slices, int),
-                        side_factor=option("--side-factor", base.side_factor))
+                        side_factor=option("--side-factor", base.side_factor),
+                        steep_factor=option("--steep-factor", base.steep_factor))
     main(factors, wheel, option("--quadrature", "clipped", str), groups, option("--duration-s", None))

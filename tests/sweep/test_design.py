@@ -112,3 +112,33 @@ def test_manifest_records_the_leading_ramp_and_quadrature():
     assert back.settings().quadrature == "clipped"
     with pytest.raises(InputError, match="unknown quadrature"):
         sweep_config({"radius": 0.6, "quadrature": "simpson"})
+
+
+def test_manifest_without_the_steep_factor_reads_as_the_wheel_it_ran():
+    """The spiral wheel's ``steep_factor`` is a parameter since issue 12; every wheel before it
+    had 0.5. A manifest's rover TOML leaves the key out at 0.5, so the sweeps made before keep
+    their text and hash, and a manifest without it reads as 0.5 whatever today's default; any
+    other value is written and read back."""
+    import dataclasses
+
+    from sandsteer.geometry.wheels import SpiralWheel
+    from sandsteer.rover.spec import RoverSpec
+    from sandsteer.sweep.config import SweepConfig
+    from sandsteer.sweep.store import config_hash
+
+    # the [wheel] table of a manifest made before the parameter existed (main at 2a06994)
+    before = ('[wheel]\ntype = "spiral"\ntip_radius_m = 0.06\nroot_radius_m = 0.039\nwidth_m = 0.06\nlugs = 6\n'
+              'twist_deg = 30.0\nmirrored = true\nflank_fraction = 0.9\nsegment_mm = 1.25\nslices = 20\n'
+              'side_factor = 3.0\n\n[motor]')
+    old_wheel = SpiralWheel(segment_mm=1.25, slices=20, side_factor=3.0, steep_factor=0.5)
+    old = SweepConfig(0.6, rover=RoverSpec(wheel=old_wheel))
+    identity = old.identity()
+    assert before in identity["rover_toml"]
+    back = SweepConfig.from_identity(identity)
+    assert back.rover.wheel == old_wheel
+    assert config_hash(back.identity()) == config_hash(identity)
+    coarse = SweepConfig(0.6, rover=RoverSpec(wheel=dataclasses.replace(old_wheel, steep_factor=1.6)))
+    assert "steep_factor = 1.6" in coarse.identity()["rover_toml"]
+    assert SweepConfig.from_identity(coarse.identity()).rover.wheel.steep_factor == 1.6
+    # the rover TOML a user writes or prints keeps every key
+    assert "steep_factor = 0.5" in old.rover.to_toml()

@@ -7,6 +7,7 @@ default wheels with closed-form areas and volumes; the lug tests check the spira
 the chevron twist vertex by vertex against the law in the SpiralWheel docstring.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -461,6 +462,30 @@ def test_refined_gives_about_four_times_the_triangles(wheel):
     assert 3.0 < ratio < 5.0
 
 
+def test_steep_factor_sets_the_steep_faces_edge_length_alone():
+    """``steep_factor``: the steep faces' edge length around the profile in segments. It moves
+    the points of the steep faces only (the flanks keep theirs), each face's chords at most
+    steep_factor segments long, and the mesh stays closed and outward."""
+    from sandsteer.geometry.wheels import _spiral_corners
+
+    base = SpiralWheel(segment_mm=2.5, slices=8)
+    corners = _spiral_corners(base.tip_radius_m, base.root_radius_m, base.lugs, base.flank_fraction)
+    steep_m = math.hypot(base.tip_radius_m - base.root_radius_m,
+                         0.5 * (base.tip_radius_m + base.root_radius_m) * (corners[0][1] - corners[0][0]))
+    counts = {}
+    for factor in (0.5, 1.6, 10.0):
+        wheel = dataclasses.replace(base, steep_factor=factor)
+        psi, _ = wheel._profile()
+        # profile points per lug: the steep face's chords, then the flank's
+        on_steep = np.sum((psi >= corners[0][0] - 1e-12) & (psi < corners[0][1] - 1e-12))
+        assert on_steep == max(1, math.ceil(steep_m / (factor * 2.5e-3)))
+        counts[factor] = len(psi)
+        assert_valid_wheel_mesh(wheel.mesh(), 0.06, 0.06)
+    assert counts[0.5] - counts[1.6] == 6 * (math.ceil(steep_m / 1.25e-3) - math.ceil(steep_m / 4e-3))
+    # today's wheel is the default of the new parameter: the same triangles
+    assert SpiralWheel().steep_factor == 0.5
+
+
 # --- the triangle cap ----------------------------------------------------------------------
 
 
@@ -523,6 +548,9 @@ def test_allow_large_builds_above_the_cap(monkeypatch):
         (lambda: SpiralWheel(flank_fraction=1.0), "flank_fraction"),
         (lambda: SpiralWheel(flank_fraction=0.0), "flank_fraction"),
         (lambda: SpiralWheel(twist_deg=180.0), "twist_deg"),
+        (lambda: SpiralWheel(steep_factor=0.0), "steep_factor"),
+        (lambda: SpiralWheel(steep_factor=float("nan")), "steep_factor"),
+        (lambda: SpiralWheel(side_factor=-1.0), "side_factor"),
         (lambda: SmoothWheel(width_m=-0.06), "width_m"),
         (lambda: SmoothWheel(radius_m=0.0), "radius_m"),
         (lambda: SmoothWheel(slices=3), "slices"),

@@ -285,10 +285,6 @@ def swept_profile_mesh(profile_psi, profile_rho, y_m, twist_rad, segment_m, name
     return TriMesh(np.concatenate(vertices), np.array(faces), name)
 
 
-#: Edge length of the spiral wheel's steep faces relative to the flanks' (set by test_resolution).
-STEEP_FACE_FACTOR = 0.5
-
-
 def _slices(width_m, count):
     """Slice positions across the width: ``count`` equal intervals, symmetric about y = 0."""
     return width_m * (np.arange(count + 1) / count - 0.5)
@@ -302,8 +298,9 @@ def check_triangles(wheel, allow_large=False):
     count = wheel.triangle_count()
     if count > MAX_TRIANGLES:
         many = f"{count:,}" if count <= EXACT_COUNT_LIMIT else f"at least {count:,}"
+        steep = f", steep_factor={wheel.steep_factor:g}" if hasattr(wheel, "steep_factor") else ""
         raise MeshError(f"{wheel.kind} wheel (segment_mm={wheel.segment_mm:g}, slices={wheel.slices}, "
-                        f"side_factor={wheel.side_factor:g}): {many} triangles, more than the "
+                        f"side_factor={wheel.side_factor:g}{steep}): {many} triangles, more than the "
                         f"{MAX_TRIANGLES:,} sandsteer builds (a larger segment_mm or fewer slices; "
                         "--allow-large-mesh to build it anyway)")
 
@@ -319,7 +316,11 @@ class SpiralWheel:
     to the other. ``segment_mm`` is the target edge length around the profile and on the side
     faces; ``slices`` the number of intervals across the width. Both set the resolution;
     halving the one and doubling the other gives four times the triangles. ``side_factor``:
-    ring spacing of the flat side faces at the rim, in segments.
+    ring spacing of the flat side faces at the rim, in segments. ``steep_factor``: edge length
+    around the profile of the steep faces, in segments (they are nearly straight in side view,
+    so the clipped rule needs few points on them; 0.5 meshes them twice as finely as the
+    flanks). Every resolution parameter but ``segment_mm`` and ``slices`` is a ratio of
+    ``segment_mm``, so scaling those two scales the whole mesh (:func:`refined_by_triangles`).
     """
 
     tip_radius_m: float = 0.06
@@ -332,6 +333,7 @@ class SpiralWheel:
     segment_mm: float = 1.25
     slices: int = 20
     side_factor: float = 3.0
+    steep_factor: float = 0.5
 
     kind = "spiral"
 
@@ -340,7 +342,7 @@ class SpiralWheel:
         return self.tip_radius_m
 
     def __post_init__(self):
-        for name in ("tip_radius_m", "root_radius_m", "width_m", "segment_mm", "side_factor"):
+        for name in ("tip_radius_m", "root_radius_m", "width_m", "segment_mm", "side_factor", "steep_factor"):
             check_number(f"wheel parameter {name}", getattr(self, name), "positive")
         if not self.root_radius_m < self.tip_radius_m:
             raise InputError("wheel parameter root_radius_m must be smaller than tip_radius_m")
@@ -363,15 +365,15 @@ class SpiralWheel:
         if 4 * self.lugs * self.slices > EXACT_COUNT_LIMIT:  # at least two profile points per lug
             return 4 * self.lugs * self.slices
         corners = _spiral_corners(self.tip_radius_m, self.root_radius_m, self.lugs, self.flank_fraction)
-        k = sum(_piece_counts(*corners, self.segment_mm * 1e-3, [STEEP_FACE_FACTOR, 1.0] * self.lugs))
+        k = sum(_piece_counts(*corners, self.segment_mm * 1e-3, [self.steep_factor, 1.0] * self.lugs))
         if 2 * k * self.slices > EXACT_COUNT_LIMIT:
             return 2 * k * self.slices
         return swept_triangle_count(self._profile()[1], self.slices, self.segment_mm * 1e-3, self.side_factor)
 
     def _profile(self):
         corners = _spiral_corners(self.tip_radius_m, self.root_radius_m, self.lugs, self.flank_fraction)
-        # the steep faces (even pieces) get twice the resolution of the flanks: they lead
-        return _resample_polar(*corners, self.segment_mm * 1e-3, [STEEP_FACE_FACTOR, 1.0] * self.lugs)
+        # the steep faces are the even pieces, the flanks the odd ones
+        return _resample_polar(*corners, self.segment_mm * 1e-3, [self.steep_factor, 1.0] * self.lugs)
 
     def mesh(self, allow_large=False):
         """The closed mesh [m] in the wheel body frame; over MAX_TRIANGLES it is refused
@@ -502,6 +504,10 @@ class GrouserWheel:
 
 #: Generators by the name users give them (``--wheel smooth|spiral|grouser``).
 WHEEL_TYPES = {"spiral": SpiralWheel, "smooth": SmoothWheel, "grouser": GrouserWheel}
+
+#: Generator parameters added after rover TOMLs were first recorded (sweep manifests, run
+#: summaries), with the value every wheel had before: a record without the key ran that value.
+KEYS_ADDED = {"spiral": {"steep_factor": 0.5}}
 
 
 def refined_by_triangles(generator, factor):

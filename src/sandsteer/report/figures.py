@@ -176,7 +176,7 @@ def wheel_figures(sources):
         title = f"Wheel: {wheel_text(text)}"
         used = f"Used by {', '.join(users)}."
         try:
-            mesh = rover_from_dict(toml_table(text), where=f"{users[0]} rover").wheel.mesh()
+            mesh = rover_from_dict(toml_table(text), where=f"{users[0]} rover", recorded=True).wheel.mesh()
         except (InputError, OSError) as exc:
             out.append(Figure(f"wheel-{k}", title, used, None, f"cannot be drawn: {' '.join(str(exc).split())}"))
             continue

@@ -16,7 +16,7 @@ import numpy as np
 from ..config import read_toml
 from ..errors import InputError
 from ..geometry.io import FileWheel
-from ..geometry.wheels import WHEEL_TYPES, SpiralWheel
+from ..geometry.wheels import KEYS_ADDED, WHEEL_TYPES, SpiralWheel
 from ..validate import check_number
 from .controller import NOTES as CONTROLLER_NOTES
 from .controller import ControllerSpec
@@ -121,10 +121,14 @@ class RoverSpec:
 
     # --- TOML ------------------------------------------------------------------------------
 
-    def to_toml(self, controller=True):
+    def to_toml(self, controller=True, recorded=False):
         """The resolved rover as TOML (``sandsteer simulate --print-rover``). ``controller``
         False leaves out the [controller] table: a sweep's identity of an open-loop sweep, in
-        which the gains decide nothing, keeps the text (and hash) it had before the table existed."""
+        which the gains decide nothing, keeps the text (and hash) it had before the table existed.
+        ``recorded`` leaves out the wheel keys added since records were first made
+        (:data:`~sandsteer.geometry.wheels.KEYS_ADDED`) where they hold the value every wheel had
+        before, so that a sweep's identity keeps the text it had (``rover_from_dict(...,
+        recorded=True)`` reads them back)."""
         lines = ["# sandsteer rover (SI units; names carry the unit)"]
         for f in fields(self):
             if f.name in ("wheel", "motor", "controller"):
@@ -136,7 +140,9 @@ class RoverSpec:
             note = f"  # {ESTIMATES[f.name]}" if f.name in ESTIMATES else ""
             lines.append(f"{f.name} = {_toml_value(value)}{note}")
         lines += ["", "[wheel]", f'type = "{self.wheel.kind}"']
-        lines += [f"{k} = {_toml_value(v)}" for k, v in asdict(self.wheel).items() if v is not None]
+        before = KEYS_ADDED.get(self.wheel.kind, {}) if recorded else {}
+        lines += [f"{k} = {_toml_value(v)}" for k, v in asdict(self.wheel).items()
+                  if v is not None and not (k in before and v == before[k])]
         lines += ["", "[motor]"]
         lines += [f"{k} = {_toml_value(v)}" for k, v in self.motor.to_dict().items()]
         if controller:
@@ -157,9 +163,12 @@ def _toml_value(value):
     return repr(float(value))
 
 
-def rover_from_dict(data, where="rover"):
+def rover_from_dict(data, where="rover", recorded=False):
     """A rover from a mapping as read from TOML: top-level fields, a [wheel] table (``type``
-    and generator fields) and a [motor] table."""
+    and generator fields) and a [motor] table. ``recorded``: the TOML a record wrote (a sweep's
+    manifest, a run's summary), whose [wheel] table may predate keys added since; those take
+    the values every wheel had before (:data:`~sandsteer.geometry.wheels.KEYS_ADDED`), not
+    today's defaults."""
     data = dict(data)
     names = {f.name for f in fields(RoverSpec)}
     unknown = sorted(set(data) - names)
@@ -171,6 +180,8 @@ def rover_from_dict(data, where="rover"):
         if table is None:
             raise InputError(f"{where}: [wheel] must be a table")
         kind = table.pop("type", "spiral")
+        if recorded and isinstance(kind, str):
+            table = {**KEYS_ADDED.get(kind, {}), **table}
         kinds = {**WHEEL_TYPES, "file": FileWheel}
         if not isinstance(kind, str) or kind not in kinds:
             raise InputError(f"{where}: unknown wheel type {kind!r} (choose {', '.join(kinds)})")

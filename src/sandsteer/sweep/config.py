@@ -92,7 +92,7 @@ class SweepConfig:
             "radius_m": self.radius_m,
             "space": self.space.to_dict(),
             "seed": self.seed,
-            "rover_toml": self.rover.to_toml(controller=self.controller != "none"),
+            "rover_toml": self.rover.to_toml(controller=self.controller != "none", recorded=True),
             "medium_toml": _manifest_medium_toml(self.medium),
             "model": self.model,
             "dt_s": self.dt_s,
@@ -125,7 +125,8 @@ class SweepConfig:
         if samples is None:
             samples = identity.get("samples", 1) if isinstance(identity, dict) else 1
         try:
-            rover = rover_from_dict(tomllib.loads(identity["rover_toml"]), where="manifest rover")
+            # wheel keys a manifest predates read as what it ran
+            rover = rover_from_dict(tomllib.loads(identity["rover_toml"]), where="manifest rover", recorded=True)
             medium_data = tomllib.loads(identity["medium_toml"])
             # a manifest written before the leading ramp existed ran the sharp rule
             medium_data.setdefault("leading_ramp_deg", 0.0)
