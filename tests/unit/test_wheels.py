@@ -642,15 +642,19 @@ def test_check_accepts_sizes_just_inside_the_limits(good, extent_m):
 
 
 def test_refined_by_triangles_scales_every_resolution_parameter():
-    """``sandsteer wheel --refine K``: about K times the triangles, the same wheel otherwise."""
-    base = SpiralWheel()
-    assert refined_by_triangles(base, 4) == base.refined(2)
-    for factor, low, high in ((0.25, 0.2, 0.35), (2, 1.8, 2.2), (8, 7.0, 9.0)):
-        wheel = refined_by_triangles(base, factor)
-        ratio = wheel.mesh().triangle_count / base.mesh().triangle_count
-        assert low < ratio < high, (factor, ratio)
-        assert wheel.slices % 2 == 0 and wheel.segment_mm == pytest.approx(base.segment_mm / math.sqrt(factor))
-        assert (wheel.lugs, wheel.twist_deg, wheel.side_factor) == (base.lugs, base.twist_deg, base.side_factor)
+    """``sandsteer wheel --refine K``: at least K times the triangles and about that many (a
+    segment divided by sqrt(K) alone gave 7.5-7.7x for K = 8), the same wheel otherwise: slices
+    times sqrt(K), the segment at least that much shorter, the ratios kept."""
+    for base in (SpiralWheel(), SpiralWheel(segment_mm=2.5, slices=28, side_factor=8.0, steep_factor=0.7),
+                 SmoothWheel(), GrouserWheel()):
+        for factor in (0.25, 2, 4, 8, 9):
+            wheel = refined_by_triangles(base, factor)
+            # the count from the parameters is the mesh's (test_triangle_count_from_the_parameters...)
+            ratio = wheel.triangle_count() / base.triangle_count()
+            assert factor <= ratio < 1.06 * factor if factor > 1 else factor < ratio < 1.5 * factor, (base, factor, ratio)
+            assert wheel.slices % 2 == 0 and wheel.slices == max(2, 2 * round(base.slices * math.sqrt(factor) / 2))
+            assert 0.7 * base.segment_mm / math.sqrt(factor) < wheel.segment_mm <= base.segment_mm / math.sqrt(factor)
+            assert dataclasses.replace(wheel, segment_mm=base.segment_mm, slices=base.slices) == base
     for bad in (0, -2, math.nan, True):
         with pytest.raises(InputError, match="--refine"):
-            refined_by_triangles(base, bad)
+            refined_by_triangles(SpiralWheel(), bad)

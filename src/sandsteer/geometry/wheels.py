@@ -511,11 +511,29 @@ KEYS_ADDED = {"spiral": {"steep_factor": 0.5}}
 
 
 def refined_by_triangles(generator, factor):
-    """The same built-in wheel with about ``factor`` times the triangles (SPEC §3 convergence
-    checks, ``sandsteer wheel --refine K``): the segment length divided by sqrt(factor) and the
-    slice count multiplied by it, rounded to an even count; every other resolution parameter is
-    a ratio of those two (the side rings' spacing, the steep faces' finer segments) and follows."""
+    """The same built-in wheel with at least ``factor`` times the triangles, and about that many
+    (SPEC §3 convergence checks, ``sandsteer wheel --refine K``): the slice count multiplied by
+    sqrt(factor), rounded to an even count, and the segment length divided by sqrt(factor) and
+    then shortened until the count is reached; every other resolution parameter is a ratio of
+    those two (the side rings' spacing, the steep faces' segments) and follows. Divided by
+    sqrt(factor) alone the segment gave 7.5-7.7x for K = 8: a coarse wheel's counts are rounded
+    up (whole chords per profile piece, a side face's rings at their floor, a fan at the rim), so
+    the finer counts fall short of the ratio."""
     check_number("--refine", factor, "positive")
     scale = math.sqrt(factor)
     slices = max(2, 2 * int(round(generator.slices * scale / 2.0)))
-    return replace(generator, segment_mm=generator.segment_mm / scale, slices=slices)
+    target = factor * generator.triangle_count()
+    coarse = replace(generator, segment_mm=generator.segment_mm / scale, slices=slices)
+    if coarse.triangle_count() >= target:
+        return coarse
+    # bisect on the segment between sqrt(factor) and twice as fine: the count falls as it grows
+    long_mm, short_mm = coarse.segment_mm, 0.5 * coarse.segment_mm
+    if replace(coarse, segment_mm=short_mm).triangle_count() < target:
+        return replace(coarse, segment_mm=short_mm)
+    for _ in range(40):
+        mid_mm = 0.5 * (long_mm + short_mm)
+        if replace(coarse, segment_mm=mid_mm).triangle_count() >= target:
+            short_mm = mid_mm
+        else:
+            long_mm = mid_mm
+    return replace(coarse, segment_mm=short_mm)
