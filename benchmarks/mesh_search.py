@@ -1,6 +1,7 @@
 """Search the spiral wheel's resolution family for the leanest mesh that meets SPEC §3's
 wheel-level criteria with a given quadrature (default clipped): each candidate against one fixed
-reference mesh (default the 2015 wheel refined 9x, 199,432 triangles), with the criteria and
+reference mesh (default the 23,240-triangle wheel of before issue 12 part 3 refined 9x: 0.417 mm
+segments, 60 slices, 199,432 triangles), with the criteria and
 measures of ``mesh_convergence.py`` (pitch means within 1 %, each of N phases within 2 %, at 4,
 8, 12, 20 mm rolling and 8 mm skidding; at 2 mm the means within 1 % of the 8 mm values). For
 each candidate it prints the triangles and what they cost at 8 and 20 mm rolling: buried
@@ -27,7 +28,8 @@ from sandsteer.force import PreparedWheel, WheelState, evaluate_wrench  # noqa: 
 from sandsteer.geometry.wheels import SpiralWheel  # noqa: E402
 from sandsteer.terrain.media import PRESETS  # noqa: E402
 
-#: the reference of the search: the 23,240-triangle wheel refined 9x in triangles
+#: the reference of the search: the 23,240-triangle wheel (1.25 mm, 20 slices) with 3x the
+#: slices and a third of the segment
 REFERENCE = "0.41667,60,3,0.5"
 
 

@@ -2,14 +2,18 @@
 (linearly implicit Euler at 5 ms; ``--study-step``: the study's 2 ms semi-implicit step behind the
 10 ms contact low-pass) on the default spiral wheel (the study's fixed-duration mode), on one core.
 
-    python benchmarks/simulate.py [--segment-mm 1.0 --slices 24] [--study-step]
+    python benchmarks/simulate.py [--segment-mm 1.0 --slices 24 --side-factor 8 --steep-factor 0.7]
+        [--quadrature clipped|centroid] [--study-step] [--against-old-default ROUNDS]
 
 Prints the wall time, microseconds per step, the real-time factor against the study's 1.43
 (30 s simulated in 21 s on an i7-12700, SPEC §7), and the split between the wheel-force
 evaluation and the rest of the step. The force share is measured by timing the force kernel
 alone on the poses the run visited (every 100 Hz sample), in the same process, times the run's
 wrench evaluations per step (more than one where the linearly implicit step refreshes its
-velocity sensitivity).
+velocity sensitivity). ``--against-old-default ROUNDS`` instead times the run, alternated round
+by round in this process, on the wheel and quadrature given (by default today's) and on the
+defaults before issue 12 part 3 (the 23,240-triangle wheel, the centroid rule), and prints the
+wall times, the triangles evaluated per wheel and step, and the ratio of the medians.
 """
 
 import argparse
@@ -36,7 +40,7 @@ from sandsteer.terrain.media import PRESETS  # noqa: E402
 STUDY_REAL_TIME_FACTOR = 30.0 / 21.0
 
 
-def force_time_per_step(rover, wheels, result, command):
+def force_time_per_step(rover, wheels, result, command, quadrature):
     """Seconds the four wheel-force evaluations of one step take, at visited poses."""
     t = result.trajectory
     eq = result.equilibrium
@@ -69,9 +73,10 @@ def force_time_per_step(rover, wheels, result, command):
     arrays = [np.ascontiguousarray(a) for a in (rots, centres_w, v_centres, omegas)]
     sides = np.array(sides)
     dyn = medium.dynamic_coefficient()
-    _evaluate(wheels[0].kernel_mesh_args(), wheels[1].kernel_mesh_args(), *arrays, sides[:4], params, dyn, out)
+    left, right = (w.kernel_mesh_args(quadrature) for w in wheels)
+    _evaluate(left, right, *arrays, sides[:4], params, dyn, out)
     start = time.perf_counter()
-    _evaluate(wheels[0].kernel_mesh_args(), wheels[1].kernel_mesh_args(), *arrays, sides, params, dyn, out)
+    _evaluate(left, right, *arrays, sides, params, dyn, out)
     return (time.perf_counter() - start) / len(sides) * 4
 
 
@@ -85,25 +90,66 @@ def _evaluate(left, right, rots, centres, v_centres, omegas, sides, params, dyn,
             wheel_wrench(*right, rots[k], centres[k], v_centres[k], omegas[k], 0.0, 0, params, dyn, out, True)
 
 
+#: The default wheel and quadrature before issue 12 part 3.
+OLD_WHEEL = SpiralWheel(segment_mm=1.25, slices=20, side_factor=3.0, steep_factor=0.5)
+OLD_QUADRATURE = "centroid"
+
+
+def against_old_default(rover, quadrature, integration, rounds):
+    """G3 for 30 s on ``rover`` with ``quadrature`` and on the old default, alternated."""
+    radius, steer, rpm = GROUPS["G3"]
+    cases = {"old default": (dataclasses.replace(rover, wheel=OLD_WHEEL), OLD_QUADRATURE),
+             "this": (rover, quadrature)}
+    prepared = {name: prepare_wheels(r) for name, (r, _) in cases.items()}
+    walls = {name: [] for name in cases}
+    for k in range(rounds + 1):  # round 0 compiles (or loads the cache) and is not counted
+        for name, (r, quad) in cases.items():
+            settings = SimulationSettings(duration_s=30.0, stop_at_sector=False, quadrature=quad,
+                                          **dataclasses.asdict(integration))
+            s = simulate(r, PRESETS["quartz_sand"], Command(steer, rpm), ArcTask(radius), settings,
+                         wheels=prepared[name]).summary
+            if k:
+                walls[name].append(s["wall_time_s"])
+                print(f"round {k} {name:>12}: {prepared[name][0].triangle_count:6d} triangles, {quad:>8}, "
+                      f"{s['evaluated_triangles_per_wheel_step']:6.0f} evaluated per wheel step, wall "
+                      f"{s['wall_time_s']:.3f} s, {s['wall_time_s'] / s['steps'] * 1e6:.0f} us/step, status "
+                      f"{s['status']}", flush=True)
+    old, new = (float(np.median(walls[n])) for n in cases)
+    print(f"median wall: old default {old:.3f} s (min {min(walls['old default']):.3f}), this {new:.3f} s "
+          f"(min {min(walls['this']):.3f}); this / old = {new / old:.3f}")
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--segment-mm", type=float, default=SpiralWheel.segment_mm)
     parser.add_argument("--slices", type=int, default=SpiralWheel.slices)
+    parser.add_argument("--side-factor", type=float, default=SpiralWheel.side_factor)
+    parser.add_argument("--steep-factor", type=float, default=SpiralWheel.steep_factor)
+    parser.add_argument("--quadrature", choices=("centroid", "clipped"), default=SimulationSettings.quadrature)
     parser.add_argument("--study-step", action="store_true", help="the study's integration instead of the default")
+    parser.add_argument("--against-old-default", type=int, metavar="ROUNDS",
+                        help="alternate with the defaults before issue 12 part 3 for ROUNDS rounds")
     args = parser.parse_args()
-    rover = RoverSpec(wheel=SpiralWheel(segment_mm=args.segment_mm, slices=args.slices))
+    rover = RoverSpec(wheel=SpiralWheel(segment_mm=args.segment_mm, slices=args.slices, side_factor=args.side_factor,
+                                        steep_factor=args.steep_factor))
+    integration = STUDY_INTEGRATION if args.study_step else DEFAULT_INTEGRATION
+    if args.against_old_default:
+        against_old_default(rover, args.quadrature, integration, args.against_old_default)
+        return
     wheels = prepare_wheels(rover)
     radius, steer, rpm = GROUPS["G3"]
     command = Command(steer, rpm)
-    integration = STUDY_INTEGRATION if args.study_step else DEFAULT_INTEGRATION
-    settings = SimulationSettings(duration_s=30.0, stop_at_sector=False, **dataclasses.asdict(integration))
+    settings = SimulationSettings(duration_s=30.0, stop_at_sector=False, quadrature=args.quadrature,
+                                  **dataclasses.asdict(integration))
     result = simulate(rover, PRESETS["quartz_sand"], command, ArcTask(radius), settings, wheels=wheels)
     s = result.summary
     wall, steps = s["wall_time_s"], s["steps"]
     per_step = wall / steps
-    force = force_time_per_step(rover, wheels, result, command) * s["wrench_evaluations"] / steps
+    force = force_time_per_step(rover, wheels, result, command, args.quadrature) * s["wrench_evaluations"] / steps
     print(f"wheel: spiral, {wheels[0].triangle_count} triangles per wheel (segment {args.segment_mm} mm, "
-          f"{args.slices} slices); status {s['status']}")
+          f"{args.slices} slices, side factor {args.side_factor:g}, steep factor {args.steep_factor:g}); "
+          f"{args.quadrature} rule, {s['evaluated_triangles_per_wheel_step']:.0f} evaluated per wheel step; "
+          f"status {s['status']}")
     print(f"integration: {integration.integrator} at {integration.dt_s * 1e3:g} ms, contact filter "
           f"{integration.contact_filter_s * 1e3:g} ms, {s['wrench_evaluations'] / steps:.3f} wrench evaluations per step")
     print(f"compile (or cache load): {s['compile_time_s']:.2f} s (not in the wall time)")
