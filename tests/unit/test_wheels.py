@@ -7,6 +7,7 @@ default wheels with closed-form areas and volumes; the lug tests check the spira
 the chevron twist vertex by vertex against the law in the SpiralWheel docstring.
 """
 
+import dataclasses
 import math
 
 import numpy as np
@@ -461,6 +462,30 @@ def test_refined_gives_about_four_times_the_triangles(wheel):
     assert 3.0 < ratio < 5.0
 
 
+def test_steep_factor_sets_the_steep_faces_edge_length_alone():
+    """``steep_factor``: the steep faces' edge length around the profile in segments. It moves
+    the points of the steep faces only (the flanks keep theirs), each face's chords at most
+    steep_factor segments long, and the mesh stays closed and outward."""
+    from sandsteer.geometry.wheels import _spiral_corners
+
+    base = SpiralWheel(segment_mm=2.5, slices=8)
+    corners = _spiral_corners(base.tip_radius_m, base.root_radius_m, base.lugs, base.flank_fraction)
+    steep_m = math.hypot(base.tip_radius_m - base.root_radius_m,
+                         0.5 * (base.tip_radius_m + base.root_radius_m) * (corners[0][1] - corners[0][0]))
+    counts = {}
+    for factor in (0.5, 1.6, 10.0):
+        wheel = dataclasses.replace(base, steep_factor=factor)
+        psi, _ = wheel._profile()
+        # profile points per lug: the steep face's chords, then the flank's
+        on_steep = np.sum((psi >= corners[0][0] - 1e-12) & (psi < corners[0][1] - 1e-12))
+        assert on_steep == max(1, math.ceil(steep_m / (factor * 2.5e-3)))
+        counts[factor] = len(psi)
+        assert_valid_wheel_mesh(wheel.mesh(), 0.06, 0.06)
+    assert counts[0.5] - counts[1.6] == 6 * (math.ceil(steep_m / 1.25e-3) - math.ceil(steep_m / 4e-3))
+    # today's wheel is the default of the new parameter: the same triangles
+    assert SpiralWheel().steep_factor == 0.5
+
+
 # --- the triangle cap ----------------------------------------------------------------------
 
 
@@ -523,6 +548,9 @@ def test_allow_large_builds_above_the_cap(monkeypatch):
         (lambda: SpiralWheel(flank_fraction=1.0), "flank_fraction"),
         (lambda: SpiralWheel(flank_fraction=0.0), "flank_fraction"),
         (lambda: SpiralWheel(twist_deg=180.0), "twist_deg"),
+        (lambda: SpiralWheel(steep_factor=0.0), "steep_factor"),
+        (lambda: SpiralWheel(steep_factor=float("nan")), "steep_factor"),
+        (lambda: SpiralWheel(side_factor=-1.0), "side_factor"),
         (lambda: SmoothWheel(width_m=-0.06), "width_m"),
         (lambda: SmoothWheel(radius_m=0.0), "radius_m"),
         (lambda: SmoothWheel(slices=3), "slices"),
@@ -614,15 +642,19 @@ def test_check_accepts_sizes_just_inside_the_limits(good, extent_m):
 
 
 def test_refined_by_triangles_scales_every_resolution_parameter():
-    """``sandsteer wheel --refine K``: about K times the triangles, the same wheel otherwise."""
-    base = SpiralWheel()
-    assert refined_by_triangles(base, 4) == base.refined(2)
-    for factor, low, high in ((0.25, 0.2, 0.35), (2, 1.8, 2.2), (8, 7.0, 9.0)):
-        wheel = refined_by_triangles(base, factor)
-        ratio = wheel.mesh().triangle_count / base.mesh().triangle_count
-        assert low < ratio < high, (factor, ratio)
-        assert wheel.slices % 2 == 0 and wheel.segment_mm == pytest.approx(base.segment_mm / math.sqrt(factor))
-        assert (wheel.lugs, wheel.twist_deg, wheel.side_factor) == (base.lugs, base.twist_deg, base.side_factor)
+    """``sandsteer wheel --refine K``: at least K times the triangles and about that many (a
+    segment divided by sqrt(K) alone gave 7.5-7.7x for K = 8), the same wheel otherwise: slices
+    times sqrt(K), the segment at least that much shorter, the ratios kept."""
+    for base in (SpiralWheel(), SpiralWheel(segment_mm=2.5, slices=28, side_factor=8.0, steep_factor=0.7),
+                 SmoothWheel(), GrouserWheel()):
+        for factor in (0.25, 2, 4, 8, 9):
+            wheel = refined_by_triangles(base, factor)
+            # the count from the parameters is the mesh's (test_triangle_count_from_the_parameters...)
+            ratio = wheel.triangle_count() / base.triangle_count()
+            assert factor <= ratio < 1.06 * factor if factor > 1 else factor < ratio < 1.5 * factor, (base, factor, ratio)
+            assert wheel.slices % 2 == 0 and wheel.slices == max(2, 2 * round(base.slices * math.sqrt(factor) / 2))
+            assert 0.7 * base.segment_mm / math.sqrt(factor) < wheel.segment_mm <= base.segment_mm / math.sqrt(factor)
+            assert dataclasses.replace(wheel, segment_mm=base.segment_mm, slices=base.slices) == base
     for bad in (0, -2, math.nan, True):
         with pytest.raises(InputError, match="--refine"):
-            refined_by_triangles(base, bad)
+            refined_by_triangles(SpiralWheel(), bad)
