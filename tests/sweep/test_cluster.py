@@ -352,9 +352,10 @@ def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(lo
 def test_ctrl_c_on_a_local_cluster_stops_cleanly_and_the_store_resumes(local_longer, procs, tmp_path):
     out = tmp_path / "s"
     cli = procs.sweep_partway(["--cluster", "local", "--workers", "2"], out)
-    # the client holds the folder while the cluster runs: a second command is refused
-    code = main(["optimize", "--workers", "1", "--out", str(out)])
-    assert code == 1 and (out / ".lock").read_text().startswith(f"pid {cli.pid} ")
+    # the client holds the folder while the cluster runs (that a second command is then refused
+    # is test_store_safety's); the interrupt follows at once: 48 short runs on two workers end
+    # within seconds, and a refused command run here first took long enough to let them finish
+    assert (out / ".lock").read_text().startswith(f"pid {cli.pid} ")
     os.kill(cli.pid, signal.SIGINT)
     code, _, err = _finish(cli, timeout_s=120)
     assert code == 130, err
