@@ -351,21 +351,25 @@ def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(lo
 
 def test_ctrl_c_on_a_local_cluster_stops_cleanly_and_the_store_resumes(local_longer, procs, tmp_path):
     out = tmp_path / "s"
-    cli = procs.sweep_partway(["--cluster", "local", "--workers", "2"], out)
+    # twice the longer sweep's runs: 48 short runs on two workers end within seconds, sometimes
+    # before the interrupt arrived; its first 48 runs are the longer sweep's (the same design)
+    cli = procs.sandsteer(["optimize", *CLI_LONGER, "--samples", "96", "--cluster", "local", "--workers", "2",
+                           "--out", str(out)])
+    _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 1, "1 stored batch", cli)
     # the client holds the folder while the cluster runs (that a second command is then refused
-    # is test_store_safety's); the interrupt follows at once: 48 short runs on two workers end
-    # within seconds, and a refused command run here first took long enough to let them finish
+    # is test_store_safety's)
     assert (out / ".lock").read_text().startswith(f"pid {cli.pid} ")
     os.kill(cli.pid, signal.SIGINT)
     code, _, err = _finish(cli, timeout_s=120)
     assert code == 130, err
     assert err.strip().splitlines()[-1] == "sandsteer: interrupted"
     stored = _raw_ids(out)
-    assert len(set(stored)) == len(stored) and len(stored) < 48
+    assert len(set(stored)) == len(stored) and len(stored) < 96
     assert not list(out.glob(".*tmp*")) and not list((out / "results").glob(".*"))  # nothing half-written
-    assert main(["optimize", "--workers", "1", "--out", str(out)]) == 3
-    assert _raw_ids(out) == list(range(48))
-    pd.testing.assert_frame_equal(_frame(SweepStore.open(out)), local_longer)
+    assert main(["optimize", "--workers", "2", "--out", str(out)]) == 3
+    assert _raw_ids(out) == list(range(96))
+    frame = _frame(SweepStore.open(out))
+    pd.testing.assert_frame_equal(frame[frame["run_id"] < 48].reset_index(drop=True), local_longer)
 
 
 def test_an_unreachable_scheduler_is_refused_in_one_line_within_a_bounded_time(tmp_path, capsys, monkeypatch):
