@@ -422,6 +422,18 @@ def test_a_run_that_raises_on_a_worker_is_recorded_with_its_reason(local_small, 
     pd.testing.assert_frame_equal(others, local_small.set_index("run_id").drop(index=3))
 
 
+def _close_killing_cluster(cluster):
+    """Close a LocalCluster whose workers were being killed and replaced. Its teardown can meet
+    a nanny whose replacement process has not started yet, and then distributed asserts "can
+    only join a started process" (seen once from a fresh clone under load); the sweep is over
+    by then, and that race is distributed's, not the sweep's. Any other error is raised."""
+    try:
+        cluster.close()
+    except AssertionError as exc:
+        if "can only join a started process" not in str(exc):
+            raise
+
+
 def test_a_run_that_kills_every_worker_it_meets_is_found_and_recorded_as_failed(tmp_path):
     import dask
     from distributed import Client, LocalCluster
@@ -443,10 +455,13 @@ def test_a_run_that_kills_every_worker_it_meets_is_found_and_recorded_as_failed(
 
         get_mp_context().set_forkserver_preload(["distributed", "sandsteer.sweep.executors.dask"])
         try:
-            with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster, \
-                    Client(cluster, set_as_default=False) as client:
-                client.register_plugin(dying_worker.DeadlyRunPlugin(steer), name="deadly-run")
-                store = run_sweep(config, tmp_path / "s", executor=DaskExecutor(client), progress=False)
+            cluster = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0")
+            try:
+                with Client(cluster, set_as_default=False) as client:
+                    client.register_plugin(dying_worker.DeadlyRunPlugin(steer), name="deadly-run")
+                    store = run_sweep(config, tmp_path / "s", executor=DaskExecutor(client), progress=False)
+            finally:
+                _close_killing_cluster(cluster)
         finally:
             multiprocessing.forkserver._forkserver._stop()  # the server goes with the test, as its workers did
     assert _raw_ids(tmp_path / "s") == list(range(48))
