@@ -356,9 +356,6 @@ def test_a_lost_scheduler_ends_the_sweep_in_one_line_and_a_rerun_completes_it(lo
     pd.testing.assert_frame_equal(_frame(SweepStore.open(out)), local_longer)
 
 
-@pytest.mark.xfail(strict=False, reason="from a fresh clone in the whole suite (three .ci/run runs on 2026-12-17) the "
-                   "client ran all its runs after the SIGINT and exited 3; alone, from a cold cache, it passes; "
-                   "cause not yet found")
 def test_ctrl_c_on_a_local_cluster_stops_cleanly_and_the_store_resumes(local_longer, procs, tmp_path):
     out = tmp_path / "s"
     # twice the longer sweep's runs: 48 short runs on two workers end within seconds, sometimes
