@@ -15,8 +15,8 @@ the same for every medium): read from the array, they are loop-invariant loads t
 vectorised element loop keeps in place, where some forty literal constants were each
 re-materialised on every pass (two instructions a use, a quarter of the loop).
 
-The functions have no branches (cases are selects) and call no libm function (the weights'
-exp and log are evaluated in arithmetic), so that the element loop of ``wrench`` that inlines
+The functions have no branches (cases are selects) and call no libm function (Treers' f1 is a
+rational fit, f23's logarithm is evaluated in arithmetic), so that the element loop of ``wrench`` that inlines
 them vectorises. They use only correctly rounded IEEE operations: the same bits on every
 run, and LLVM's vectorised lanes give the bits of the scalar code.
 """
@@ -63,34 +63,39 @@ _F1_SHIFT = 1.609108
 _F23_GAIN = 1.993927 / 5.810836
 _F23_SLOPE = 1.611468
 _F23_SHIFT = 0.973746
-# Exact rewrites of the two sums (derivation in drfm_weights), with B = exp(2 _F1_SHIFT):
-#   f1(u)  = _F1_NUM m / (m + 1 + B),  m = expm1(2 _F1_SLOPE u)
-#   f23(u) = _F23_GAIN / 2 log1p(t),   t = _F23_NUM u / (1 + _F23_SHIFT - _F23_SLOPE u)
-_F1_B = math.exp(2.0 * _F1_SHIFT)
-_F1_NUM = _F1_GAIN * 2.0 * _F1_B / (_F1_B + 1.0)
-_F1_DEN = 1.0 + _F1_B
+# f23 rewritten exactly (derivation in drfm_weights): f23(u) = _F23_GAIN / 2 log(y / d) with
+# y = d + _F23_NUM u, d = 1 + _F23_SHIFT - _F23_SLOPE u
 _F23_NUM = 2.0 * _F23_SLOPE / (1.0 - _F23_SHIFT)
 _F23_HALF_GAIN = 0.5 * _F23_GAIN
 _F23_POLE = 1.0 + _F23_SHIFT
 
-# Taylor coefficients a_k = 1/(k + 1)!, k = 0 .. 11, of expm1(z) / z = sum a_k z^k (|z| <= 1/4)
-_EXPM1_TAYLOR = tuple(1.0 / math.factorial(k + 1) for k in range(12))
-# Taylor coefficients b_k = 2/(2k + 1), k = 0 .. 9, of log((1 + s)/(1 - s)) / s = sum b_k s^(2k)
-# (|s| <= 0.172)
-_LOG_TAYLOR = tuple(2.0 / (2 * k + 1) for k in range(10))
-_LN2 = math.log(2.0)
+# f1(u) = u P(u) / Q(u) on [0, 1], P of degree 8 and Q of degree 6 (Q(0) = 1): a rational fit of
+# the relative error, made and printed by benchmarks/fit_treers_weights.py (linearised least
+# squares with Lawson's reweighting towards the minimax fit). Within 1.2e-14 relative of f1 on
+# [0, 1]; a polynomial would need degree ~35 (tanh has poles 0.43 from the interval), the exact
+# form an expm1 (a 12-term series and five doublings: 22 more operations than this).
+_F1_P = (0.28401475065174087, 0.11743753654202849, 0.5168228762563686, 0.19931938423381906, 0.1980229549121201,
+         0.05856506462112311, 0.01694077983423399, 0.0015458336642945238, -0.00038635992460390973)
+_F1_Q = (-2.930307556496022, 4.8115806830414085, -3.574113246596134, 2.4836225645553958, -0.6377282838047816,
+         0.23922946399730777)  # from u^1
+# log((1 + s)/(1 - s)) / s = L(s^2) for |s| <= 3 - 2 sqrt 2, L of degree 5 (Chebyshev
+# interpolation, the same script): within 2.8e-14 relative, where the Taylor series needed 10
+# terms. Stored times _F23_HALF_GAIN, f23's gain, so that f23 = k (gain ln 2) + s L'(s^2).
+_LOG_L = (1.9999999999999458, 0.6666666667969944, 0.39999994876821837, 0.28572166593617393, 0.2217425955872445,
+          0.19607677323476227)
 _SQRT_HALF = math.sqrt(0.5)
 
-#: The constants of :func:`drfm_weights`, in the order it reads them from the parameter array
-#: (from DRFM_PARAM_WEIGHTS): the 12 Taylor coefficients of expm1 (at 0), the 10 of the log ratio
-#: (at 12), then the scalars below.
-DRFM_WEIGHT_CONSTANTS = _EXPM1_TAYLOR + _LOG_TAYLOR + (
-    2.0 * _F1_SLOPE, _F23_NUM, _F23_POLE, _F23_SLOPE, _F1_DEN, _F1_NUM, _F23_HALF_GAIN, _LN2,
+#: The medium-independent constants of :func:`drfm_stress_w`, stored in the DRFM parameter array
+#: from DRFM_PARAM_WEIGHTS in this order: P (9, at 0), Q from u^1 (6, at 9), L times f23's gain
+#: (6, at 15), then the scalars below.
+DRFM_WEIGHT_CONSTANTS = _F1_P + _F1_Q + tuple(_F23_HALF_GAIN * c for c in _LOG_L) + (
+    _F23_NUM, _F23_POLE, _F23_SLOPE, _F23_HALF_GAIN * math.log(2.0),
     256.0 * _SQRT_HALF, 16.0 * _SQRT_HALF, 4.0 * _SQRT_HALF, 2.0 * _SQRT_HALF)
-(_W_F1_RATE, _W_F23_NUM, _W_F23_POLE, _W_F23_SLOPE, _W_F1_DEN, _W_F1_NUM, _W_F23_HALF_GAIN, _W_LN2,
- _W_R256, _W_R16, _W_R4, _W_R2) = range(22, 34)
+_W_P, _W_Q, _W_L = 0, 9, 15
+(_W_F23_NUM, _W_F23_POLE, _W_F23_SLOPE, _W_F23_LN2, _W_R256, _W_R16, _W_R4, _W_R2) = range(21, 29)
 DRFM_PARAM_SIZE = DRFM_PARAM_WEIGHTS + len(DRFM_WEIGHT_CONSTANTS)
-_W0 = 0
+# after them, drfm_weight_constants appends Li's coefficients merged and scaled (see _li_merged)
+_W_LI = len(DRFM_WEIGHT_CONSTANTS)
 
 
 @jit_inline
@@ -132,27 +137,46 @@ def li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, c):
 
 
 @jit_inline
-def _expm1_bounded(y, w):
-    """exp(y) - 1 for 0 <= y <= 8, in arithmetic only (no libm call: loops calling it vectorise).
+def _li_merged(c, zeta):
+    """Li's nine coefficients ``c`` (A00, A10, B11, B01, B-11, C11, C01, C-11, D10) merged as
+    :func:`li_alpha_2b` uses them and scaled by zeta, in the order
+    :func:`_li_alpha_merged` reads them."""
+    return (zeta * c[0], zeta * c[1], zeta * c[3], zeta * (c[2] + c[4]), zeta * (c[2] - c[4]), zeta * c[6],
+            zeta * c[8], zeta * (c[5] + c[7]), zeta * (c[7] - c[5]))
 
-    z = y / 32 (exact) gets the 12-term Taylor polynomial, whose truncation error is below
-    1e-17 relative for z <= 1/4; five doublings e^(2z) - 1 = m (m + 2) rebuild the argument.
-    Against 50-digit arithmetic within 3e-15 relative over the range, also near y = 0 where
-    exp(y) - 1 would cancel.
-    """
-    z = y * (1.0 / 32.0)
-    # Estrin's scheme: the same terms as Horner's with a third of its chain of dependent
-    # operations (the element loop ran 4 % faster)
-    z2 = z * z
-    z4 = z2 * z2
-    z8 = z4 * z4
-    q0 = (w[_W0 + 0] + w[_W0 + 1] * z) + (w[_W0 + 2] + w[_W0 + 3] * z) * z2
-    q1 = (w[_W0 + 4] + w[_W0 + 5] * z) + (w[_W0 + 6] + w[_W0 + 7] * z) * z2
-    q2 = (w[_W0 + 8] + w[_W0 + 9] * z) + (w[_W0 + 10] + w[_W0 + 11] * z) * z2
-    m = z * ((q0 + q1 * z4) + q2 * z8)
-    for _ in range(5):
-        m = m * (m + 2.0)
-    return m
+
+@jit_inline
+def _li_alpha_merged(cos_2b, sin_2b, cos_gamma, sin_gamma, w):
+    """:func:`li_alpha_2b` with the coefficients of :func:`_li_merged` from ``w[_W_LI:]``: the
+    same sums, with the merging and scaling done once per call rather than per element."""
+    alpha_z = (
+        w[_W_LI + 0]
+        + w[_W_LI + 1] * cos_2b
+        + w[_W_LI + 2] * sin_gamma
+        + w[_W_LI + 3] * (cos_2b * sin_gamma)
+        + w[_W_LI + 4] * (sin_2b * cos_gamma)
+    )
+    alpha_x = (
+        w[_W_LI + 5] * cos_gamma
+        + w[_W_LI + 6] * sin_2b
+        + w[_W_LI + 7] * (cos_2b * cos_gamma)
+        + w[_W_LI + 8] * (sin_2b * sin_gamma)
+    )
+    return alpha_x, alpha_z
+
+
+@jit_inline
+def _f1_rational(u, w):
+    """(P(u), Q(u)) of the fit f1(u) = u P(u) / Q(u) (see _F1_P), by Estrin's scheme: the same
+    terms as Horner's with a third of its chain of dependent operations."""
+    u2 = u * u
+    u4 = u2 * u2
+    p = (((w[_W_P + 0] + w[_W_P + 1] * u) + (w[_W_P + 2] + w[_W_P + 3] * u) * u2)
+         + ((w[_W_P + 4] + w[_W_P + 5] * u) + (w[_W_P + 6] + w[_W_P + 7] * u) * u2) * u4
+         + w[_W_P + 8] * (u4 * u4))
+    q = ((1.0 + w[_W_Q + 0] * u) + (w[_W_Q + 1] + w[_W_Q + 2] * u) * u2
+         + ((w[_W_Q + 3] + w[_W_Q + 4] * u) + w[_W_Q + 5] * u2) * u4)
+    return p, q
 
 
 @jit_inline
@@ -176,57 +200,56 @@ def _log_ratio_reduced(y, d, w):
 
 
 @jit_inline
-def _log_ratio_series(s, w):
-    """log((1 + s)/(1 - s)) for |s| <= 0.172: the 10-term Taylor series in s^2 (truncation
-    below 3e-17, within 5e-16 relative against 50-digit arithmetic), by Estrin's scheme as in
-    :func:`_expm1_bounded`."""
+def _log_ratio_fit(s, w):
+    """f23's gain times log((1 + s)/(1 - s)) for |s| <= 3 - 2 sqrt 2: s L'(s^2) with the
+    degree-5 fit L' (see _LOG_L)."""
     t = s * s
     t2 = t * t
-    t4 = t2 * t2
-    t8 = t4 * t4
-    q0 = (w[_W0 + 12] + w[_W0 + 13] * t) + (w[_W0 + 14] + w[_W0 + 15] * t) * t2
-    q1 = (w[_W0 + 16] + w[_W0 + 17] * t) + (w[_W0 + 18] + w[_W0 + 19] * t) * t2
-    return s * ((q0 + q1 * t4) + (w[_W0 + 20] + w[_W0 + 21] * t) * t8)
+    return s * ((w[_W_L + 0] + w[_W_L + 1] * t)
+                + ((w[_W_L + 2] + w[_W_L + 3] * t) + (w[_W_L + 4] + w[_W_L + 5] * t) * t2) * t2)
 
 
 @jit_inline
 def drfm_weight_constants(params):
-    """DRFM_WEIGHT_CONSTANTS read from the DRFM parameter array, as a tuple: a loop over elements
-    that reads them once before it starts holds them as loop-invariant values."""
+    """The loop-invariant constants of :func:`drfm_stress_w`, read and derived from the DRFM
+    parameter array once, as a tuple: DRFM_WEIGHT_CONSTANTS, then Li's coefficients merged and
+    scaled by zeta (:func:`_li_merged`), then zeta times the lateral coefficient. A loop over
+    elements that reads them before it starts holds them as loop-invariant values."""
     p = params[DRFM_PARAM_WEIGHTS:DRFM_PARAM_SIZE]
+    zeta = params[DRFM_PARAM_ZETA]
     return (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9], p[10], p[11], p[12], p[13], p[14], p[15],
-            p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23], p[24], p[25], p[26], p[27], p[28], p[29], p[30],
-            p[31], p[32], p[33])
+            p[16], p[17], p[18], p[19], p[20], p[21], p[22], p[23], p[24], p[25], p[26], p[27], p[28]) + _li_merged(
+                params[DRFM_PARAM_LI:DRFM_PARAM_RAMP], zeta) + (zeta * params[DRFM_PARAM_LATERAL],)
 
 
 @jit_inline
-def drfm_weights(u1, u23, w):
-    """Treers' weights f1(|v1|) and f23(|v23|), SPEC §4.2a step 5 (inputs clamped to [0, 1]).
+def drfm_weights(v1, u23, w):
+    """Treers' weights, SPEC §4.2a step 5: (sign(v1) f1(|v1|), f23(u23)), with v1 clamped to
+    [-1, 1] and u23 to [0, 1] (rounding can exceed 1). f1 carries the sign of v1, the only way
+    DRFM uses it (sigma's lateral term is f1 sign(v1)).
 
-    Both sums are rewritten exactly so that f(0) = 0 comes out without cancellation:
-    tanh a + tanh b = 2 B (W - 1) / ((W + B)(B + 1)) with W = e^(2(a + b)), B = e^(2b), and
-    atanh x + atanh b = 1/2 log(y / d), y = d + n, n = 2 (x + b) / (1 - b), d = 1 - x. With
-    a = 3.62264 u - b the first needs expm1(7.24528 u) (``_expm1_bounded``); for the second,
-    y / d <= 340 is scaled by 2^-k into [1/sqrt 2, sqrt 2) and log(y / d) = k ln 2 +
-    log((1 + s)/(1 - s)), s = (y - d)/(y + d), where y - d is taken as n itself when k = 0
-    (``_log_ratio_reduced``, ``_log_ratio_series``). The two quotients share one division:
-    divisions and square roots queue for one unit, which the vectorised element loop keeps
-    busy. Against 50-digit arithmetic the weights are within 2e-15 relative on [0, 1] (the
-    former exp/log forms were within 6e-13 for u >= 1e-3 and lost all digits near 0, where
-    they cancel). ``w`` is :func:`drfm_weight_constants`.
+    f1 is the rational fit u P(u) / Q(u) (_F1_P). f23 is rewritten exactly:
+    atanh x + atanh b = 1/2 log(y / d), y = d + n, n = 2 (x + b) / (1 - b), d = 1 - x, so that
+    f23(0) = 0 comes out without cancellation; y / d <= 340 is scaled by 2^-k into
+    [1/sqrt 2, sqrt 2) and log(y / d) = k ln 2 + log((1 + s)/(1 - s)), s = (y - d)/(y + d),
+    where y - d is taken as n itself when k = 0 (``_log_ratio_reduced``) and the last log is the
+    fit L (``_log_ratio_fit``). The two quotients, Q's and s's, share one division: divisions
+    and square roots queue for one unit, which the vectorised element loop keeps busy. Both
+    weights are within 1e-13 relative of the exact formula on [0, 1] (tests/physics/test_stress.py,
+    against 80-digit arithmetic). ``w`` is :func:`drfm_weight_constants`.
     """
-    u1 = min(max(u1, 0.0), 1.0)
+    v1 = min(max(v1, -1.0), 1.0)
+    u1 = abs(v1)
     u23 = min(max(u23, 0.0), 1.0)
-    m = _expm1_bounded(w[_W_F1_RATE] * u1, w)
+    p, q = _f1_rational(u1, w)
     n = w[_W_F23_NUM] * u23
     d = w[_W_F23_POLE] - w[_W_F23_SLOPE] * u23
     k, y = _log_ratio_reduced(d + n, d, w)
     s_num = n if k == 0.0 else y - d
     s_den = y + d
-    f1_den = m + w[_W_F1_DEN]
-    inv = 1.0 / (f1_den * s_den)
-    f1 = w[_W_F1_NUM] * m * (s_den * inv)
-    f23 = w[_W_F23_HALF_GAIN] * (k * w[_W_LN2] + _log_ratio_series(s_num * (f1_den * inv), w))
+    inv = 1.0 / (q * s_den)
+    f1 = v1 * p * (s_den * inv)
+    f23 = k * w[_W_F23_LN2] + _log_ratio_fit(s_num * (q * inv), w)
     return f1, f23
 
 
@@ -247,9 +270,8 @@ def drfm_stress_w(nx, ny, nz, vx, vy, vz, params, w):
     beta = atan2(n.z, n.e2) + pi/2 and gamma = -atan2(v23.z, v23.e2); motion across it a
     lateral drag; each is weighted by Treers' f(u) of its share of the motion (Treers, Cao &
     Stuart, RA-L 2021):  sigma = f23 (alpha_z z - alpha_x e2) - f1 alpha_y sign(v1) e1.
-    ``w`` is :func:`drfm_weight_constants` of ``params``.
+    ``w`` is :func:`drfm_weight_constants` of ``params``, which holds all that is read of it.
     """
-    zeta = params[DRFM_PARAM_ZETA]
     # Every case below is computed and the answer selected (no branch), so that loops over
     # elements vectorise; divisors that may vanish are swapped for 1 first, so that the
     # discarded quotients stay finite (and NUMBA_DISABLE_JIT runs raise no ZeroDivisionError).
@@ -284,15 +306,14 @@ def drfm_stress_w(nx, ny, nz, vx, vy, vz, params, w):
     sin_2b = -2.0 * n_e2 * nz * inv_r2
     cos_gamma = v_e2 * inv_v23 if in_plane else 1.0
     sin_gamma = -vz * inv_v23 if in_plane else 0.0
-    alpha_x, alpha_z = li_alpha_2b(cos_2b, sin_2b, cos_gamma, sin_gamma, params[DRFM_PARAM_LI:DRFM_PARAM_RAMP])
-    alpha_x *= zeta
-    alpha_z *= zeta
-    alpha_y = zeta * params[DRFM_PARAM_LATERAL]
-    f1, f23 = drfm_weights(abs(v1), v23, w)
-    sign_v1 = 1.0 if v1 > 0.0 else (-1.0 if v1 < 0.0 else 0.0)
-    lateral = f1 * alpha_y * sign_v1
-    sx = -f23 * alpha_x * e2x - lateral * e1x
-    sy = -f23 * alpha_x * e2y - lateral * e1y
+    # alpha_x, alpha_z of Li times zeta
+    alpha_x, alpha_z = _li_alpha_merged(cos_2b, sin_2b, cos_gamma, sin_gamma, w)
+    # f1 carries sign(v1)
+    f1, f23 = drfm_weights(v1, v23, w)
+    lateral = f1 * w[_W_LI + 9]
+    drag = f23 * alpha_x
+    sx = -drag * e2x - lateral * e1x
+    sy = -drag * e2y - lateral * e1y
     sz = f23 * alpha_z
     return sx, sy, sz
 
