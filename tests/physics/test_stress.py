@@ -84,3 +84,24 @@ def test_decimal_reference_agrees_with_math_tanh_where_it_does_not_cancel():
         f23 = 1.993927 * (math.atanh(1.611468 * u - 0.973746) + math.atanh(0.973746)) / 5.810836
         assert exact_f1(u) == pytest.approx(f1, rel=1e-14)
         assert exact_f23(u) == pytest.approx(f23, rel=1e-13)
+
+
+def test_drfm_stress_meets_the_reference_to_1e12():
+    # the whole element (frame, Li's fit, the weights) against tests/reference's NumPy DRFM,
+    # which takes atan2, cos/sin and tanh/atanh: 1e-12 of the stress's size, on random states
+    # that lead (n.v > 0, as the kernel uses them), near-horizontal faces included
+    from tests.reference import numpy_model as ref
+
+    rng = np.random.default_rng(5)
+    n, v = rng.normal(size=(4000, 3)), rng.normal(size=(4000, 3))
+    n[:400] *= [0.02, 0.02, 1.0]
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    v *= np.sign(np.sum(n * v, axis=1))[:, None]
+    # away from the horizontal-face switch (|n_z| = 1 - 1e-3), where either side is right
+    keep = np.abs(np.abs(n[:, 2]) - (1.0 - 1e-3)) > 1e-6
+    n, v = n[keep], v[keep]
+    params = Medium("unit", "test", 1.0).with_scale("drfm", 1.3e6).model_params("drfm")
+    got = np.array([stress.drfm_stress(*a, *b, params) for a, b in zip(n, v)])
+    want = ref.drfm_stress(n, v, 1.3e6)
+    assert np.max(np.abs(got - want) / np.linalg.norm(want, axis=1)[:, None]) <= 1e-12

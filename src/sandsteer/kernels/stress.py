@@ -167,15 +167,13 @@ def _li_alpha_merged(cos_2b, sin_2b, cos_gamma, sin_gamma, w):
 
 @jit_inline
 def _f1_rational(u, w):
-    """(P(u), Q(u)) of the fit f1(u) = u P(u) / Q(u) (see _F1_P), by Estrin's scheme: the same
-    terms as Horner's with a third of its chain of dependent operations."""
-    u2 = u * u
-    u4 = u2 * u2
-    p = (((w[_W_P + 0] + w[_W_P + 1] * u) + (w[_W_P + 2] + w[_W_P + 3] * u) * u2)
-         + ((w[_W_P + 4] + w[_W_P + 5] * u) + (w[_W_P + 6] + w[_W_P + 7] * u) * u2) * u4
-         + w[_W_P + 8] * (u4 * u4))
-    q = ((1.0 + w[_W_Q + 0] * u) + (w[_W_Q + 1] + w[_W_Q + 2] * u) * u2
-         + ((w[_W_Q + 3] + w[_W_Q + 4] * u) + w[_W_Q + 5] * u2) * u4)
+    """(P(u), Q(u)) of the fit f1(u) = u P(u) / Q(u) (see _F1_P), by Horner's scheme: measured
+    faster than Estrin's here (fewer operations; the element loop's passes are independent, so
+    the longer chain overlaps with other work)."""
+    p = ((((((((w[_W_P + 8] * u + w[_W_P + 7]) * u + w[_W_P + 6]) * u + w[_W_P + 5]) * u + w[_W_P + 4]) * u
+             + w[_W_P + 3]) * u + w[_W_P + 2]) * u + w[_W_P + 1]) * u + w[_W_P + 0])
+    q = ((((((w[_W_Q + 5] * u + w[_W_Q + 4]) * u + w[_W_Q + 3]) * u + w[_W_Q + 2]) * u + w[_W_Q + 1]) * u
+          + w[_W_Q + 0]) * u + 1.0)
     return p, q
 
 
@@ -280,32 +278,42 @@ def drfm_stress_w(nx, ny, nz, vx, vy, vz, params, w):
     horizontal = abs(nz) > _HORIZONTAL_FACE
     hx = vx if horizontal else nx
     hy = vy if horizontal else ny
-    h = math.sqrt(hx * hx + hy * hy)
-    inv_h = 1.0 / (h if h > 0.0 else 1.0)
-    planeless = horizontal and not h > 0.0
-    e2x = 1.0 if planeless else hx * inv_h
-    e2y = 0.0 if planeless else hy * inv_h
+    h2 = hx * hx + hy * hy
+    planeless = horizontal and not h2 > 0.0
+    hx = 1.0 if planeless else hx
+    hy = 0.0 if planeless else hy
+    h2 = 1.0 if planeless else h2
+    # Everything is first taken along the unnormalised H = (hx, hy) = h e2, e1 = e2 x z:
+    #   v1 = c / h, v23 = |v - v1 e1| = q / h, with c = v x H . z, q = sqrt((v.H)^2 + v_z^2 h^2);
+    # beta = atan2(b, a) + pi/2 with a = n.e2, b = n_z gives cos 2beta = (b^2 - a^2)/r^2 and
+    # sin 2beta = -2ab/r^2 (no square root), with r^2 h^2 = m = (n.H)^2 + n_z^2 h^2; and
+    # gamma = -atan2(v23.z, v23.e2) has cos gamma = v.H / q, sin gamma = -v_z h / q. The two
+    # square roots are independent, and 1/h, 1/m and 1/q come from one division (divisions
+    # and square roots queue for one unit, and a chain of them is the element's longest).
+    h = math.sqrt(h2)
+    v_h = vx * hx + vy * hy
+    n_h = nx * hx + ny * hy
+    c = vx * hy - vy * hx
+    q = math.sqrt(v_h * v_h + (vz * vz) * h2)
+    m = n_h * n_h + (nz * nz) * h2
+    # gamma = 0 where the motion has no part in the plane (atan2(0, 0); its weight f23(0) is 0)
+    in_plane = q > 0.0
+    q_or_1 = q if in_plane else 1.0
+    inv = 1.0 / (h * m * q_or_1)
+    inv_h = (m * q_or_1) * inv
+    inv_m = (h * q_or_1) * inv
+    inv_q = (h * m) * inv
+    e2x = hx * inv_h
+    e2y = hy * inv_h
     # e1 = e2 x z
     e1x = e2y
     e1y = -e2x
-    v1 = vx * e1x + vy * e1y
-    v_e2 = vx * e2x + vy * e2y  # = v23.e2, since e1 is orthogonal to e2
-    v23 = math.sqrt(v_e2 * v_e2 + vz * vz)
-    # beta = atan2(b, a) + pi/2 with a = n.e2, b = n.z: cos(beta) = -b/r, sin(beta) = a/r, so
-    # cos 2beta = (b^2 - a^2)/r^2 and sin 2beta = -2ab/r^2 (no square root)
-    n_e2 = nx * e2x + ny * e2y
-    r2 = n_e2 * n_e2 + nz * nz
-    # gamma = -atan2(v23.z, v23.e2); atan2(0, 0) = 0 gives gamma = 0 (its weight f23(0) is 0)
-    in_plane = v23 > 0.0
-    v23_or_1 = v23 if in_plane else 1.0
-    # 1/r^2 and 1/v23 from one division (divisions and square roots queue for one unit)
-    inv = 1.0 / (r2 * v23_or_1)
-    inv_r2 = v23_or_1 * inv
-    inv_v23 = r2 * inv
-    cos_2b = (nz * nz - n_e2 * n_e2) * inv_r2
-    sin_2b = -2.0 * n_e2 * nz * inv_r2
-    cos_gamma = v_e2 * inv_v23 if in_plane else 1.0
-    sin_gamma = -vz * inv_v23 if in_plane else 0.0
+    v1 = c * inv_h
+    v23 = q * inv_h
+    cos_2b = ((nz * nz) * h2 - n_h * n_h) * inv_m
+    sin_2b = -2.0 * n_h * (nz * h) * inv_m
+    cos_gamma = v_h * inv_q if in_plane else 1.0
+    sin_gamma = -vz * (h * inv_q) if in_plane else 0.0
     # alpha_x, alpha_z of Li times zeta
     alpha_x, alpha_z = _li_alpha_merged(cos_2b, sin_2b, cos_gamma, sin_gamma, w)
     # f1 carries sign(v1)
