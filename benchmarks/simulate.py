@@ -15,13 +15,41 @@ quarter of the triangles, ``--jacobian-mesh run`` the run's own as before). ``--
 by round in this process, on the wheel and quadrature given (by default today's) and on the
 defaults before issue 12 part 3 (the 23,240-triangle wheel, the centroid rule), and prints the
 wall times, the triangles evaluated per wheel and step, and the ratio of the medians.
+
+``--overhead ROUNDS [--baseline-src DIR]`` measures what a run costs outside the wheel-force
+kernel (issue 13 lever 3), for this checkout and, alternated round by round, for the baseline
+checkout whose ``src`` folder is DIR (e.g. /work/wt-old/src, today's main), each in worker
+processes that stay up over the rounds (so compilation is paid once and is not timed):
+
+* us per step outside the kernel: G3 for 30 s with ``kernels.wrench.wheel_wrench`` replaced by a
+  function of the same signature that writes a constant wrench (each wheel carries a quarter of
+  the weight, nothing else) and evaluates nothing; what remains is the loop, the rover step, the
+  Jacobian's refresh and its solve, the motors, the stop rules, sampling and pruning, and the calls
+  into the kernel with their arguments (the run goes the whole 30 s: the rover stands, wheels
+  turning), at the default integration and at the study's 2 ms step;
+* per-run set-up: ``simulate()`` of a one-step G3 run minus its loop's wall time (static
+  equilibrium, records, post-processing of one sample), as a sweep worker pays it per run with
+  the wheels prepared once;
+* G3 for 30 s at the defaults: the loop's wall time (``wall_time_s``), and the whole
+  ``simulate()`` call, whose excess over the loop adds the post-processing of 3,001 samples
+  (``wheel_states``, ``arc_metrics``).
+
+Each figure is the minimum over the repeats within a round, then the median over rounds; the
+ratio this / baseline is the median of the per-round ratios. ``uptime`` is printed before and
+after: on a shared machine only the ratios compare.
 """
 
 import argparse
 import dataclasses
+import inspect
+import json
 import math
 import os
+import shutil
+import statistics
+import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
@@ -120,7 +148,160 @@ def against_old_default(rover, quadrature, integration, rounds):
           f"(min {min(walls['this']):.3f}); this / old = {new / old:.3f}")
 
 
+def null_wrench_kernel(mass_kg):
+    """A compiled stand-in for ``kernels.wrench.wheel_wrench`` with its parameters (read from
+    the kernel, so that it follows a changed signature): it writes a constant wrench, a quarter
+    of the rover's weight upwards, and evaluates no triangle."""
+    from numba import njit
+
+    from sandsteer.kernels import wrench
+
+    names = list(inspect.signature(wrench.wheel_wrench.py_func).parameters.values())
+    params = ", ".join(p.name if p.default is inspect.Parameter.empty else f"{p.name}={p.default!r}" for p in names)
+    source = (f"def null_wrench({params}):\n    for r in range(6):\n        out[r] = 0.0\n"
+              f"    out[2] = {0.25 * mass_kg * 9.81!r}\n    return 0\n")
+    namespace = {}
+    exec(source, namespace)  # noqa: S102 - a benchmark's generated stand-in, from our own signature
+    return njit(namespace["null_wrench"])
+
+
+def _g3_run(rover, wheels, duration_s, integration, stop_at_sector=False):
+    radius, steer, rpm = GROUPS["G3"]
+    settings = SimulationSettings(duration_s=duration_s, stop_at_sector=stop_at_sector,
+                                  **dataclasses.asdict(integration))
+    start = time.perf_counter()
+    s = simulate(rover, PRESETS["quartz_sand"], Command(steer, rpm), ArcTask(radius), settings, wheels=wheels).summary
+    return s, time.perf_counter() - start
+
+
+def overhead_child(kind):
+    """A worker of ``--overhead``: answers one JSON request a line on stdin with one JSON line
+    on stdout. ``kind`` "null" replaces the wheel kernel (see :func:`null_wrench_kernel`; the
+    parent gives this process a Numba cache folder of its own, so that no compiled code of the
+    real kernel is loaded and none of the stand-in is stored where the real one lives)."""
+    rover = RoverSpec()
+    if kind == "null":
+        from sandsteer.kernels import rover as kernel_rover
+
+        kernel_rover.wheel_wrench = null_wrench_kernel(rover.mass_kg)
+    wheels = prepare_wheels(rover)
+    # compile (or load) everything the requests use before the first one
+    _g3_run(rover, wheels, 0.05, DEFAULT_INTEGRATION)
+    _g3_run(rover, wheels, 0.05, STUDY_INTEGRATION)
+    print(json.dumps({"ready": True}), flush=True)
+    for line in sys.stdin:
+        request = json.loads(line)
+        what, repeats = request["what"], request["repeats"]
+        out = []
+        for _ in range(repeats):
+            if what in ("null", "null-study"):
+                s, _ = _g3_run(rover, wheels, 30.0, DEFAULT_INTEGRATION if what == "null" else STUDY_INTEGRATION)
+                out.append({"us_per_step": 1e6 * s["wall_time_s"] / s["steps"], "status": s["status"]})
+            elif what == "setup":
+                s, total = _g3_run(rover, wheels, DEFAULT_INTEGRATION.dt_s, DEFAULT_INTEGRATION)
+                out.append({"setup_ms": 1e3 * (total - s["wall_time_s"]), "status": s["status"]})
+            else:  # "full"
+                s, total = _g3_run(rover, wheels, 30.0, DEFAULT_INTEGRATION)
+                out.append({"wall_s": s["wall_time_s"], "total_s": total, "status": s["status"],
+                            "outside_loop_ms": 1e3 * (total - s["wall_time_s"])})
+        print(json.dumps(out), flush=True)
+
+
+#: What ``--overhead`` measures: (request, repeats per round, the figure, its label, unit scale).
+OVERHEAD_FIGURES = (
+    ("null", 5, "us_per_step", "us/step outside the kernel, default 5 ms step", 1.0),
+    ("null-study", 3, "us_per_step", "us/step outside the kernel, study 2 ms step", 1.0),
+    ("setup", 5, "setup_ms", "per-run set-up, one-step G3 run [ms]", 1.0),
+    ("full", 1, "wall_s", "G3 30 s, loop wall [s]", 1.0),
+    ("full", 1, "total_s", "G3 30 s, whole simulate() [s]", 1.0),
+    ("full", 1, "outside_loop_ms", "G3 30 s, simulate() outside the loop [ms]", 1.0),
+)
+
+
+def _uptime():
+    try:
+        return subprocess.run(["uptime"], capture_output=True, text=True, check=False).stdout.strip()
+    except OSError:
+        return "(uptime not available)"
+
+
+def _start_child(kind, src, cache_dir):
+    env = dict(os.environ)
+    if src is not None:
+        env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    child = subprocess.Popen([sys.executable, os.path.abspath(__file__), "--overhead-child", kind], env=env,
+                             stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    return child
+
+
+def _ask(child, what, repeats):
+    child.stdin.write(json.dumps({"what": what, "repeats": repeats}) + "\n")
+    child.stdin.flush()
+    line = child.stdout.readline()
+    if not line:
+        raise RuntimeError(f"a benchmark worker ended while measuring {what}")
+    return json.loads(line)
+
+
+def overhead(rounds, baseline_src):
+    """``--overhead``: the figures of :data:`OVERHEAD_FIGURES` for this checkout and the
+    baseline, alternated round by round (baseline first), in long-lived worker processes."""
+    this_src = os.path.dirname(os.path.dirname(os.path.abspath(sys.modules["sandsteer"].__file__)))
+    sources = {"this": this_src}
+    if baseline_src:
+        sources = {"baseline": os.path.abspath(baseline_src), "this": this_src}
+    scratch = tempfile.mkdtemp(prefix="sandsteer-overhead-")
+    children = {}
+    try:
+        for name, src in sources.items():
+            # the baseline keeps its compiled code out of its checkout (which may be read-only)
+            real_cache = os.path.join(scratch, f"{name}-real") if name == "baseline" else None
+            children[name, "real"] = _start_child("real", src, real_cache)
+            children[name, "null"] = _start_child("null", src, os.path.join(scratch, f"{name}-null"))
+        for child in children.values():
+            if not json.loads(child.stdout.readline() or "{}").get("ready"):
+                raise RuntimeError("a benchmark worker failed to start (see its error above)")
+        print(f"checkouts: " + ", ".join(f"{n} {s}" for n, s in sources.items()))
+        print(f"before: {_uptime()}", flush=True)
+        results = {(name, label): [] for name in sources for *_, label, _ in OVERHEAD_FIGURES}
+        statuses = set()
+        for k in range(rounds):
+            for name in sources:
+                answers = {}
+                for what, repeats, *_ in OVERHEAD_FIGURES:
+                    if what not in answers:
+                        answers[what] = _ask(children[name, "null" if what.startswith("null") else "real"], what,
+                                             repeats)
+                for what, _, key, label, scale in OVERHEAD_FIGURES:
+                    results[name, label].append(scale * min(a[key] for a in answers[what]))
+                    statuses.update(f"{what}: {a['status']}" for a in answers[what])
+                print(f"round {k + 1} {name:>8}: " + ", ".join(
+                    f"{results[name, label][-1]:.4g}" for *_, label, _ in OVERHEAD_FIGURES), flush=True)
+        print(f"after: {_uptime()}")
+        print(f"run statuses: {'; '.join(sorted(statuses))}")
+        print(f"medians over {rounds} alternated rounds (each the minimum of its repeats):")
+        header = f"{'figure':48s}" + "".join(f"{n:>12s}" for n in sources)
+        print(header + (f"{'this/base':>12s}" if len(sources) > 1 else ""))
+        for *_, label, _ in OVERHEAD_FIGURES:
+            row = f"{label:48s}" + "".join(f"{statistics.median(results[n, label]):12.4g}" for n in sources)
+            if len(sources) > 1:
+                ratio = statistics.median(a / b for a, b in zip(results["this", label], results["baseline", label]))
+                row += f"{ratio:11.3f}x"
+            print(row)
+    finally:
+        for child in children.values():
+            if child.stdin:
+                child.stdin.close()
+            child.wait()
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--overhead-child":
+        overhead_child(sys.argv[2])
+        return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--segment-mm", type=float, default=SpiralWheel.segment_mm)
     parser.add_argument("--slices", type=int, default=SpiralWheel.slices)
@@ -132,7 +313,14 @@ def main():
                         help="the Jacobian probes' mesh (default: the default integration's)")
     parser.add_argument("--against-old-default", type=int, metavar="ROUNDS",
                         help="alternate with the defaults before issue 12 part 3 for ROUNDS rounds")
+    parser.add_argument("--overhead", type=int, metavar="ROUNDS",
+                        help="the cost outside the wheel kernel and the per-run set-up, for ROUNDS rounds")
+    parser.add_argument("--baseline-src", metavar="DIR",
+                        help="with --overhead: alternate with the checkout whose src folder is DIR")
     args = parser.parse_args()
+    if args.overhead:
+        overhead(args.overhead, args.baseline_src)
+        return
     rover = RoverSpec(wheel=SpiralWheel(segment_mm=args.segment_mm, slices=args.slices, side_factor=args.side_factor,
                                         steep_factor=args.steep_factor))
     integration = STUDY_INTEGRATION if args.study_step else DEFAULT_INTEGRATION
