@@ -170,6 +170,30 @@ def hold_reach_m(B_wheel_centre_m):
     return reach
 
 
+@jit
+def lowest_heights_m(points, rows):
+    """(n,) the lowest height of ``points`` (k, 3) [m] along each column of rows (3, n) [-]:
+    out[j] = min_i points[i] . rows[:, j], NaN where a column is not finite. The sinkage of a
+    wheel turned through n poses, from its hull points and the z row of each pose's rotation
+    (``rover.simulate.wheel_states``): a loop on one core, where a matrix product would hand the
+    k x n products to the BLAS threads, which on a machine whose cores are all busy (a sweep's
+    workers) took tens of milliseconds instead of one."""
+    n = rows.shape[1]
+    out = np.full(n, np.inf)
+    for i in range(points.shape[0]):
+        px = points[i, 0]
+        py = points[i, 1]
+        pz = points[i, 2]
+        for j in range(n):
+            h = px * rows[0, j] + py * rows[1, j] + pz * rows[2, j]
+            if h < out[j]:
+                out[j] = h
+    for j in range(n):
+        if not math.isfinite(rows[0, j] + rows[1, j] + rows[2, j]):
+            out[j] = np.nan
+    return out
+
+
 @jit_inline
 def body_rotation(heading_rad, H_R_B, I_R_H, I_R_B):
     """The chassis attitude (SPEC §5): I_R_B = R_z(theta) H_R_B, the heading over the static

@@ -13,6 +13,7 @@ import functools
 import math
 import threading
 import time
+import weakref
 from collections import namedtuple
 from dataclasses import dataclass, field
 
@@ -258,30 +259,49 @@ def probe_wheels(rover, wheels, jacobian_mesh):
 def _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature=DEFAULT_QUADRATURE):
     """Vertical load on each wheel [N] and the moment of the sand about the CoM [N m] for a
     rover at rest at pose (z, pitch, roll), every element pressing straight down."""
-    z, pitch, roll = pose
+    return _static_loads_of(rover, wheels, medium, model, steer_rad, quadrature)(pose)
+
+
+def _static_loads_of(rover, wheels, medium, model, steer_rad, quadrature=DEFAULT_QUADRATURE):
+    """:func:`_static_loads` as a function of the pose alone, with what does not depend on the
+    pose (the model's parameters, the steering rotations, the wheel centres, the kernel's mesh
+    arguments) made once: the equilibrium solve calls it some forty times per run."""
     params = medium.model_params(model)
-    tilt = _tilt(pitch, roll)
+    model_id_ = MODELS[model]
     steer = _steer_rotations(tuple(steer_rad) + (0.0, 0.0))
     centres_b = rover.wheel_centres_m(steer_rad)
+    mesh_args = [wheels[i % 2].kernel_mesh_args(quadrature) for i in range(4)]
     out = new_wrench_buffer()
     zero = np.zeros(3)
-    forces, moment = [], np.zeros(3)
-    for i in range(4):
-        r = tilt @ centres_b[i]
-        wheel_wrench(*wheels[i % 2].kernel_mesh_args(quadrature), tilt @ steer[i], np.array([0, 0, z]) + r, zero, zero, 0.0,
-                     MODELS[model], params, 0.0, out, True)
-        forces.append(out[2])
-        moment += np.cross(r, out[:3]) + out[3:]
-    return np.array(forces), moment
+
+    def loads(pose):
+        z, pitch, roll = pose
+        tilt = _tilt(pitch, roll)
+        forces, moment = np.empty(4), [0.0, 0.0, 0.0]
+        for i in range(4):
+            r = tilt @ centres_b[i]
+            wheel_wrench(*mesh_args[i], tilt @ steer[i], np.array([0, 0, z]) + r, zero, zero, 0.0, model_id_, params,
+                         0.0, out, True)
+            forces[i] = out[2]
+            f = out.tolist()
+            rx, ry, rz = r.tolist()
+            # r x F, written as numpy.cross computes it (each product rounded, then the difference)
+            moment[0] += (ry * f[2] - rz * f[1]) + f[3]
+            moment[1] += (rz * f[0] - rx * f[2]) + f[4]
+            moment[2] += (rx * f[1] - ry * f[0]) + f[5]
+        return forces, np.array(moment)
+
+    return loads
 
 
 def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0), quadrature=DEFAULT_QUADRATURE):
     """Solve heave, pitch and roll so that the sand carries the weight with no net roll or
     pitch moment about the CoM, all wheels pressing straight down (SPEC §5)."""
     weight = rover.mass_kg * GRAVITY_M_S2
+    loads = _static_loads_of(rover, wheels, medium, model, steer_rad, quadrature)
 
     def residual(pose):
-        forces, moment = _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature)
+        forces, moment = loads(pose)
         return [(forces.sum() - weight) / weight, moment[0] / (weight * rover.track_m),
                 moment[1] / (weight * rover.wheelbase_m)]
 
@@ -304,7 +324,7 @@ def static_equilibrium(rover, wheels, medium, model="drfm", steer_rad=(0.0, 0.0)
         fit = least_squares(residual, [z0, 0.0, 0.0], jac=_forward_jacobian(residual, steps), x_scale=[0.005, 0.01, 0.01],
                             bounds=(lower, upper), xtol=1e-12, ftol=1e-12)
         pose = tuple(float(v) for v in fit.x)
-    forces, _ = _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature)
+    forces, _ = loads(pose)
     sink = _wheel_sinkages(rover, wheels, pose, steer_rad)
     return Equilibrium(pose[0], pose[1], pose[2], tuple(map(float, sink)), tuple(map(float, forces)),
                        float(np.abs(fit.fun).max()))
@@ -340,15 +360,27 @@ def _wheel_sinkages(rover, wheels, pose, steer_rad):
 WHEELS = ("fl", "fr", "rl", "rr")
 
 
+# the hull points of each mesh a run has used: a sweep's runs share two meshes, and the hull
+# took four times 5-15 ms per run (TriMesh compares by identity, its arrays are read-only)
+_HULL_POINTS = weakref.WeakKeyDictionary()
+
+
 def _lowest_points(mesh):
     """The vertices a lowest point can be at: those of the convex hull (the minimum of a linear
-    function over the mesh lies on it), a few hundred instead of thousands."""
-    from scipy.spatial import ConvexHull, QhullError
+    function over the mesh lies on it), a few hundred instead of thousands; computed once per
+    mesh and process, read-only."""
+    points = _HULL_POINTS.get(mesh)
+    if points is None:
+        from scipy.spatial import ConvexHull, QhullError
 
-    try:
-        return mesh.vertices[ConvexHull(mesh.vertices).vertices]
-    except (QhullError, ValueError):
-        return mesh.vertices
+        try:
+            points = mesh.vertices[ConvexHull(mesh.vertices).vertices]
+        except (QhullError, ValueError):
+            points = mesh.vertices
+        points = np.ascontiguousarray(points, dtype=float)
+        points.setflags(write=False)
+        _HULL_POINTS[mesh] = points
+    return points
 
 
 def wheel_states(rover, wheels, steer_rad, wheel_speed_rad_s, equilibrium, trajectory):
@@ -433,9 +465,7 @@ def wheel_states_commanded(rover, wheels, equilibrium, trajectory):
         spin = np.asarray(trajectory[f"{w}_spin_rad"], dtype=float)
         a_, b_, c_ = H_R_W[:, 2, 0], H_R_W[:, 2, 1], H_R_W[:, 2, 2]
         rows = np.stack([a_ * np.cos(spin) - c_ * np.sin(spin), b_, a_ * np.sin(spin) + c_ * np.cos(spin)])
-        points = _lowest_points(wheels[i % 2].mesh)
-        lowest = np.concatenate([(points @ rows[:, k:k + 4096]).min(axis=0) for k in range(0, len(t), 4096)]
-                                or [np.zeros(0)])
+        lowest = kr.lowest_heights_m(_lowest_points(wheels[i % 2].mesh), np.ascontiguousarray(rows))
         out[f"{w}_sinkage_m"] = -(z + H_r[2] + lowest)
         rim = omega * radius
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -445,18 +475,15 @@ def wheel_states_commanded(rover, wheels, equilibrium, trajectory):
     return out
 
 
-def _lowest_below_centre(points, H_z_of_W, spin_rad, chunk=4096):
+def _lowest_below_centre(points, H_z_of_W, spin_rad):
     """(n,) lowest height [m] of ``points`` (k, 3) (wheel frame, about the centre) relative to
     the centre, the wheel turned by R_y(spin_rad) (n,) inside a frame whose z row in H is
     ``H_z_of_W`` (3,)."""
     a, b, c = H_z_of_W
-    lowest = np.empty(len(spin_rad))
-    for start in range(0, len(spin_rad), chunk):
-        phi = spin_rad[start:start + chunk]
-        # z row of H_R_W R_y(phi)
-        rows = np.stack([a * np.cos(phi) - c * np.sin(phi), np.full_like(phi, b), a * np.sin(phi) + c * np.cos(phi)])
-        lowest[start:start + chunk] = (points @ rows).min(axis=0)
-    return lowest
+    phi = np.asarray(spin_rad, dtype=float)
+    # z row of H_R_W R_y(phi)
+    rows = np.stack([a * np.cos(phi) - c * np.sin(phi), np.full_like(phi, b), a * np.sin(phi) + c * np.cos(phi)])
+    return kr.lowest_heights_m(points, rows)
 
 
 def equilibrium_from_sinkage(rover, wheels, medium, sinkage_m, model="drfm", steer_rad=(0.0, 0.0),
