@@ -202,7 +202,7 @@ def body_rotation(heading_rad, H_R_B, I_R_H, I_R_B):
     matmul3(I_R_H, H_R_B, I_R_B)
 
 
-@jit
+@jit_inline
 def sand_on_wheels(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, I_force_N, drive_torque_Nm, moment_z_Nm,
                    scratch):
     """Effect 1 (SPEC §4, §5): the wrench of the sand on each wheel at the pose of ``state``.
@@ -214,6 +214,9 @@ def sand_on_wheels(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, I_for
     the CoM [N m] (r x F plus each wheel's own moment about its centre) and the number of
     triangles whose stress was evaluated on the four wheels. ``scratch`` is
     :func:`new_wheel_scratch`'s buffers, allocated once per run rather than every step.
+    Inlined into its two callers: a real call handed over the four meshes' ~40 arrays and took
+    about 1.7 us of the 4 us that a step cost outside the wheel kernel (G3, 5 ms step,
+    benchmarks/simulate.py --overhead).
     """
     I_R_W, W_R_spin, I_R_mesh, I_centre, I_v_centre, I_omega_wheel, out = scratch
     B_wheel_centre = chassis.B_wheel_centre_m
@@ -382,28 +385,33 @@ def wrench_damping(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, wrenc
     """
     probe = Wheels(wheels.probe_left, wheels.probe_right, wheels.probe_left, wheels.probe_right)
     base_x, base_z = wrench0[0], wrench0[2]
-    if probe_apart:
-        base_x, _, base_z, _, _ = sand_on_wheels(probe, chassis, state, I_R_B, wheel_speed_rad_s, sand,
-                                                 probe_I_force_N, probe_drive_torque_Nm, probe_moment_z_Nm, scratch)
-    for j in range(4):
+    ahead = 0.0
+    # one loop over the evaluations (the base on the probe mesh, then the probes of
+    # _PROBE_VELOCITY in order) so that sand_on_wheels, inlined, is compiled once here
+    for k in range(JACOBIAN_PROBES + 1):
+        if k == 0 and not probe_apart:
+            continue
+        j = _PROBE_VELOCITY[k]
         h = JACOBIAN_DOMEGA_RAD_S if j == 3 else JACOBIAN_DV_M_S
-        ahead = _wrench_component(probe, chassis, with_velocity_step(state, j, h), I_R_B, wheel_speed_rad_s, sand,
-                                  probe_I_force_N, probe_drive_torque_Nm, probe_moment_z_Nm, scratch, j)
-        if j == 1 or j == 3:
-            behind = _wrench_component(probe, chassis, with_velocity_step(state, j, -h), I_R_B, wheel_speed_rad_s,
-                                       sand, probe_I_force_N, probe_drive_torque_Nm, probe_moment_z_Nm, scratch, j)
-            damping[j] = min(0.0, (ahead - behind) / (2.0 * h))
+        at = state if k == 0 else with_velocity_step(state, j, _PROBE_SIGN[k] * h)
+        fx, fy, fz, tz, _ = sand_on_wheels(probe, chassis, at, I_R_B, wheel_speed_rad_s, sand, probe_I_force_N,
+                                           probe_drive_torque_Nm, probe_moment_z_Nm, scratch)
+        if k == 0:
+            base_x, base_z = fx, fz
+            continue
+        value = fx if j == 0 else (fy if j == 1 else (fz if j == 2 else tz))
+        if _PROBE_SIGN[k] > 0.0:
+            ahead = value
+            if j == 0 or j == 2:
+                damping[j] = min(0.0, (ahead - (base_x if j == 0 else base_z)) / h)
         else:
-            damping[j] = min(0.0, (ahead - (base_x if j == 0 else base_z)) / h)
+            damping[j] = min(0.0, (ahead - value) / (2.0 * h))
 
 
-@jit_inline
-def _wrench_component(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, probe_I_force_N,
-                      probe_drive_torque_Nm, probe_moment_z_Nm, scratch, j):
-    """Component j (F_x, F_y, F_z, tau_z) of the sand wrench on the rover at ``state``."""
-    fx, fy, fz, tz, _ = sand_on_wheels(wheels, chassis, state, I_R_B, wheel_speed_rad_s, sand, probe_I_force_N,
-                                       probe_drive_torque_Nm, probe_moment_z_Nm, scratch)
-    return fx if j == 0 else (fy if j == 1 else (fz if j == 2 else tz))
+# The evaluations of wrench_damping in order: the base (velocity -1: the state itself, only on
+# a probe mesh apart), then forward steps of v_x and, central, v_y, v_z forward, omega central.
+_PROBE_VELOCITY = (-1, 0, 1, 1, 2, 3, 3)
+_PROBE_SIGN = (0.0, 1.0, 1.0, -1.0, 1.0, 1.0, -1.0)
 
 
 @jit_inline
