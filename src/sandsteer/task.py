@@ -149,8 +149,7 @@ def error_along_path_m(task, xy, spacing_m=ARC_SPACING_M):
     spacing_m [m] (SPEC §7): the tracking error over time."""
     xy = _path(xy, "xy")
     check_number("arc task: spacing_m", spacing_m, "positive")
-    distance, _ = _arc_tree(task.radius_m, task.sector_rad, float(spacing_m)).query(xy)
-    return distance
+    return _nearest_sample_distance_m(task, xy, float(spacing_m))
 
 
 def rms_error_m(task, xy, spacing_m=ARC_SPACING_M):
@@ -240,9 +239,51 @@ def _energy_per_distance_or_none(energy_J, distance_m):
 
 
 @lru_cache(maxsize=32)
+def _arc_samples(radius_m, sector_rad, spacing_m):
+    # a sweep scores thousands of runs on the same arc: sample it once per process
+    points = ArcTask(radius_m, sector_rad).points(spacing_m)
+    points.setflags(write=False)
+    return points
+
+
+@lru_cache(maxsize=32)
 def _arc_tree(radius_m, sector_rad, spacing_m):
-    # a sweep scores thousands of runs on the same arc: build its tree once per process
-    return cKDTree(ArcTask(radius_m, sector_rad).points(spacing_m))
+    return cKDTree(_arc_samples(radius_m, sector_rad, spacing_m))
+
+
+#: Points nearer the arc's centre than this fraction of R have their nearest arc sample looked
+#: up in a k-d tree (every sample is almost equally far from them); see
+#: :func:`_nearest_sample_distance_m`.
+_NEAR_CENTRE = 1e-3
+
+
+def _nearest_sample_distance_m(task, xy, spacing_m):
+    """(M,) distance [m] of each position xy (M, 2) [m] to the nearest of the arc's samples at
+    spacing_m, sqrt(dx^2 + dy^2) as the k-d tree computes it (the same bits, checked on five
+    million points: tests/unit/test_task.py).
+
+    Seen from the arc's centre, a sample's distance grows with the angle between it and the
+    point, so the nearest one lies next to the point's swept angle, or is an end of the arc
+    when the point is outside the sector: the two samples each side of that angle and the two
+    at each end are measured, instead of a tree query that visits every sample within the
+    point's distance of the arc (a 30 s run 10 cm off a 0.6 m arc: 30 ms). The margin between
+    the nearest and any other sample is many orders above rounding unless the point is almost
+    at the centre; those few go to the tree."""
+    points = _arc_samples(task.radius_m, task.sector_rad, spacing_m)
+    last = len(points) - 1
+    x, y = xy[:, 0], xy[:, 1]
+    nearest = np.floor(task.swept_angle(x, y) * (last / task.sector_rad))
+    nearest = np.clip(np.nan_to_num(nearest), 0, last).astype(np.int64)
+    ends = np.array([0, 1, last - 1, last])
+    candidates = np.concatenate([nearest[:, None] + np.arange(-1, 3), np.broadcast_to(ends, (len(xy), 4))], axis=1)
+    q = points[np.clip(candidates, 0, last)]
+    dx = x[:, None] - q[..., 0]
+    dy = y[:, None] - q[..., 1]
+    distance = np.sqrt(dx * dx + dy * dy).min(axis=1)
+    central = np.hypot(x, y - task.radius_m) < _NEAR_CENTRE * task.radius_m
+    if central.any():
+        distance[central] = _arc_tree(task.radius_m, task.sector_rad, spacing_m).query(xy[central])[0]
+    return distance
 
 
 def _path(xy, name):

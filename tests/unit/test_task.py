@@ -186,6 +186,24 @@ def test_error_is_the_distance_to_the_arc_within_half_a_sample(xy, radius_m, sec
     assert np.all(sampled <= exact + ARC_SPACING_M / 2 + 1e-12)
 
 
+@pytest.mark.parametrize("radius_m, sector_rad", [(0.45, math.pi / 2), (0.9, math.pi / 2), (0.6, math.pi),
+                                                   (0.3, 0.3)])
+def test_the_nearest_sample_is_the_one_a_tree_finds_bit_for_bit(radius_m, sector_rad):
+    # the error measures each position against the nearest arc sample found next to its swept
+    # angle (or at an end); a k-d tree over all samples must find the same distance, to the bit,
+    # for positions on, near and far from the arc, outside the sector and at its centre
+    from scipy.spatial import cKDTree
+
+    task = ArcTask(radius_m, sector_rad)
+    rng = np.random.default_rng(13)
+    s = rng.uniform(-0.5, sector_rad + 0.5, 40_000)
+    rho = radius_m * (1.0 + rng.standard_normal(s.size) * np.repeat([1e-3, 1e-2, 0.1, 1.0], s.size // 4))
+    xy = np.column_stack((rho * np.sin(s), radius_m - rho * np.cos(s)))
+    xy[:50] = [0.0, radius_m] + rng.normal(0.0, 1e-4 * radius_m, (50, 2))  # at the centre
+    tree_m, _ = cKDTree(task.points()).query(xy)
+    assert np.array_equal(error_along_path_m(task, xy), tree_m)
+
+
 @PROPERTY
 @given(radius_m=st.floats(0.05, 2.0), sector_rad=st.floats(0.01, math.pi))
 def test_the_arc_itself_scores_zero(radius_m, sector_rad):
