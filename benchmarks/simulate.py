@@ -4,10 +4,12 @@
 
     python benchmarks/simulate.py [--segment-mm 1.0 --slices 24 --side-factor 8 --steep-factor 0.7]
         [--quadrature clipped|centroid] [--study-step] [--against-old-default ROUNDS]
+    nice python benchmarks/simulate.py --overhead 3 --baseline-src /work/wt-old/src
 
 Prints the wall time, microseconds per step, the real-time factor against the study's 1.43
 (30 s simulated in 21 s on an i7-12700, SPEC §7), and the split between the wheel-force
-evaluation and the rest of the step. The force share is measured by timing the force kernel
+evaluation and the rest of the step (an estimate that subtracts two large numbers: ``--overhead``
+measures the rest directly). The force share is measured by timing the force kernel
 alone on the poses the run visited (every 100 Hz sample), in the same process, times the run's
 wrench evaluations per step (more than one where the linearly implicit step refreshes its
 velocity sensitivity; its probes are timed on their own mesh, by default the coarse one at a
