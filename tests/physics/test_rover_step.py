@@ -169,3 +169,19 @@ def test_the_loop_is_warmed_up_once_per_process(wheels, monkeypatch):
     assert sim.warm_up_loop(inputs) == 0.0
     result = sim.simulate(COARSE, SAND, DRIVING, ArcTask(0.6), settings, wheels=wheels)
     assert result.summary["compile_time_s"] == 0.0
+
+
+def test_lowest_heights_are_the_minimum_of_the_dot_products():
+    # the sinkage's kernel against the matrix product it replaced: the lowest of k points along
+    # each of n directions, to rounding (the product may fuse multiply and add), NaN where a
+    # direction is not finite, nothing for no direction
+    rng = np.random.default_rng(3)
+    points = rng.normal(0.0, 0.06, (210, 3))
+    rows = rng.normal(0.0, 1.0, (3, 500))
+    rows[:, 7] = [np.nan, 0.0, 1.0]
+    lowest = kr.lowest_heights_m(points, rows)
+    expected = (points @ rows).min(axis=0)
+    assert np.isnan(lowest[7]) and np.isnan(expected[7])
+    finite = np.arange(500) != 7
+    assert lowest[finite] == pytest.approx(expected[finite], rel=0.0, abs=1e-15)
+    assert kr.lowest_heights_m(points, np.zeros((3, 0))).shape == (0,)
