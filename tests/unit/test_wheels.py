@@ -4,10 +4,12 @@ Property tests draw random valid wheels at coarse resolution and check what ever
 mesh must satisfy (closed, outward, exact outer radius and width, side faces that tile the
 profile, mirror symmetry where the wheel is symmetric). The exact-geometry tests compare the
 default wheels with closed-form areas and volumes; the lug tests check the spiral profile and
-the chevron twist vertex by vertex against the law in the SpiralWheel docstring.
+the chevron twist vertex by vertex against the law in the SpiralWheel docstring. The vectorised
+builder is checked bit for bit against the loop builder it replaced.
 """
 
 import dataclasses
+import hashlib
 import math
 
 import numpy as np
@@ -19,7 +21,9 @@ from scipy.spatial import cKDTree
 
 from sandsteer.errors import InputError, MeshError
 from sandsteer.geometry.mesh import TriMesh, check_mesh
+from sandsteer.geometry import wheels
 from sandsteer.geometry.wheels import GrouserWheel, SmoothWheel, SpiralWheel, refined_by_triangles
+from tests.reference.wheel_mesh import swept_profile_mesh_loops
 
 PROPERTY = settings(max_examples=25, deadline=None)
 MIRROR = np.array([1.0, -1.0, 1.0])
@@ -281,6 +285,66 @@ def test_mirror_image_is_valid_and_symmetric_wheels_are_their_own_mirror(wheel):
     symmetric = wheel.kind != "spiral" or wheel.mirrored or wheel.twist_deg == 0.0
     if symmetric:
         assert_same_triangles(mesh, image)
+
+
+# --- the vectorised builder, bit for bit -------------------------------------------------
+
+#: sha256 of the vertices (little-endian float64) and faces (little-endian int64) of each mesh,
+#: computed with the per-quad, per-triangle builder of main at c68a4f1 (the code kept in
+#: tests/reference/wheel_mesh.py), before swept_profile_mesh was vectorised, on the project's
+#: machine (x86-64, NumPy 2.4.6). The resolutions are written out, so that a change of the
+#: generators' defaults leaves these meshes alone. A libm whose cos/sin round otherwise would
+#: move the vertex hashes; test_swept_mesh_equals_the_loops_it_replaced holds on any machine.
+MESH_SHA256 = {
+    "spiral 1.25 mm x 20": (
+        SpiralWheel(segment_mm=1.25, slices=20, side_factor=3.0, steep_factor=0.5), 23240,
+        "0ef0824f94cc285499d27a99df89109b77fd363f22f6d0c8ac983e93f9793dfe",
+        "ca1d63fdd4e3f3f979c3eea7935efc1d13a3d667c7c7e07a7ead341ea7a51f66"),
+    "spiral 2.5 mm x 28": (
+        SpiralWheel(segment_mm=2.5, slices=28, side_factor=8.0, steep_factor=0.7), 12648,
+        "8b92e1c9c4042e501a491cc1fb2b60a017036fa6480fdec8053727ad191dbc5c",
+        "095d7ca1105deaec01e7abc82663034fa57e58bcde613a21101da23244f91332"),
+    "spiral 3 mm x 8": (
+        SpiralWheel(segment_mm=3.0, slices=8, side_factor=3.0, steep_factor=0.5), 4644,
+        "c9827e8aed989fbfa7cfe3365d2c24e1d946d4cf541d1fca16262395f1dbaa5a",
+        "f5265d1f7c60de217c8c3d7a0c69d8bd60c434178a1fc60a441ee7cb647a0e2a"),
+    "spiral one-sided twist": (
+        SpiralWheel(segment_mm=3.0, slices=8, side_factor=3.0, steep_factor=0.5, mirrored=False, twist_deg=-20.0),
+        4644,
+        "b2c26170e36c2392278197776d14aefa68b4d901de19f163d2bd9803777ededd",
+        "292c9c51c268ab87b0b539f635826135b27d78335bf8fc6bce569566a1c3c752"),
+    "smooth": (
+        SmoothWheel(segment_mm=2.0, slices=4, side_factor=3.0), 3060,
+        "45894b2a6f8552cba6dc7e1ec090d378347f4c7a37e43f4ed4f1a484bf84b56f",
+        "187b179c069a1cfc52e891bbe18b23c6abf81b05ae18cab30d0addccd8ad954f"),
+    "grouser": (
+        GrouserWheel(segment_mm=1.5, slices=4, side_factor=1.0), 12432,
+        "350b7d8e0f2eff670db1da15105f3e739db4e2017f6cf72be19212865230618b",
+        "98f10dfafa805497b50d6c809e26f71ee52c6cacc0e41b3ef4a92249d9fab61a"),
+}
+
+
+@pytest.mark.parametrize("name", MESH_SHA256)
+def test_swept_mesh_has_the_bits_of_the_loop_builder(name):
+    wheel, triangles, vertices_sha256, faces_sha256 = MESH_SHA256[name]
+    mesh = wheel.mesh()
+    assert mesh.triangle_count == triangles
+    assert hashlib.sha256(np.ascontiguousarray(mesh.vertices, "<f8").tobytes()).hexdigest() == vertices_sha256
+    assert hashlib.sha256(np.ascontiguousarray(mesh.faces, "<i8").tobytes()).hexdigest() == faces_sha256
+
+
+@PROPERTY
+@given(st.one_of(spiral_wheels(), smooth_wheels(), grouser_wheels()))
+def test_swept_mesh_equals_the_loops_it_replaced(wheel):
+    """The vectorised builder against the loop builder it replaced, on this machine: the same
+    vertices and faces, in the same order, bit for bit."""
+    mesh = wheel.mesh()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(wheels, "swept_profile_mesh", swept_profile_mesh_loops)
+        reference = wheel.mesh()
+    assert reference.name == mesh.name
+    assert mesh.vertices.tobytes() == reference.vertices.tobytes()
+    assert np.array_equal(mesh.faces, reference.faces)
 
 
 # --- exact geometry of the default wheels ------------------------------------------------

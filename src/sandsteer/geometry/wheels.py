@@ -226,6 +226,12 @@ def _zip_rings(a_psi, a_ids, b_psi, b_ids):
     return _zipper(a_key, b_key, list(a_ids) + [a_ids[0]], list(b_ids) + [b_ids[0]])
 
 
+def _squared_distance(p, q):
+    """|p - q|^2 over the last axis, summed x, y, z in that order (as a sum over one point)."""
+    diff = p - q
+    return diff[..., 0] ** 2 + diff[..., 1] ** 2 + diff[..., 2] ** 2
+
+
 def swept_profile_mesh(profile_psi, profile_rho, y_m, twist_rad, segment_m, name, side_factor=1.0):
     """Closed mesh of a star-shaped side profile swept across slices y_m with twist.
 
@@ -249,40 +255,36 @@ def swept_profile_mesh(profile_psi, profile_rho, y_m, twist_rad, segment_m, name
         axis=-1,
     ).reshape(-1, 3)
     vid = np.arange(s_count * k_count).reshape(s_count, k_count)
-    faces = []
-    for s in range(s_count - 1):
-        for k in range(k_count):
-            a, b = vid[s, k], vid[s, (k + 1) % k_count]
-            c, d = vid[s + 1, (k + 1) % k_count], vid[s + 1, k]
-            # split along the shorter diagonal (a twisted tread makes sheared quads); ties go
-            # to a-c for y > 0 and b-d for y < 0, so mirror images split alike
-            ac = np.sum((tread[a] - tread[c]) ** 2)
-            bd = np.sum((tread[b] - tread[d]) ** 2)
-            upper = 0.5 * (y_m[s] + y_m[s + 1]) >= 0.0
-            if ac < bd * (1.0 - 1e-9) or (upper and ac <= bd * (1.0 + 1e-9)):
-                faces += [(a, c, b), (a, d, c)]
-            else:
-                faces += [(a, d, b), (b, d, c)]
+    # quad (s, k) has corners a = (s, k), b = (s, k + 1), c = (s + 1, k + 1), d = (s + 1, k)
+    a, b = vid[:-1], np.roll(vid[:-1], -1, axis=1)
+    c, d = np.roll(vid[1:], -1, axis=1), vid[1:]
+    # split along the shorter diagonal (a twisted tread makes sheared quads); ties go to a-c
+    # for y > 0 and b-d for y < 0, so mirror images split alike
+    ac = _squared_distance(tread[a], tread[c])
+    bd = _squared_distance(tread[b], tread[d])
+    upper = (0.5 * (y_m[:-1] + y_m[1:]) >= 0.0)[:, None]
+    split_ac = (ac < bd * (1.0 - 1e-9)) | (upper & (ac <= bd * (1.0 + 1e-9)))
+    split_ac = split_ac[..., None]
+    first = np.where(split_ac, np.stack([a, c, b], axis=-1), np.stack([a, d, b], axis=-1))
+    second = np.where(split_ac, np.stack([a, d, c], axis=-1), np.stack([b, d, c], axis=-1))
+    faces = [np.stack([first, second], axis=-2).reshape(-1, 3)]  # quad by quad, as (s, k) ascend
     vertices = [tread]
     next_id = len(tread)
     face_psi, face_rho, face_tris = _side_face(profile_psi, profile_rho, list(range(k_count)), k_count, segment_m,
                                                side_factor)
+    face_tris = np.array(face_tris, dtype=np.int64).reshape(-1, 3)
     for s, outward in ((0, -1.0), (s_count - 1, 1.0)):
         # the template numbers boundary vertices 0..K-1 and its interior vertices from K on
-        interior = np.arange(len(face_psi)) + next_id
-        def ident(i, s=s, interior=interior):
-            return int(vid[s, i]) if i < k_count else int(interior[i - k_count])
+        ident = np.concatenate([vid[s], np.arange(len(face_psi)) + next_id])
         psi = face_psi + twist_rad[s]
         pts = np.stack([face_rho * np.cos(psi), np.full(len(psi), y_m[s]), face_rho * np.sin(psi)], axis=1)
         vertices.append(pts)
         next_id += len(pts)
-        all_pts = np.concatenate(vertices)
-        for tri in face_tris:
-            ids = [ident(i) for i in tri]
-            p = all_pts[ids]
-            normal_y = np.cross(p[1] - p[0], p[2] - p[0])[1]
-            faces.append(tuple(ids) if normal_y * outward > 0 else (ids[0], ids[2], ids[1]))
-    return TriMesh(np.concatenate(vertices), np.array(faces), name)
+        ids = ident[face_tris]
+        p = np.concatenate(vertices)[ids]
+        normal_y = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])[:, 1]
+        faces.append(np.where((normal_y * outward > 0)[:, None], ids, ids[:, [0, 2, 1]]))
+    return TriMesh(np.concatenate(vertices), np.concatenate(faces), name)
 
 
 def _slices(width_m, count):
