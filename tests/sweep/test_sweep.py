@@ -226,6 +226,25 @@ def test_a_worker_that_dies_fails_only_its_own_run(tmp_path):
     assert (others["status"] == "ok").all() and (others["eps_rms_m"] == others["run_id"]).all()
 
 
+def test_a_pool_worker_sets_one_blas_thread_before_numpy_loads(monkeypatch):
+    """A pool process, started as run_pool starts them, has lifeline.ONE_THREAD in its
+    environment before anything imports NumPy (which reads it once, when it loads its BLAS),
+    whatever the parent's environment says."""
+    import concurrent.futures as cf
+    import multiprocessing
+
+    from sandsteer.sweep import lifeline
+    from tests.sweep import one_thread_worker
+
+    names = sorted(lifeline.ONE_THREAD)
+    initargs = (os.getpid(), f"{one_thread_worker.__name__}:init", names)
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "4")  # a parent's own setting does not reach the workers
+    with cf.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn"), initializer=lifeline.start,
+                                initargs=initargs) as pool:
+        seen = pool.submit(one_thread_worker.seen).result()
+    assert seen == {"numpy_loaded": False, "environ": {name: "1" for name in names}}
+
+
 def test_ctrl_c_in_one_process_keeps_the_runs_already_done(tmp_path, monkeypatch):
     config = SweepConfig(0.6, samples=64, rover=ROVER, duration_s=0.5)
     real = RunContext.run

@@ -8,6 +8,13 @@ the one that started it (it may have died before that request), imports and runs
 initializer, and checks again. A watcher thread covers other systems. The parent's pid comes
 from the parent itself: after a parent's death ``os.getppid()`` names whoever adopted the
 orphan, so a worker that asked only once its imports were done took its adopter for its parent.
+
+Before those imports it also sets the BLAS and OpenMP pools to one thread
+(:data:`ONE_THREAD`), read once, when NumPy loads its BLAS: a sweep runs one worker per core,
+and on a busy machine a product's extra threads made it up to 40x slower. Thread counts do not
+change the results (each output of the products here is one dot product of three numbers,
+whatever thread computes it; a sweep's rows are the same bits either way). Dask's nanny sets the
+same variables for the workers it starts (``distributed.nanny.pre-spawn-environ``).
 """
 
 import ctypes
@@ -20,12 +27,16 @@ import time
 
 PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
+#: The environment a worker sets before it imports NumPy: one BLAS / OpenMP thread.
+ONE_THREAD = {"OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+
 
 def start(parent_pid, init_name, *init_args):
-    """Tie this process to ``parent_pid``, then call the initializer ``init_name``
-    ("package.module:function") with ``init_args``."""
+    """Tie this process to ``parent_pid``, set :data:`ONE_THREAD`, then call the initializer
+    ``init_name`` ("package.module:function") with ``init_args``."""
     # Ctrl-C is the parent's to handle (it stops the workers); a worker never prints a traceback
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.environ.update(ONE_THREAD)
     leave_with(parent_pid)
     module, _, name = init_name.partition(":")
     init = getattr(importlib.import_module(module), name)
