@@ -5,6 +5,7 @@
     python benchmarks/simulate.py [--segment-mm 1.0 --slices 24 --side-factor 8 --steep-factor 0.7]
         [--quadrature clipped|centroid] [--study-step] [--against-old-default ROUNDS]
     nice python benchmarks/simulate.py --overhead 3 --baseline-src /work/wt-old/src
+    nice python benchmarks/simulate.py --process-setup 5 --baseline-src /work/wt-old/src
 
 Prints the wall time, microseconds per step, the real-time factor against the study's 1.43
 (30 s simulated in 21 s on an i7-12700, SPEC §7), and the split between the wheel-force
@@ -39,6 +40,13 @@ processes that stay up over the rounds (so compilation is paid once and is not t
 Each figure is the minimum over the repeats within a round, then the median over rounds; the
 ratio this / baseline is the median of the per-round ratios. ``uptime`` is printed before and
 after: on a shared machine only the ratios compare.
+
+``--process-setup ROUNDS [--baseline-src DIR]`` measures what each ``sandsteer simulate`` process
+and each sweep worker pays once, alternated round by round in the same way but in fresh processes
+(Numba's cache warmed first, its loading included): the default wheel's mesh build (minimum of
+5 in one process), the wheels' preparation as ``simulate()`` does it (``prepare_wheels`` and the
+Jacobian probes' ``probe_wheels``, minimum of 3), and the wall time of a whole
+``sandsteer simulate --group G3 --duration 0.005 --json`` process (minimum of 2).
 """
 
 import argparse
@@ -300,9 +308,85 @@ def overhead(rounds, baseline_src):
         shutil.rmtree(scratch, ignore_errors=True)
 
 
+def process_setup_child():
+    """A worker of ``--process-setup``: prints the mesh build and wheel preparation times [ms]."""
+    rover = RoverSpec()
+    mesh_ms, prepare_ms = [], []
+    for _ in range(5):
+        start = time.perf_counter()
+        rover.wheel.mesh()
+        mesh_ms.append(1e3 * (time.perf_counter() - start))
+    for _ in range(3):
+        start = time.perf_counter()
+        probe_wheels(rover, prepare_wheels(rover), DEFAULT_INTEGRATION.jacobian_mesh)
+        prepare_ms.append(1e3 * (time.perf_counter() - start))
+    print(json.dumps({"mesh_ms": min(mesh_ms), "prepare_ms": min(prepare_ms)}), flush=True)
+
+
+#: The command whose whole process ``--process-setup`` times: one 5 ms step of G3, no files.
+SETUP_COMMAND = ["simulate", "--group", "G3", "--duration", "0.005", "--json"]
+
+
+def _fresh(src, cache_dir, args):
+    """Run ``args`` in a fresh interpreter on checkout ``src``; (wall [s], stdout)."""
+    env = dict(os.environ)
+    env["PYTHONPATH"] = src + os.pathsep + env.get("PYTHONPATH", "")
+    if cache_dir is not None:
+        env["NUMBA_CACHE_DIR"] = cache_dir
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, *args], env=env, capture_output=True, text=True, check=True)
+    return time.perf_counter() - start, done.stdout
+
+
+def process_setup(rounds, baseline_src):
+    """``--process-setup``: the per-process set-up for this checkout and the baseline, alternated
+    round by round (baseline first), each figure in fresh processes."""
+    this_src = os.path.dirname(os.path.dirname(os.path.abspath(sys.modules["sandsteer"].__file__)))
+    sources = {"baseline": os.path.abspath(baseline_src), "this": this_src} if baseline_src else {"this": this_src}
+    scratch = tempfile.mkdtemp(prefix="sandsteer-setup-")
+    cli = ["-c", "import sys; from sandsteer.cli import main; sys.exit(main(sys.argv[1:]))", *SETUP_COMMAND]
+    labels = ("default wheel mesh build [ms]", "prepare_wheels + probe_wheels [ms]",
+              "whole `sandsteer simulate` one-step G3 process [s]")
+    try:
+        caches = {name: (os.path.join(scratch, name) if name == "baseline" else None) for name in sources}
+        for name, src in sources.items():
+            # untimed: the first run compiles, the second stamps a new cache folder with the
+            # kernels' sources (kernels.tie_cache_to_sources, which empties an unstamped one)
+            # and compiles again, the third loads
+            for _ in range(3):
+                _fresh(src, caches[name], cli)
+        print(f"checkouts: " + ", ".join(f"{n} {s}" for n, s in sources.items()))
+        print(f"before: {_uptime()}", flush=True)
+        results = {(name, label): [] for name in sources for label in labels}
+        for k in range(rounds):
+            for name, src in sources.items():
+                _, out = _fresh(src, caches[name], [os.path.abspath(__file__), "--process-setup-child"])
+                child = json.loads(out)
+                wall_s = min(_fresh(src, caches[name], cli)[0] for _ in range(2))
+                for label, value in zip(labels, (child["mesh_ms"], child["prepare_ms"], wall_s)):
+                    results[name, label].append(value)
+                print(f"round {k + 1} {name:>8}: " + ", ".join(f"{results[name, label][-1]:.4g}" for label in labels),
+                      flush=True)
+        print(f"after: {_uptime()}")
+        print(f"medians over {rounds} alternated rounds (each the minimum of its repeats):")
+        print(f"{'figure':52s}" + "".join(f"{n:>12s}" for n in sources) + (f"{'this/base':>12s}" if len(sources) > 1
+                                                                             else ""))
+        for label in labels:
+            row = f"{label:52s}" + "".join(f"{statistics.median(results[n, label]):12.4g}" for n in sources)
+            if len(sources) > 1:
+                ratio = statistics.median(a / b for a, b in zip(results["this", label], results["baseline", label]))
+                row += f"{ratio:11.3f}x"
+            print(row)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
 def main():
     if len(sys.argv) == 3 and sys.argv[1] == "--overhead-child":
         overhead_child(sys.argv[2])
+        return
+    if sys.argv[1:] == ["--process-setup-child"]:
+        process_setup_child()
         return
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--segment-mm", type=float, default=SpiralWheel.segment_mm)
@@ -317,11 +401,16 @@ def main():
                         help="alternate with the defaults before issue 12 part 3 for ROUNDS rounds")
     parser.add_argument("--overhead", type=int, metavar="ROUNDS",
                         help="the cost outside the wheel kernel and the per-run set-up, for ROUNDS rounds")
+    parser.add_argument("--process-setup", type=int, metavar="ROUNDS",
+                        help="what each simulate process and sweep worker pays once, for ROUNDS rounds")
     parser.add_argument("--baseline-src", metavar="DIR",
-                        help="with --overhead: alternate with the checkout whose src folder is DIR")
+                        help="with --overhead or --process-setup: alternate with the checkout whose src folder is DIR")
     args = parser.parse_args()
     if args.overhead:
         overhead(args.overhead, args.baseline_src)
+        return
+    if args.process_setup:
+        process_setup(args.process_setup, args.baseline_src)
         return
     rover = RoverSpec(wheel=SpiralWheel(segment_mm=args.segment_mm, slices=args.slices, side_factor=args.side_factor,
                                         steep_factor=args.steep_factor))
