@@ -721,3 +721,32 @@ def test_a_full_disk_is_one_line_exit_1_and_writes_no_report(tmp_path, capsys, m
     assert code == 1 and out == "" and len(err.splitlines()) == 1 and "Traceback" not in err, err
     assert err.startswith(f"sandsteer: error: no space left on the device to write {tmp_path / 'report'} ("), err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["g3"]  # no report, no temporary folder
+
+
+def test_one_wheel_recorded_by_a_sweep_and_by_a_simulation_is_one_wheel_in_the_report():
+    """A sweep's manifest leaves out wheel keys added since records began where they hold the
+    value every wheel had before (steep_factor 0.5); a run summary writes them. The report reads
+    both as the one wheel they are: one figure used by both, one text in the tables."""
+    from types import SimpleNamespace
+
+    from sandsteer.geometry.wheels import SpiralWheel
+    from sandsteer.report.figures import wheel_figures
+    from sandsteer.report.sources import wheel_text
+    from sandsteer.rover.spec import RoverSpec
+
+    rover = RoverSpec(wheel=SpiralWheel(segment_mm=4.0, slices=4, steep_factor=0.5))
+    manifest_toml, summary_toml = rover.to_toml(recorded=True), rover.to_toml()
+    assert "steep_factor" not in manifest_toml and "steep_factor = 0.5" in summary_toml
+    assert wheel_text(manifest_toml) == wheel_text(summary_toml)
+    sources = [SimpleNamespace(kind="sweep", label="sweep", identity={"rover_toml": manifest_toml}),
+               SimpleNamespace(kind="simulation", label="run", rover_toml=summary_toml)]
+    import matplotlib.pyplot as plt
+
+    try:
+        (figure,) = wheel_figures(sources)
+        assert "sweep, run" in figure.caption
+        # another steep factor is another wheel
+        other = RoverSpec(wheel=SpiralWheel(segment_mm=4.0, slices=4, steep_factor=0.7)).to_toml()
+        assert len(wheel_figures(sources + [SimpleNamespace(kind="simulation", label="b", rover_toml=other)])) == 2
+    finally:
+        plt.close("all")

@@ -165,6 +165,18 @@ def test_robustness_lists_a_folder_without_an_optimum_and_computes_the_rest(swee
     assert (out / "robustness.png").read_bytes().startswith(b"\x89PNG")
     legend = [t.get_text() for t in robustness_figure(data["rows"]).axes[1].get_legend().get_texts()]
     assert len(legend) == 3 and sum(t.endswith(": no optimum") for t in legend) == 2
+    # --out a file: that one line, not also the list of folders without an optimum
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    code = main(["robustness", str(sweeps["arc1"]), str(unselected), "--out", str(afile)])
+    printed, err = capsys.readouterr()
+    assert code == 2 and err.splitlines() == [f"sandsteer: error: robustness: --out {afile}: is a file, not a folder"]
+    # a best.json that cannot be read is refused, not taken for a sweep never selected
+    (infeasible / "best.json").write_text("{not json")
+    code = main(["robustness", str(sweeps["arc1"]), str(infeasible), "--out", str(tmp_path / "r2")])
+    printed, err = capsys.readouterr()
+    assert code == 2 and len(err.splitlines()) == 1 and f"{infeasible / 'best.json'}: unreadable" in err
+    assert not (tmp_path / "r2").exists()
     # no optimum anywhere: the table is still written, and the exit status says nothing was driven
     assert main(["robustness", str(unselected), "--out", str(tmp_path / "none")]) == 3
     assert "no optimum" in capsys.readouterr().err

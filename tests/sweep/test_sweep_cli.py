@@ -148,6 +148,12 @@ def test_compare_with_no_feasible_run_for_any_strategy_exits_3_as_optimize_does(
     assert err.splitlines()[-1] == "sandsteer: no feasible run for any strategy at any radius: nothing to compare"
     for name in ("comparison.md", "comparison.csv", "comparison.png", "r0.6_fs/best.json", "r0.6_ds/best.json"):
         assert (tmp_path / "study" / name).exists(), name
+    # again without figures: the earlier comparison's figure goes with the tables it showed
+    code = main(["compare", "--radii", "0.6", "--samples", "2", "--wheel", "smooth", "--duration", "1",
+                 "--workers", "1", "--no-figures", "--out", str(tmp_path / "study")])
+    capsys.readouterr()
+    assert code == 3
+    assert (tmp_path / "study" / "comparison.md").exists() and not (tmp_path / "study" / "comparison.png").exists()
 
 
 def test_an_unreachable_scheduler_is_refused_before_anything_is_written(tmp_path, capsys, monkeypatch):

@@ -232,4 +232,6 @@ def compare_strategies(sweeps, out_dir, objective="elec", allow_incomplete=False
 
             save_figure(comparison_figure(rows), out / "comparison.png")
             files += ("comparison.png",)
+        else:  # an earlier comparison's figure would stand beside tables it no longer shows
+            (out / "comparison.png").unlink(missing_ok=True)
     return Comparison(rows, markdown, frame, records, objective, out, files)

@@ -52,8 +52,8 @@ class SweepOptimum:
 def read_optimum(folder):
     """The :class:`SweepOptimum` of the sweep ``folder`` (run_id None, with the reason, when it
     has no selected optimum: no feasible run, or ``sandsteer select`` has not run);
-    ``InputError`` (one line naming the folder) when it is no sweep folder or its best.json
-    names a run its results do not hold."""
+    ``InputError`` (one line naming the folder) when it is no sweep folder, or its best.json
+    cannot be read or names a run its results do not hold."""
     from ..sweep.config import SweepConfig
     from ..sweep.store import SweepStore, read_manifest
 
@@ -62,13 +62,21 @@ def read_optimum(folder):
         raise InputError(f"robustness: {folder}: no such sweep folder")
     if read_manifest(folder) is None:
         raise InputError(f"robustness: {folder}: not a sweep folder (no manifest; sandsteer optimize --out makes one)")
-    try:
-        best = json.loads((folder / "best.json").read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+    best_path = folder / "best.json"
+    if not best_path.exists():
         best = None
+    else:
+        try:
+            best = json.loads(best_path.read_text(encoding="utf-8"))
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise InputError(f"robustness: {best_path}: unreadable ({type(exc).__name__}); "
+                             f"sandsteer select {folder} writes it again") from None
+        if not isinstance(best, dict):
+            raise InputError(f"robustness: {best_path}: not a selection (no JSON object); "
+                             f"sandsteer select {folder} writes it again")
     store = SweepStore.open(folder)
     config = SweepConfig.from_manifest(store.manifest)
-    if not isinstance(best, dict):
+    if best is None:
         return SweepOptimum(folder, config, None, None, "never selected")
     if best.get("run_id") is None:
         return SweepOptimum(folder, config, None, None, "no feasible run")
@@ -234,13 +242,13 @@ def run_robustness(folders, scales, out_dir, plant=None, say=None):
     scales = check_scales(scales)
     if not folders:
         raise InputError("robustness: give at least one sweep folder")
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"robustness: --out {out}: is a file, not a folder")
     optima = [read_optimum(f) for f in folders]
     line = no_optimum_line(optima)
     if line and say:
         say(line)
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"robustness: --out {out}: is a file, not a folder")
     rows = robustness_rows(optima, scales, plant)
     savings = fs_over_ds_savings(rows)
     out.mkdir(parents=True, exist_ok=True)

@@ -16,7 +16,7 @@ import numpy as np
 from ..optimize.figures import sweep_scatter
 from ..plots import force_figure, new_figure
 from ..task import ArcTask, error_along_path_m
-from .sources import toml_table, wheel_text
+from .sources import recorded_wheel, toml_table, wheel_text
 from .tables import _sweeps
 
 LARGE_SWEEP = 1000  # runs above which a scatter's points are drawn as a raster, translucent
@@ -168,8 +168,8 @@ def wheel_figures(sources):
     rovers += [(c.label, c.rover_toml) for c in sources if c.kind == "calibration"]
     wheels = {}  # the wheel table's items -> (rover TOML, folders using it)
     for label, text in rovers:
-        wheel = toml_table(text).get("wheel")
-        if isinstance(wheel, dict):
+        wheel = recorded_wheel(text)
+        if wheel is not None:
             wheels.setdefault(repr(sorted(wheel.items())), (text, []))[1].append(label)
     out = []
     for k, (text, users) in enumerate(wheels.values(), start=1):

@@ -330,10 +330,24 @@ def toml_table(text):
         return {}
 
 
-def wheel_text(rover_toml):
-    """The wheel a rover TOML names, for people: its type and parameters, or the mesh file."""
+def recorded_wheel(rover_toml):
+    """The wheel table a recorded rover TOML names, with every generator parameter added since
+    such records began (:data:`~sandsteer.geometry.wheels.KEYS_ADDED`) filled in at the value a
+    record without it ran, so that one wheel reads the same from a manifest (which leaves those
+    out) and from a run summary (which writes them); None when there is no wheel table."""
+    from ..geometry.wheels import KEYS_ADDED
+
     wheel = toml_table(rover_toml).get("wheel")
     if not isinstance(wheel, dict):
+        return None
+    added = KEYS_ADDED.get(wheel.get("type", "spiral"), {})
+    return {**wheel, **{k: v for k, v in added.items() if k not in wheel}}
+
+
+def wheel_text(rover_toml):
+    """The wheel a rover TOML names, for people: its type and parameters, or the mesh file."""
+    wheel = recorded_wheel(rover_toml)
+    if wheel is None:
         return None
     kind = wheel.get("type", "spiral")
     if kind == "file":
