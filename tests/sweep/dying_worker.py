@@ -5,7 +5,8 @@ import os
 
 from distributed.diagnostics.plugin import WorkerPlugin
 
-from sandsteer.sweep.context import failed_row
+from sandsteer.sweep.context import WORKER_DIED, failed_row
+from sandsteer.sweep.space import PARAMETERS
 
 #: The run whose worker kills itself, as a segfault or the out-of-memory killer would.
 DEADLY_RUN = 5
@@ -20,7 +21,7 @@ def batch(batch):
     for run_id, params in batch:
         if run_id == DEADLY_RUN:
             os._exit(1)
-        row = failed_row(run_id, params)  # a complete row with every result column...
+        row = failed_row(run_id, params, WORKER_DIED, PARAMETERS)  # a complete row with every result column...
         row.update(status="ok", completed=True, eps_rms_m=float(run_id), steps=1)  # ...made a fake success
         row["eps_rms_rel"] = row["eps_rms_m"] / 0.6
         rows.append(row)

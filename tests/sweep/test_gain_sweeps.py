@@ -98,6 +98,30 @@ def test_every_run_stores_the_gains_it_ran_with(gain_sweep):
     assert base["eps_rms_m"] != row["eps_rms_m"]
 
 
+def test_a_failed_run_of_a_gain_sweep_keeps_its_gains_and_a_short_row_is_refused():
+    """A run that could not be done is stored with every drawn value, gains included; a caller
+    handing the five steering parameters for a gain sweep's columns is a bug, not a short row."""
+    from sandsteer.sweep.context import failed_row
+
+    columns = (*PARAMETERS, "gain_k_yaw_per_s")
+    row = failed_row(7, (1.0, 2.0, 3.0, 4.0, 5.0, 9.5), "it broke", columns)
+    assert row["gain_k_yaw_per_s"] == 9.5 and row["status"] == "failed: it broke" and not row["completed"]
+    with pytest.raises(ValueError, match="5 parameters for the 6 columns"):
+        failed_row(7, (1.0, 2.0, 3.0, 4.0, 5.0), "it broke", columns)
+
+
+def test_a_refined_point_of_a_gain_sweep_names_its_gains_as_best_json_does():
+    from sandsteer.optimize.refine import _point
+
+    swept = sweep_config({"radius": 0.6, "controller": "arc", "samples": 8, "ranges": {"gain_k_yaw_per_s": (2, 30)}})
+    row = {**swept.design().iloc[3].to_dict(), "eps_rms_m": 0.01, "eps_rms_rel": 0.01 / 0.6,
+           "e_dist_elec_J_per_m": 200.0, "completed": True}
+    point = _point(row, swept, "e_dist_elec_J_per_m")
+    assert point["gains"] == {"k_yaw_per_s": row["gain_k_yaw_per_s"]}
+    plain = sweep_config({"radius": 0.6, "controller": "arc", "samples": 8})
+    assert "gains" not in _point({**row, "run_id": 3}, plain, "e_dist_elec_J_per_m")
+
+
 def test_the_optimum_is_simulated_again_with_its_own_gains(gain_sweep, tmp_path, capsys):
     best = json.loads((gain_sweep / "best.json").read_text())
     rows = pd.read_parquet(gain_sweep / "results").set_index("run_id")

@@ -109,9 +109,11 @@ def _point(row, config, column):
         return None
     params = [float(row[name]) for name in config.space.columns]
     command = config.command(params)
+    gains = config.space.gains_of(params)
     return {
         "run_id": int(row["run_id"]) if row["run_id"] >= 0 else None,
         "parameters": dict(zip(config.space.columns, params)),
+        **({"gains": gains} if gains else {}),  # as best.json has them, for a sweep of gains
         "steer_deg": list(command.steer_deg),
         "rpm": list(command.wheel_rpm),
         "ratios": params[2:len(PARAMETERS)],

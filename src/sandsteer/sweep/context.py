@@ -10,7 +10,7 @@ import numpy as np
 
 from ..rover.simulate import prepare_wheels, simulate
 from .config import SweepConfig
-from .space import PARAMETERS, ParameterSpace
+from .space import ParameterSpace
 #: Columns of a result row (the contract of DIR/results/), after the five parameters and the
 #: swept gains (``gain_NAME``, only where a sweep sweeps gains).
 RESULT_COLUMNS = ("status", "completed", "eps_rms_m", "eps_rms_rel", "e_dist_elec_J_per_m", "e_dist_mech_J_per_m",
@@ -77,12 +77,13 @@ def run_columns(identity):
 WORKER_DIED = "the worker process running it died"
 
 
-def failed_row(run_id, params, reason=WORKER_DIED, columns=None):
+def failed_row(run_id, params, reason, columns):
     """The result row of a run that could not be done, with the reason in its status; ``params``
-    in the order of ``columns`` (the sweep's ``space.columns``, :func:`run_columns`; None: the
-    five parameters of a sweep without gains)."""
+    in the order of ``columns`` (the sweep's ``space.columns``, :func:`run_columns`), one each."""
+    if len(params) != len(columns):
+        raise ValueError(f"failed_row: {len(params)} parameters for the {len(columns)} columns {tuple(columns)}")
     row = {"run_id": int(run_id)}
-    row.update({name: float(v) for name, v in zip(columns or PARAMETERS, params)})
+    row.update({name: float(v) for name, v in zip(columns, params)})
     row.update({key: float("nan") for key in RESULT_COLUMNS})
     row.update(status=f"failed: {' '.join(str(reason).split())}", completed=False, steps=0)
     return row

@@ -9,7 +9,7 @@ from typing import NamedTuple
 
 from ...errors import SweepError
 from .. import lifeline
-from ..context import failed_row, run_columns, worker_batch, worker_init
+from ..context import WORKER_DIED, failed_row, run_columns, worker_batch, worker_init
 from .base import batches_of
 
 
@@ -106,7 +106,8 @@ def run_pool(identity, store, batches, workers, bar=None, worker=SWEEP_WORKER):
                 raise SweepError(f"sweep workers fail to start ({exc}); try --workers 1") from None
             for batch, alone in in_flight.values():
                 if alone:
-                    store.write_batch([failed_row(run_id, params, columns=run_columns(identity)) for run_id, params in batch])
+                    columns = run_columns(identity)
+                    store.write_batch([failed_row(run_id, params, WORKER_DIED, columns) for run_id, params in batch])
                     if bar:
                         bar.update(len(batch))
                 else:
