@@ -80,8 +80,15 @@ def local_longer(tmp_path_factory):
     return _frame(run_sweep(LONGER, tmp_path_factory.mktemp("local") / "longer", workers=1, progress=False))
 
 
-def _default_sigint():
-    signal.signal(signal.SIGINT, signal.SIG_DFL)
+def _interruptible():
+    """Make sure the commands this test process starts take Ctrl-C as from a terminal. A process
+    started in the background of a non-interactive shell (``.ci/run &``, nohup) begins with
+    SIGINT ignored, and an ignored signal stays ignored through fork and exec: the sweep client
+    would then finish every run after its SIGINT. A handled signal goes back to its default in
+    the child. Set here, in the main thread, rather than in a preexec_fn, which is unsafe in a
+    process with threads (the Dask clients')."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 class Processes:
@@ -90,12 +97,10 @@ class Processes:
     def __init__(self, folder):
         self.folder = folder
         self.started = []
+        _interruptible()
 
     def start(self, args, **kwargs):
-        # Ctrl-C at its default, as a terminal starts a command: an ignored SIGINT of this
-        # process (should anything in it have set one) would be inherited through exec
-        proc = subprocess.Popen(args, start_new_session=True, stdin=subprocess.DEVNULL,
-                                preexec_fn=_default_sigint, **kwargs)
+        proc = subprocess.Popen(args, start_new_session=True, stdin=subprocess.DEVNULL, **kwargs)
         self.started.append(proc)
         return proc
 
@@ -363,8 +368,9 @@ def test_ctrl_c_on_a_local_cluster_stops_cleanly_and_the_store_resumes(local_lon
     cli = procs.sandsteer(["optimize", *CLI_LONGER, "--samples", "96", "--cluster", "local", "--workers", "2",
                            "--out", str(out)])
     _wait(lambda: (out / "results").is_dir() and len(_parts(out)) >= 1, "1 stored batch", cli)
-    # the client holds the folder while the cluster runs (that a second command is then refused
-    # is test_store_safety's)
+    # the client holds the folder while the cluster runs: its pid in the store's lock, which is
+    # the executor's no matter (test_store_safety has a second command refused by a holder with
+    # a local pool)
     assert (out / ".lock").read_text().startswith(f"pid {cli.pid} ")
     os.kill(cli.pid, signal.SIGINT)
     code, _, err = _finish(cli, timeout_s=120)
