@@ -64,6 +64,8 @@ class PreparedWheel:
     rho_max: float
     y_abs_max: float
     reach_max: float
+    clip_bin_bounds: np.ndarray
+    clip_bin_y: np.ndarray
     rows_b: np.ndarray
 
     @classmethod
@@ -96,6 +98,23 @@ class PreparedWheel:
             bin_y[k] = (y_s[a:b].min(), y_s[a:b].max())
         corners = np.ascontiguousarray(mesh.vertices[mesh.faces][order])
         reach = np.ascontiguousarray(np.linalg.norm(corners - c[order][:, None, :], axis=2).max(axis=1))
+        # the clipped rule's bounds: the same over every corner of a bin's triangles, their angle
+        # taken near their centroid's (a bin across psi = +-pi gets all angles)
+        corner_psi = np.arctan2(corners[:, :, 2], corners[:, :, 0])
+        corner_psi += 2.0 * math.pi * np.round((psi_s[:, None] - corner_psi) / (2.0 * math.pi))
+        corner_rho = np.hypot(corners[:, :, 0], corners[:, :, 2])
+        clip_bounds = np.zeros((n_bins, 8))
+        clip_bin_y = np.zeros((n_bins, 2))
+        for k in range(n_bins):
+            a, b = bin_start[k], bin_start[k + 1]
+            if a == b:
+                continue
+            lo, hi = corner_psi[a:b].min(), corner_psi[a:b].max()
+            if lo < -math.pi or hi > math.pi:
+                lo, hi = -math.pi - 1.0, math.pi + 1.0
+            clip_bounds[k] = (math.cos(lo), math.sin(lo), math.cos(hi), math.sin(hi), lo, hi,
+                              corner_rho[a:b].min(), corner_rho[a:b].max())
+            clip_bin_y[k] = (corners[a:b, :, 1].min(), corners[a:b, :, 1].max())
         return cls(
             mesh=mesh,
             centroids_b=np.ascontiguousarray(c[order]),
@@ -112,17 +131,22 @@ class PreparedWheel:
             rho_max=rho_max,
             y_abs_max=float(np.abs(c[:, 1]).max()),
             reach_max=float(reach.max()),
-            rows_b=mesh_rows(c[order], mesh.normals[order], mesh.areas[order]),
+            clip_bin_bounds=clip_bounds,
+            clip_bin_y=clip_bin_y,
+            rows_b=mesh_rows(c[order], mesh.normals[order], mesh.areas[order], corners),
         )
 
     def kernel_mesh_args(self, quadrature=DEFAULT_QUADRATURE):
         """The leading arguments of :func:`kernels.wrench.wheel_wrench`, for a quadrature by name:
         the mesh tuple carries it, so that the rover loop passes it on unchanged."""
         qid = quadrature_id(quadrature)
-        # the centroid rule's cull is not lowered by the triangles' reach
-        reach_max = self.reach_max if qid == QUADRATURE_CLIPPED else 0.0
+        # the centroid rule's cull is not lowered by the triangles' reach; the clipped rule's bins
+        # are bounded over their corners
+        clipped = qid == QUADRATURE_CLIPPED
+        reach_max = self.reach_max if clipped else 0.0
         return (self.centroids_b, self.normals_b, self.areas, self.vertices_b, self.reach_b, self.bin_start,
-                self.bin_bounds, self.bin_y, self.n_psi, self.n_rho, self.rho_max, self.y_abs_max, reach_max, qid,
+                self.clip_bin_bounds if clipped else self.bin_bounds, self.clip_bin_y if clipped else self.bin_y,
+                self.n_psi, self.n_rho, self.rho_max, self.y_abs_max, reach_max, qid,
                 self.rows_b)
 
     @property

@@ -12,7 +12,7 @@ from sandsteer.force import PreparedWheel, WheelState, evaluate_wrench, lug_peri
 from sandsteer.geometry.mesh import TriMesh
 from sandsteer.geometry.wheels import SmoothWheel, SpiralWheel
 from sandsteer.kernels import stress
-from sandsteer.kernels.wrench import clipped_moments, new_wrench_buffer, wheel_wrench
+from sandsteer.kernels.wrench import clipped_moments, clipped_moments_branch_free, new_wrench_buffer, wheel_wrench
 from sandsteer.terrain.media import PRESETS, Medium
 from tests.physics.test_kernel_vs_reference import WHEELS, _random_state
 from tests.reference import numpy_model as ref
@@ -57,6 +57,32 @@ def test_clipped_moments_on_the_ramp():
     half = np.array(clipped_moments(0.3, 0.2, 0.5, 0.5, 0.5, 0.5, 1.0))
     whole = np.array(clipped_moments(0.3, 0.2, 0.5, 0.5, 0.5, 0.5, 0.0))
     assert half[0] == whole[0] and half[1:] == pytest.approx(0.5 * whole[1:], rel=1e-14)
+
+
+def test_branch_free_clip_equals_the_case_by_case_one():
+    """The kernel integrates cut triangles without branches (clipped_moments_branch_free); it must
+    give clipped_moments' part on random corners and on the ties: a corner on the surface, on the
+    line n.v = 0 or on the ramp's full-weight line, two cuts through one corner, nothing or all
+    inside."""
+    rng = np.random.default_rng(21)
+    cases = [(*rng.normal(size=6), l_full) for l_full in (0.0, 0.05, 0.3, 2.0) for _ in range(500)]
+    cases += [(*np.abs(rng.normal(size=3)), *rng.normal(size=3), 0.3) for _ in range(300)]
+    cases += [(0.0, 1.0, 2.0, 1.0, -1.0, 0.5, 0.0), (0.0, 1.0, 2.0, 0.0, 1.0, 0.5, 0.3),
+              (1.0, 1.0, 1.0, 0.3, 1.0, 0.0, 0.3), (0.0, -1.0, 1.0, 0.0, 1.0, -1.0, 0.0),
+              (0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.5), (1.0, 2.0, 3.0, 0.3, 0.3, 0.3, 0.3),
+              (-1.0, -1.0, -1.0, 1.0, 1.0, 1.0, 0.0), (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 0.1),
+              (0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 0.0), (1.0, 2.0, 0.5, -1.0, -2.0, 0.0, 0.2)]
+    for case in cases:
+        want = np.array(clipped_moments(*case))
+        got = np.array(clipped_moments_branch_free(*case))
+        depth = max(abs(c) for c in case[:3])
+        assert got[0] == pytest.approx(want[0], abs=1e-14), case
+        # the ramp's moments subtract the part beyond l_full from the ramp over all that leads,
+        # losing up to max(l) / l_full of the digits (within 1e-15 for the wheel's |l| <= |v|)
+        spread = 1.0 if case[6] == 0.0 else max(1.0, max(abs(c) for c in case[3:6]) / case[6])
+        assert np.abs(got[1:] - want[1:]).max() <= 1e-14 * spread * depth, case
+    assert clipped_moments_branch_free(-1.0, -2.0, 0.0, 1.0, 1.0, 1.0, 0.3) == (0.0, 0.0, 0.0, 0.0)
+    assert clipped_moments_branch_free(1.0, 2.0, 3.0, -1.0, 0.0, -2.0, 0.3)[0] == 0.0
 
 
 def test_clipped_rule_is_exact_on_one_triangle():
@@ -124,8 +150,8 @@ def test_clipped_kernel_matches_reference(wheel, model, ramp_deg):
         # the kernel evaluates the stress of the triangles with a buried, leading part alone
         assert evaluated == touched
         scale = np.linalg.norm(force) + 1e-30
-        assert np.max(np.abs(out[:3] - force)) <= 1e-9 * scale
-        assert np.max(np.abs(out[3:] - moment)) <= 1e-9 * scale * wheel.outer_radius_m
+        assert np.max(np.abs(out[:3] - force)) <= 1e-12 * scale
+        assert np.max(np.abs(out[3:] - moment)) <= 1e-12 * scale * wheel.outer_radius_m
         checked += touched > 0
     assert checked > 8
 

@@ -14,23 +14,25 @@ Array conventions (all float64, SI; the mesh arrays C-contiguous):
     centroids_b (N, 3)  triangle centroids in the wheel body frame, about the wheel centre [m]
     normals_b   (N, 3)  outward unit normals in the wheel body frame [-]
     areas       (N,)    triangle areas [m^2]
-    vertices_b  (N, 3, 3) the corners of each triangle, body frame [m] (the clipped rule's)
-    reach_b     (N,)    distance of each triangle's farthest corner from its centroid [m]
+    vertices_b  (N, 3, 3) the corners of each triangle, body frame [m] (not read: rows_b has them)
+    reach_b     (N,)    distance of each triangle's farthest corner from its centroid [m] (not read)
     bin_start   (K+1,)  int64 offsets: the triangles of bin k are bin_start[k]:bin_start[k+1]
     bin_bounds  (K, 8)  per bin: cos psi_lo, sin psi_lo, cos psi_hi, sin psi_hi, psi_lo,
-                        psi_hi [rad], rho_min, rho_max [m]; and bin_y (K, 2) y_min, y_max [m]
+                        psi_hi [rad], rho_min, rho_max [m]; and bin_y (K, 2) y_min, y_max [m]:
+                        the ranges of the bin's centroids (centroid rule) or of all their
+                        corners (clipped rule)
     bin k = i_psi * n_rho + i_rho, i_psi over n_psi equal sectors of [-pi, pi); within a bin
                         the triangles are sorted by radius rho
-    rows_b      (MESH_ROWS, M) the centroid rule's data as rows (:func:`mesh_rows`): centroid x,
-                        y, z [m], normal x, y, z [-], area [m^2]; M >= N + SPAN_PAD, the padding
-                        rows are a level face of no area that the kernel never counts
+    rows_b      (MESH_ROWS, M) the mesh as rows (:func:`mesh_rows`): centroid x, y, z [m], normal
+                        x, y, z [-], area [m^2], the corners (9) [m]; M >= N + SPAN_PAD, the
+                        padding rows are a level face of no area that the kernel never counts
 """
 
 import math
 
 import numpy as np
 
-from .jit import jit, jit_fused, jit_inline, stack_empty
+from .jit import jit_fused, jit_inline, stack_empty
 from .stress import (LEADING_THRESHOLD, MODEL_DRFM, MODEL_RFT3D, drfm_weight_constants, element_stress_w,
                      leading_ramp_inverse, leading_weight)
 
@@ -66,86 +68,11 @@ def _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limi
     return radial + axial - _CULL_SLACK_M < limit
 
 
-# Buried triangles are gathered into chunks of this many and each chunk is evaluated in
-# branch-free passes over contiguous rows, which LLVM vectorises. With 128 the whole work
-# array (26 KB) stays in the L1 cache; 256 measured 3 % slower.
-CHUNK = 128
-# Rows of the per-chunk work array (each CHUNK long, stored one after the other): the
-# gathered body-frame centroid, normal and area and the depth (pass 1), the world-frame
-# lever arm, normal, direction of motion and speed (pass 2), force and moment (pass 3).
-_BX, _BY, _BZ, _AX, _AY, _AZ, _AREA, _DEPTH = 0, 1, 2, 3, 4, 5, 6, 7
-_RX, _RY, _RZ, _NX, _NY, _NZ, _UX, _UY, _UZ, _SPEED = 8, 9, 10, 11, 12, 13, 14, 15, 16, 17
-_FX, _FY, _FZ, _MX, _MY, _MZ = 18, 19, 20, 21, 22, 23
-# the depths of a run of up to CHUNK consecutive triangles of one bin, buried or not
-_SCAN = 24
-# n.v_hat of each gathered triangle (pass 3): it leads when this exceeds LEADING_THRESHOLD
-_N_DOT_U = 25
-_ROWS = 26
-_WORK_SIZE = _ROWS * CHUNK
-# the clipped rule's pass 1b borrows rows that are free until passes 2 and 3 fill them: the
-# body-frame corners (9 rows from _RX), their depths and leading function (from _FX)
-_CORNERS = _RX
-_CORNER_DEPTH = _FX
-_CORNER_LEAD = _FX + 3
-
 #: Quadratures (SPEC §4 step 3): the centroid rule, and the exact clipping of each flat triangle
 #: at the surface and at n.v = 0, the leading ramp's weight integrated over what remains, with the
 #: stress at its weighted centroid.
 QUADRATURE_CENTROID = 0
 QUADRATURE_CLIPPED = 1
-
-
-@jit
-def _chunk_wrench(count, index, work, centroids_b, normals_b, areas, vertices_b, quadrature, limit, at_rest,
-                  I_R_mesh, I_v_centre, I_omega, model, params, dyn_coef, out):
-    """Add to out[0:6] the force and moment of the ``count`` gathered triangles ``index[:count]``
-    (their centroid depths in the depth row of ``work``), summed in the order given.
-
-    Returns the number of triangles whose stress was evaluated. Pass 1 gathers each triangle's
-    data into contiguous rows (for the clipped rule, pass 1b replaces its centroid, depth and
-    area by those of its buried leading part and drops the triangles without one, see
-    :func:`_chunk_clip`); passes 2 and 3 are SPEC §4 steps 1-2 and 4 and §4.3 (see
-    :func:`wheel_wrench`) for every triangle, written as selects so that LLVM vectorises them;
-    pass 4 sums in order the triangles that lead (step 3), so the result does not depend on how
-    the triangles were split into chunks. A triangle that does not lead adds exactly 0 (the sums
-    start at +0.0 and never become -0.0, so adding zeros leaves them as they are, bit for bit).
-    """
-    for i in range(count):
-        j = index[i]
-        work[_BX * CHUNK + i] = centroids_b[j, 0]
-        work[_BY * CHUNK + i] = centroids_b[j, 1]
-        work[_BZ * CHUNK + i] = centroids_b[j, 2]
-        work[_AX * CHUNK + i] = normals_b[j, 0]
-        work[_AY * CHUNK + i] = normals_b[j, 1]
-        work[_AZ * CHUNK + i] = normals_b[j, 2]
-        work[_AREA * CHUNK + i] = areas[j]
-    ramp_inverse = leading_ramp_inverse(model, params)
-    if quadrature == QUADRATURE_CLIPPED:
-        count = _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_centre, I_omega,
-                            ramp_inverse)
-        # the clipped rule has integrated the ramp's weight into each row's depth
-        ramp_inverse = 0.0
-    # kinematics and forces in two loops: fused into one they measured 15 % slower
-    _chunk_kinematics(count, work, I_R_mesh, I_v_centre, I_omega)
-    # one loop per model, each free of the model test
-    if model == MODEL_DRFM:
-        _chunk_forces(count, work, MODEL_DRFM, params, ramp_inverse, dyn_coef)
-    else:
-        _chunk_forces(count, work, MODEL_RFT3D, params, ramp_inverse, dyn_coef)
-    # six running sums side by side (each alone would wait on its own last addition); the
-    # leading test is applied here, not in the vectorised loop, where code that runs only
-    # for leading elements made LLVM gather the model parameters lane by lane
-    fx, fy, fz, mx, my, mz = out[0], out[1], out[2], out[3], out[4], out[5]
-    for i in range(count):
-        leading = work[_N_DOT_U * CHUNK + i] > LEADING_THRESHOLD
-        fx += work[_FX * CHUNK + i] if leading else 0.0
-        fy += work[_FY * CHUNK + i] if leading else 0.0
-        fz += work[_FZ * CHUNK + i] if leading else 0.0
-        mx += work[_MX * CHUNK + i] if leading else 0.0
-        my += work[_MY * CHUNK + i] if leading else 0.0
-        mz += work[_MZ * CHUNK + i] if leading else 0.0
-    out[0], out[1], out[2], out[3], out[4], out[5] = fx, fy, fz, mx, my, mz
-    return count
 
 
 # --- the clipped rule (SPEC §4 step 3, "Quadrature") ---------------------------------------
@@ -284,164 +211,122 @@ def clipped_moments(d0, d1, d2, l0, l1, l2, l_full):
     return frac, i0, i1, i2
 
 
-@jit_inline
-def _chunk_clip(count, index, work, vertices_b, limit, at_rest, I_R_mesh, I_v_centre, I_omega, ramp_inverse):
-    """Pass 1b of the clipped rule: of rows 0..count-1, those with a buried, leading part are
-    moved, in order, to the first rows (their number is returned), the centroid row becoming the
-    body-frame weighted centroid r* = sum mu_k b_k of that part, the depth row its weighted mean
-    depth and the area row its area, so that depth x area = int w d dA exactly, w the leading
-    ramp's weight (SPEC §4 step 3), and the passes that follow evaluate the stress at r* with
-    weight 1 (the caller passes them the sharp rule).
-
-    The ramp's weight w = clamp(n.v / (sin theta_0 |v|), 0, 1) is taken with |v| the speed at
-    the triangle's centroid, so that it is affine in l = n.v between l = 0 and l_full = sin theta_0
-    |v| (``ramp_inverse`` = 1 / sin theta_0; 0 is the sharp rule, l_full = 0); the triangle is cut
-    there too and w d integrated exactly on the ramp (:func:`clipped_moments`). A weight taken at
-    one point instead slows the rule from second order to about first.
-
-    The leading function l = n.v is affine over the triangle of a rigid wheel: with n, v_c and
-    Omega turned into the body frame, l(b) = n.v_c + b.(R^T (n x Omega)). A wheel all of whose
-    points move slower than the rest speed (``at_rest``) presses straight down (SPEC §4 step 2):
-    then l = -n_z over the whole triangle. (The rest rule is the wheel's, not the corner's: a
-    corner slower than 1e-6 m/s beside faster ones lies micrometres from the instantaneous
-    axis; there the ramp's |v| is 1 and l = n.v_hat.) The first loop treats every triangle as
-    wholly buried and leading with weight 1 (mu_k = (S + d_k) / 4S with S the sum of the corner
-    depths); the second clips, in scalar code, only the triangles cut by the surface or by l =
-    l_full; the third keeps those with a part.
-    """
-    s0 = 1.0 / ramp_inverse if ramp_inverse > 0.0 else 0.0
-    r00, r01, r02 = I_R_mesh[0, 0], I_R_mesh[0, 1], I_R_mesh[0, 2]
-    r10, r11, r12 = I_R_mesh[1, 0], I_R_mesh[1, 1], I_R_mesh[1, 2]
-    r20, r21, r22 = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
-    vcx, vcy, vcz = I_v_centre[0], I_v_centre[1], I_v_centre[2]
-    wx, wy, wz = I_omega[0], I_omega[1], I_omega[2]
-    for i in range(count):
-        j = index[i]
-        ax = work[_AX * CHUNK + i]
-        ay = work[_AY * CHUNK + i]
-        az = work[_AZ * CHUNK + i]
-        nx = r00 * ax + r01 * ay + r02 * az
-        ny = r10 * ax + r11 * ay + r12 * az
-        nz = r20 * ax + r21 * ay + r22 * az
-        # m = n x Omega in the world frame, then R^T m
-        mx = ny * wz - nz * wy
-        my = nz * wx - nx * wz
-        mz = nx * wy - ny * wx
-        mbx = r00 * mx + r10 * my + r20 * mz
-        mby = r01 * mx + r11 * my + r21 * mz
-        mbz = r02 * mx + r12 * my + r22 * mz
-        base = nx * vcx + ny * vcy + nz * vcz
-        d_sum = 0.0
-        for k in range(3):
-            bx = vertices_b[j, k, 0]
-            by = vertices_b[j, k, 1]
-            bz = vertices_b[j, k, 2]
-            work[(_CORNERS + 3 * k) * CHUNK + i] = bx
-            work[(_CORNERS + 3 * k + 1) * CHUNK + i] = by
-            work[(_CORNERS + 3 * k + 2) * CHUNK + i] = bz
-            d = limit - (r20 * bx + r21 * by + r22 * bz)
-            lead = -nz if at_rest else base + (bx * mbx + by * mby + bz * mbz)
-            work[(_CORNER_DEPTH + k) * CHUNK + i] = d
-            work[(_CORNER_LEAD + k) * CHUNK + i] = lead
-            d_sum += d
-        work[_DEPTH * CHUNK + i] = 1.0  # area fraction
-        for k in range(3):
-            work[(_BX + k) * CHUNK + i] = (d_sum + work[(_CORNER_DEPTH + k) * CHUNK + i]) * (1.0 / 12.0)
-    for i in range(count):
-        d0 = work[_CORNER_DEPTH * CHUNK + i]
-        d1 = work[(_CORNER_DEPTH + 1) * CHUNK + i]
-        d2 = work[(_CORNER_DEPTH + 2) * CHUNK + i]
-        l0 = work[_CORNER_LEAD * CHUNK + i]
-        l1 = work[(_CORNER_LEAD + 1) * CHUNK + i]
-        l2 = work[(_CORNER_LEAD + 2) * CHUNK + i]
-        # the centroid's speed sets the ramp's full-weight line l = l_full
-        l_full = 0.0
-        if s0 > 0.0:
-            speed = 1.0
-            if not at_rest:
-                cx = (work[_CORNERS * CHUNK + i] + work[(_CORNERS + 3) * CHUNK + i]
-                      + work[(_CORNERS + 6) * CHUNK + i]) * (1.0 / 3.0)
-                cy = (work[(_CORNERS + 1) * CHUNK + i] + work[(_CORNERS + 4) * CHUNK + i]
-                      + work[(_CORNERS + 7) * CHUNK + i]) * (1.0 / 3.0)
-                cz = (work[(_CORNERS + 2) * CHUNK + i] + work[(_CORNERS + 5) * CHUNK + i]
-                      + work[(_CORNERS + 8) * CHUNK + i]) * (1.0 / 3.0)
-                rx = r00 * cx + r01 * cy + r02 * cz
-                ry = r10 * cx + r11 * cy + r12 * cz
-                rz = r20 * cx + r21 * cy + r22 * cz
-                vx = vcx + wy * rz - wz * ry
-                vy = vcy + wz * rx - wx * rz
-                vz = vcz + wx * ry - wy * rx
-                speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-            l_full = s0 * speed
-        if min(d0, d1, d2) > 0.0 and min(l0, l1, l2) > l_full:
-            continue
-        frac, i0, i1, i2 = clipped_moments(d0, d1, d2, l0, l1, l2, l_full)
-        work[_DEPTH * CHUNK + i] = frac
-        work[_BX * CHUNK + i] = i0
-        work[_BY * CHUNK + i] = i1
-        work[_BZ * CHUNK + i] = i2
-    # keep, in order, only the triangles with a buried, leading part: the passes that follow
-    # (the stress) run for those alone, about half the buried ones on a rolling wheel
-    kept = 0
-    for i in range(count):
-        frac = work[_DEPTH * CHUNK + i]
-        i0 = work[_BX * CHUNK + i]
-        i1 = work[_BY * CHUNK + i]
-        i2 = work[_BZ * CHUNK + i]
-        moment = i0 + i1 + i2
-        if not (moment > 0.0 and frac > 0.0):
-            continue
-        inv = 1.0 / moment
-        mu0 = i0 * inv
-        mu1 = i1 * inv
-        mu2 = i2 * inv
-        # kept <= i: every row written here at kept has been read already
-        for a in range(3):
-            work[(_BX + a) * CHUNK + kept] = (mu0 * work[(_CORNERS + a) * CHUNK + i]
-                                              + mu1 * work[(_CORNERS + 3 + a) * CHUNK + i]
-                                              + mu2 * work[(_CORNERS + 6 + a) * CHUNK + i])
-            work[(_AX + a) * CHUNK + kept] = work[(_AX + a) * CHUNK + i]
-        work[_DEPTH * CHUNK + kept] = moment / frac
-        work[_AREA * CHUNK + kept] = frac * work[_AREA * CHUNK + i]
-        kept += 1
-    return kept
+# --- the clipped rule's cut triangles, branch-free ------------------------------------------
+# clipped_moments decides case by case; the same integrals written without branches, for a
+# loop over the cut triangles of a block that LLVM vectorises. A cut at f = 0 (f affine) leaves
+# of a triangle either nothing, all of it, the corner triangle at the one corner on the positive
+# side, or the triangle less the corner triangle at the one corner on the negative side: always
+# sigma x (the corner triangle at the corner alone on its side) + tau x (the triangle), with
+# (sigma, tau) = (0, 0), (0, 1), (1, 0) or (-1, 1) by the number of corners where f > 0.
 
 
 @jit_inline
-def _chunk_kinematics(count, work, I_R_mesh, I_v_centre, I_omega):
-    """SPEC §4 steps 1-2 for rows 0..count-1: p - c = R r_b, n = R n_b, v = v_c + Omega x (p - c),
-    its direction (-z below the rest speed, where the speed is taken as 0) and speed."""
-    r00, r01, r02 = I_R_mesh[0, 0], I_R_mesh[0, 1], I_R_mesh[0, 2]
-    r10, r11, r12 = I_R_mesh[1, 0], I_R_mesh[1, 1], I_R_mesh[1, 2]
-    r20, r21, r22 = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
-    vcx, vcy, vcz = I_v_centre[0], I_v_centre[1], I_v_centre[2]
-    wx, wy, wz = I_omega[0], I_omega[1], I_omega[2]
-    for i in range(count):
-        bx = work[_BX * CHUNK + i]
-        by = work[_BY * CHUNK + i]
-        bz = work[_BZ * CHUNK + i]
-        rx = r00 * bx + r01 * by + r02 * bz
-        ry = r10 * bx + r11 * by + r12 * bz
-        rz = r20 * bx + r21 * by + r22 * bz
-        vx = vcx + wy * rz - wz * ry
-        vy = vcy + wz * rx - wx * rz
-        vz = vcz + wx * ry - wy * rx
-        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
-        at_rest = speed < REST_SPEED_M_S
-        inv_speed = 1.0 / (1.0 if at_rest else speed)
-        ax = work[_AX * CHUNK + i]
-        ay = work[_AY * CHUNK + i]
-        az = work[_AZ * CHUNK + i]
-        work[_RX * CHUNK + i] = rx
-        work[_RY * CHUNK + i] = ry
-        work[_RZ * CHUNK + i] = rz
-        work[_NX * CHUNK + i] = r00 * ax + r01 * ay + r02 * az
-        work[_NY * CHUNK + i] = r10 * ax + r11 * ay + r12 * az
-        work[_NZ * CHUNK + i] = r20 * ax + r21 * ay + r22 * az
-        work[_UX * CHUNK + i] = 0.0 if at_rest else vx * inv_speed
-        work[_UY * CHUNK + i] = 0.0 if at_rest else vy * inv_speed
-        work[_UZ * CHUNK + i] = -1.0 if at_rest else vz * inv_speed
-        work[_SPEED * CHUNK + i] = 0.0 if at_rest else speed
+def _pick(first, second, a, b, c):
+    """a if first, else b if second, else c (selects, so that loops vectorise)."""
+    return a if first else (b if second else c)
+
+
+@jit_inline
+def _corner_cut(p, q, r, fp, fq, fr):
+    """The cut of triangle p, q, r (corners (u, v, d, l): barycentric lambda_1, lambda_2, depth and
+    leading function) at f = 0, f being fp, fq, fr at its corners: (sigma, tau, area, x, a, b), the
+    part where f > 0 being sigma x (x, a, b) + tau x (p, q, r), x the corner alone on its side, a and
+    b where f vanishes on its two edges (in the triangle's order), area = |x a b| / |p q r|."""
+    ip = fp > 0.0
+    iq = fq > 0.0
+    ir = fr > 0.0
+    n = (1.0 if ip else 0.0) + (1.0 if iq else 0.0) + (1.0 if ir else 0.0)
+    xp = (ip != iq) & (ip != ir)
+    xq = (iq != ip) & (iq != ir)
+    x = (_pick(xp, xq, p[0], q[0], r[0]), _pick(xp, xq, p[1], q[1], r[1]), _pick(xp, xq, p[2], q[2], r[2]),
+         _pick(xp, xq, p[3], q[3], r[3]))
+    y = (_pick(xp, xq, q[0], r[0], p[0]), _pick(xp, xq, q[1], r[1], p[1]), _pick(xp, xq, q[2], r[2], p[2]),
+         _pick(xp, xq, q[3], r[3], p[3]))
+    z = (_pick(xp, xq, r[0], p[0], q[0]), _pick(xp, xq, r[1], p[1], q[1]), _pick(xp, xq, r[2], p[2], q[2]),
+         _pick(xp, xq, r[3], p[3], q[3]))
+    fx = _pick(xp, xq, fp, fq, fr)
+    fy = _pick(xp, xq, fq, fr, fp)
+    fz = _pick(xp, xq, fr, fp, fq)
+    # x lies alone on its side only when one or two corners are positive; then fx - fy, fx - fz
+    # do not vanish (the others give finite numbers that sigma = 0 drops)
+    mixed = (n == 1.0) | (n == 2.0)
+    ty = fx / ((fx - fy) if mixed else 1.0)
+    tz = fx / ((fx - fz) if mixed else 1.0)
+    a = (x[0] + ty * (y[0] - x[0]), x[1] + ty * (y[1] - x[1]), x[2] + ty * (y[2] - x[2]), x[3] + ty * (y[3] - x[3]))
+    b = (x[0] + tz * (z[0] - x[0]), x[1] + tz * (z[1] - x[1]), x[2] + tz * (z[2] - x[2]), x[3] + tz * (z[3] - x[3]))
+    sigma = 1.0 if n == 1.0 else (-1.0 if n == 2.0 else 0.0)
+    tau = 1.0 if n >= 2.0 else 0.0
+    return sigma, tau, ty * tz, x, a, b
+
+
+@jit_inline
+def _piece_integrals(p, q, r, area, inv_full):
+    """Over triangle p, q, r (corners as in :func:`_corner_cut`) of ``area`` times the triangle's:
+    int d, int d u, int d v and int w d, int w d u, int w d v, all over |T|, with w = l inv_full,
+    exact for affine d, w and u, v (int fg = |t|/12 (S_f S_g + sum f_i g_i), int fgh = |t|/60
+    (S_f S_g S_h + sum_i (f_i g_i S_h + f_i h_i S_g + g_i h_i S_f) + 2 sum f_i g_i h_i), S the sums of
+    the corner values)."""
+    wp, wq, wr = p[3] * inv_full, q[3] * inv_full, r[3] * inv_full
+    s_d = p[2] + q[2] + r[2]
+    s_u = p[0] + q[0] + r[0]
+    s_v = p[1] + q[1] + r[1]
+    s_w = wp + wq + wr
+    du = p[2] * p[0] + q[2] * q[0] + r[2] * r[0]
+    dv = p[2] * p[1] + q[2] * q[1] + r[2] * r[1]
+    wdp, wdq, wdr = wp * p[2], wq * q[2], wr * r[2]
+    wd = wdp + wdq + wdr
+    wu = wp * p[0] + wq * q[0] + wr * r[0]
+    wv = wp * p[1] + wq * q[1] + wr * r[1]
+    wdu = wdp * p[0] + wdq * q[0] + wdr * r[0]
+    wdv = wdp * p[1] + wdq * q[1] + wdr * r[1]
+    k2 = area * (1.0 / 12.0)
+    k3 = area * (1.0 / 60.0)
+    sw_sd = s_w * s_d
+    return (area * s_d * (1.0 / 3.0), k2 * (s_d * s_u + du), k2 * (s_d * s_v + dv), k2 * (sw_sd + wd),
+            k3 * (sw_sd * s_u + wd * s_u + wu * s_d + du * s_w + 2.0 * wdu),
+            k3 * (sw_sd * s_v + wd * s_v + wv * s_d + dv * s_w + 2.0 * wdv))
+
+
+@jit_inline
+def _leading_part(p, q, r, area, l_full, inv_full, sharp):
+    """Of triangle p, q, r (``area`` times the triangle's), the part that leads (l > 0): its area
+    and (int w d, int w d u, int w d v) / |T| with the leading ramp's w = min(l / l_full, 1) (1 for
+    the ``sharp`` rule): int over l > 0 of w_1 d less int over l > l_full of (w_1 - 1) d, w_1 = l /
+    l_full (1 and 0 for the sharp rule)."""
+    s_lead, t_lead, a_lead, x, a, b = _corner_cut(p, q, r, p[3], q[3], r[3])
+    s_full, t_full, a_full, xf, af, bf = _corner_cut(p, q, r, p[3] - l_full, q[3] - l_full, r[3] - l_full)
+    whole = _piece_integrals(p, q, r, area, inv_full)
+    corner = _piece_integrals(x, a, b, area * a_lead, inv_full)
+    beyond = _piece_integrals(xf, af, bf, area * a_full, inv_full)
+    frac = s_lead * (area * a_lead) + t_lead * area
+    if sharp:
+        # w = 1 over the leading part
+        return (frac, s_lead * corner[0] + t_lead * whole[0], s_lead * corner[1] + t_lead * whole[1],
+                s_lead * corner[2] + t_lead * whole[2])
+    return (frac,
+            (s_lead * corner[3] + t_lead * whole[3])
+            - (s_full * (beyond[3] - beyond[0]) + t_full * (whole[3] - whole[0])),
+            (s_lead * corner[4] + t_lead * whole[4])
+            - (s_full * (beyond[4] - beyond[1]) + t_full * (whole[4] - whole[1])),
+            (s_lead * corner[5] + t_lead * whole[5])
+            - (s_full * (beyond[5] - beyond[2]) + t_full * (whole[5] - whole[2])))
+
+
+@jit_inline
+def clipped_moments_branch_free(d0, d1, d2, l0, l1, l2, l_full):
+    """:func:`clipped_moments` without branches: the triangle cut at d = 0 (:func:`_corner_cut`),
+    each of its two terms cut at l = 0 and l = l_full (:func:`_leading_part`)."""
+    sharp = not l_full > 0.0
+    inv_full = 0.0 if sharp else 1.0 / (l_full if l_full > 0.0 else 1.0)
+    s_d, t_d, a_d, x, a, b = _corner_cut((0.0, 0.0, d0, l0), (1.0, 0.0, d1, l1), (0.0, 1.0, d2, l2), d0, d1, d2)
+    f_t, i_t, u_t, v_t = _leading_part((0.0, 0.0, d0, l0), (1.0, 0.0, d1, l1), (0.0, 1.0, d2, l2), 1.0, l_full,
+                                       inv_full, sharp)
+    f_c, i_c, u_c, v_c = _leading_part(x, a, b, a_d, l_full, inv_full, sharp)
+    frac = s_d * f_c + t_d * f_t
+    total = s_d * i_c + t_d * i_t
+    i1 = s_d * u_c + t_d * u_t
+    i2 = s_d * v_c + t_d * v_t
+    return frac, total - i1 - i2, i1, i2
 
 
 @jit_inline
@@ -464,48 +349,16 @@ def _element_wrench(model, rx, ry, rz, nx, ny, nz, ux, uy, uz, speed, depth, are
     return fx, fy, fz, ry * fz - rz * fy, rz * fx - rx * fz, rx * fy - ry * fx, n_dot_u
 
 
-@jit_inline
-def _chunk_forces(count, work, model, params, ramp_inverse, dyn_coef):
-    """:func:`_element_wrench` of rows 0..count-1 of ``work``, into its force, moment and n.v_hat
-    rows."""
-    # read once, before the loop (see stress.DRFM_WEIGHT_CONSTANTS)
-    w = drfm_weight_constants(params) if model == MODEL_DRFM else (0.0,)
-    for i in range(count):
-        fx, fy, fz, mx, my, mz, n_dot_u = _element_wrench(
-            model, work[_RX * CHUNK + i], work[_RY * CHUNK + i], work[_RZ * CHUNK + i], work[_NX * CHUNK + i],
-            work[_NY * CHUNK + i], work[_NZ * CHUNK + i], work[_UX * CHUNK + i], work[_UY * CHUNK + i],
-            work[_UZ * CHUNK + i], work[_SPEED * CHUNK + i], work[_DEPTH * CHUNK + i], work[_AREA * CHUNK + i],
-            params, ramp_inverse, dyn_coef, w)
-        work[_FX * CHUNK + i] = fx
-        work[_FY * CHUNK + i] = fy
-        work[_FZ * CHUNK + i] = fz
-        work[_MX * CHUNK + i] = mx
-        work[_MY * CHUNK + i] = my
-        work[_MZ * CHUNK + i] = mz
-        work[_N_DOT_U * CHUNK + i] = n_dot_u
-
-
-@jit_inline
-def _run_depths(centroids_flat, first, length, gx, gy, gz, limit, work):
-    """Depths d = z_s - p_z [m] of triangles first..first+length-1 (length <= CHUNK) into the
-    scan row of ``work``. Its own loop, so that it vectorises; unsigned indices spare the
-    negative-index test that would keep LLVM from bounding the accesses."""
-    base = np.uint64(3 * first)
-    for i in range(length):
-        j = base + np.uint64(3 * i)
-        work[_SCAN * CHUNK + i] = limit - (gx * centroids_flat[j] + gy * centroids_flat[j + np.uint64(1)]
-                                           + gz * centroids_flat[j + np.uint64(2)])
-
-
 # --- the centroid rule ---------------------------------------------------------------------
 # The triangles of a sector (one angle bin, all its radius bands) are stored by radius, so that
 # its buried ones form one short span (about 5 % longer than their number on a rolling wheel).
 # The span is evaluated in place, straight from the mesh rows, in one branch-free loop that
 # LLVM vectorises; the triangles in it that are not buried, or do not lead, add exactly +0.0.
 
-#: Rows of ``rows_b``.
-_MB_X, _MB_Y, _MB_Z, _MN_X, _MN_Y, _MN_Z, _M_AREA = 0, 1, 2, 3, 4, 5, 6
-MESH_ROWS = 7
+#: Rows of ``rows_b``: centroid, normal, area, then (the clipped rule's) the corners b_0, b_1,
+#: b_2, x, y and z of each, from _M_CORNER.
+_MB_X, _MB_Y, _MB_Z, _MN_X, _MN_Y, _MN_Z, _M_AREA, _M_CORNER = 0, 1, 2, 3, 4, 5, 6, 7
+MESH_ROWS = 16
 #: Padding rows after the last triangle: a span is evaluated in whole groups of SPAN_STEP
 #: from a multiple of 4, so that no scalar remainder loop runs (LLVM vectorises the loop 4 wide,
 #: one group a pass).
@@ -525,15 +378,16 @@ _KIN_STRIDE = SUM_BLOCK + SPAN_STEP
 _KIN_SIZE = 12 * _KIN_STRIDE
 
 
-def mesh_rows(centroids_b, normals_b, areas):
-    """``rows_b`` of the module docstring from centroids_b (N, 3) [m], normals_b (N, 3) [-] and
-    areas (N,) [m^2]: a C-contiguous (MESH_ROWS, N + SPAN_PAD) float64 array."""
+def mesh_rows(centroids_b, normals_b, areas, vertices_b):
+    """``rows_b`` of the module docstring from centroids_b (N, 3) [m], normals_b (N, 3) [-], areas
+    (N,) [m^2] and vertices_b (N, 3, 3) [m]: a C-contiguous (MESH_ROWS, N + SPAN_PAD) float64 array."""
     n = len(areas)
     rows = np.zeros((MESH_ROWS, n + SPAN_PAD))
     rows[_MB_X:_MB_Z + 1, :n] = np.asarray(centroids_b).T
     rows[_MN_X:_MN_Z + 1, :n] = np.asarray(normals_b).T
     rows[_MN_Z, n:] = -1.0
     rows[_M_AREA, :n] = areas
+    rows[_M_CORNER:_M_CORNER + 9, :n] = np.asarray(vertices_b).reshape(n, 9).T
     return rows
 
 
@@ -697,6 +551,350 @@ def _centroid_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, 
     return evaluated
 
 
+# --- the clipped rule in spans (SPEC §4 step 3, "Quadrature") ------------------------------
+# Each sector's span from its first to its last triangle with a buried corner is read in blocks
+# of SUM_BLOCK, in place from the mesh rows. A branch-free loop finds each triangle's corner
+# depths d_k and leading function l_k (both affine over it) and sorts it: no buried, leading part
+# (most of the trailing half: dropped), wholly buried and beyond the ramp (its weighted centroid
+# in closed form, in the same loop), or cut (by the surface, l = 0 or l = l_full: clipped
+# exactly, apart). The triangles with a part are then appended, in storage order, to a stream
+# whose every SUM_BLOCK entries get their kinematics and stress in the branch-free loops of the
+# centroid rule, entry p adding to the sums of position p mod SUM_BLOCK: the stream, and so the
+# sums, do not depend on how the cull cut the spans or the spans the blocks.
+
+# rows of a block's scratch (each _BLOCK_STRIDE long): corner depths (3) [m], leading function
+# at the corners (3) [m/s], the centroid's speed squared [m^2/s^2], the class, and of the part:
+# weighted centroid (3, body frame) [m], mean weighted depth [m], area over the triangle's [-]
+_C_DEPTH, _C_LEAD, _C_SPEED2, _C_CLASS, _C_RX, _C_DEPTH_MEAN, _C_FRAC = 0, 3, 6, 7, 8, 11, 12
+_BLOCK_STRIDE = SUM_BLOCK + SPAN_STEP
+_BLOCK_SIZE = 13 * _BLOCK_STRIDE
+# rows of the cut triangles' scratch (each _BLOCK_STRIDE long): their corner depths, leading
+# function and speed squared as in the block (rows 0-6), area fraction and moments of the part
+# (:func:`clipped_moments`), their position in the block
+_K_FRAC, _K_MOMENT, _K_INDEX = 7, 8, 11
+_CUT_SIZE = 12 * _BLOCK_STRIDE
+# classes: no buried, leading part; wholly buried and beyond the ramp; cut
+_NO_PART, _WHOLE, _CUT = 0.0, 1.0, 2.0
+# rows of the stream (each _STREAM_STRIDE long): weighted centroid (3), normal (3), both in the
+# body frame, mean weighted depth [m] and area [m^2] of each part
+_S_RX, _S_NX, _S_DEPTH, _S_AREA = 0, 3, 6, 7
+_STREAM_STRIDE = SUM_BLOCK + SPAN_STEP
+_STREAM_SIZE = 8 * _STREAM_STRIDE
+
+
+@jit_inline
+def _corner_depth_max(rows_b, j, gx, gy, gz, limit):
+    """The largest corner depth [m] of triangle j: the same expressions as :func:`_corner_pass`'s."""
+    c = _M_CORNER
+    d0 = limit - (gx * rows_b[c, j] + gy * rows_b[c + 1, j] + gz * rows_b[c + 2, j])
+    d1 = limit - (gx * rows_b[c + 3, j] + gy * rows_b[c + 4, j] + gz * rows_b[c + 5, j])
+    d2 = limit - (gx * rows_b[c + 6, j] + gy * rows_b[c + 7, j] + gz * rows_b[c + 8, j])
+    return max(d0, d1, d2)
+
+
+@jit_inline
+def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_rest, limit, full2):
+    """Triangles start..start+length-1 (length a multiple of SPAN_STEP, those from hi on not
+    counted) into ``block``: corner depths d_k = z_s - p_z and leading function l_k = n.v, the
+    centroid's speed squared (1 at rest), the class, and for a wholly buried triangle beyond the
+    ramp its part: all of it (area fraction 1), the depth-weighted centroid sum (S + d_k) b_k / 4S
+    (S = sum d_k) and the mean depth S / 3. In the body frame l(b) = n_b.v_b + b.(n_b x omega_b)
+    with v_b, omega_b the centre's velocity and the spin turned into it; ``full2`` = sin^2 theta_0
+    (0: the sharp rule), so that a triangle is beyond the ramp where l_k^2 > full2 |v|^2. A wheel
+    at rest passes v_b = -z (in the body frame) and omega_b = 0: l = -n_z, SPEC §4 step 2."""
+    flat = rows_b.reshape(rows_b.size)
+    m = np.uint64(rows_b.shape[1])
+    t = np.uint64(_BLOCK_STRIDE)
+    vbx, vby, vbz = v_b
+    obx, oby, obz = omega_b
+    j0 = np.uint64(start)
+    hi_u = np.uint64(hi)
+    c = np.uint64(_M_CORNER)
+    for i in range(length):
+        j = j0 + np.uint64(i)
+        q = np.uint64(i)
+        b0x = flat[c * m + j]
+        b0y = flat[(c + np.uint64(1)) * m + j]
+        b0z = flat[(c + np.uint64(2)) * m + j]
+        b1x = flat[(c + np.uint64(3)) * m + j]
+        b1y = flat[(c + np.uint64(4)) * m + j]
+        b1z = flat[(c + np.uint64(5)) * m + j]
+        b2x = flat[(c + np.uint64(6)) * m + j]
+        b2y = flat[(c + np.uint64(7)) * m + j]
+        b2z = flat[(c + np.uint64(8)) * m + j]
+        nx = flat[np.uint64(3) * m + j]
+        ny = flat[np.uint64(4) * m + j]
+        nz = flat[np.uint64(5) * m + j]
+        cx = flat[j]
+        cy = flat[m + j]
+        cz = flat[np.uint64(2) * m + j]
+        d0 = limit - (gx * b0x + gy * b0y + gz * b0z)
+        d1 = limit - (gx * b1x + gy * b1y + gz * b1z)
+        d2 = limit - (gx * b2x + gy * b2y + gz * b2z)
+        base = nx * vbx + ny * vby + nz * vbz
+        mx = ny * obz - nz * oby
+        my = nz * obx - nx * obz
+        mz = nx * oby - ny * obx
+        l0 = base + (b0x * mx + b0y * my + b0z * mz)
+        l1 = base + (b1x * mx + b1y * my + b1z * mz)
+        l2 = base + (b2x * mx + b2y * my + b2z * mz)
+        ux = vbx + (oby * cz - obz * cy)
+        uy = vby + (obz * cx - obx * cz)
+        uz = vbz + (obx * cy - oby * cx)
+        speed2 = 1.0 if at_rest else ux * ux + uy * uy + uz * uz
+        d_min = min(d0, min(d1, d2))
+        l_min = min(l0, min(l1, l2))
+        part = (max(d0, max(d1, d2)) > 0.0) & (max(l0, max(l1, l2)) > 0.0) & (j < hi_u)
+        whole = part & (d_min > 0.0) & (l_min > 0.0) & (l_min * l_min > full2 * speed2)
+        s = d0 + d1 + d2
+        inv = 1.0 / (4.0 * (s if whole else 1.0))
+        w0 = (s + d0) * inv
+        w1 = (s + d1) * inv
+        w2 = (s + d2) * inv
+        block[q] = d0
+        block[t + q] = d1
+        block[np.uint64(2) * t + q] = d2
+        block[np.uint64(3) * t + q] = l0
+        block[np.uint64(4) * t + q] = l1
+        block[np.uint64(5) * t + q] = l2
+        block[np.uint64(_C_SPEED2) * t + q] = speed2
+        block[np.uint64(_C_CLASS) * t + q] = _WHOLE if whole else (_CUT if part else _NO_PART)
+        block[np.uint64(_C_RX) * t + q] = w0 * b0x + w1 * b1x + w2 * b2x
+        block[np.uint64(_C_RX + 1) * t + q] = w0 * b0y + w1 * b1y + w2 * b2y
+        block[np.uint64(_C_RX + 2) * t + q] = w0 * b0z + w1 * b1z + w2 * b2z
+        block[np.uint64(_C_DEPTH_MEAN) * t + q] = s * (1.0 / 3.0)
+        block[np.uint64(_C_FRAC) * t + q] = 1.0
+
+
+@jit_fused
+def _cut_parts(cut, n_cut, s0):
+    """:func:`clipped_moments_branch_free` of the cut triangles 0..n_cut-1 of ``cut`` (see
+    :func:`_clip_cut`), in one vectorised loop: a function of its own, compiled once, not once for
+    each caller of the kernel that would inline it."""
+    t = _BLOCK_STRIDE
+    for k in range(n_cut):
+        l_full = s0 * math.sqrt(cut[_C_SPEED2 * t + k])
+        frac, i0, i1, i2 = clipped_moments_branch_free(cut[k], cut[t + k], cut[2 * t + k], cut[3 * t + k],
+                                                       cut[4 * t + k], cut[5 * t + k], l_full)
+        cut[_K_FRAC * t + k] = frac
+        cut[_K_MOMENT * t + k] = i0
+        cut[(_K_MOMENT + 1) * t + k] = i1
+        cut[(_K_MOMENT + 2) * t + k] = i2
+
+
+@jit_inline
+def _clip_cut(rows_b, start, length, block, cut, s0):
+    """The part of each cut triangle of the block (the integrals of :func:`clipped_moments`, by
+    :func:`clipped_moments_branch_free`, with the ramp's full-weight line at l_full = sin theta_0
+    |v|, |v| the centroid's speed; s0 = sin theta_0): its weighted centroid r* = sum mu_k b_k, mu_k =
+    int w d lambda_k / int w d, its mean weighted depth and area fraction, so that depth x area =
+    int w d dA; a cut triangle without a part becomes _NO_PART. The cut triangles' corner values
+    are first copied side by side into ``cut``, so that the integrals run in a vectorised loop."""
+    t = _BLOCK_STRIDE
+    n_cut = 0
+    for i in range(length):
+        cut[_K_INDEX * t + n_cut] = i
+        n_cut += 1 if block[_C_CLASS * t + i] == _CUT else 0
+    for k in range(n_cut):
+        i = int(cut[_K_INDEX * t + k])
+        for r in range(_C_SPEED2 + 1):
+            cut[r * t + k] = block[r * t + i]
+    _cut_parts(cut, n_cut, s0)
+    c = _M_CORNER
+    for k in range(n_cut):
+        i = int(cut[_K_INDEX * t + k])
+        frac = cut[_K_FRAC * t + k]
+        i0 = cut[_K_MOMENT * t + k]
+        i1 = cut[(_K_MOMENT + 1) * t + k]
+        i2 = cut[(_K_MOMENT + 2) * t + k]
+        moment = i0 + i1 + i2
+        if not (moment > 0.0 and frac > 0.0):
+            block[_C_CLASS * t + i] = _NO_PART
+            continue
+        j = start + i
+        inv = 1.0 / moment
+        mu0 = i0 * inv
+        mu1 = i1 * inv
+        mu2 = i2 * inv
+        for a in range(3):
+            block[(_C_RX + a) * t + i] = (mu0 * rows_b[c + a, j] + mu1 * rows_b[c + 3 + a, j]
+                                          + mu2 * rows_b[c + 6 + a, j])
+        block[_C_DEPTH_MEAN * t + i] = moment / frac
+        block[_C_FRAC * t + i] = frac
+
+
+@jit_fused
+def _stream_wrench(stream, count, sums, model, I_R_mesh, I_v_centre, I_omega, params, dyn_coef):
+    """:func:`_stream_loops` for the model: a function of its own, called once every SUM_BLOCK parts
+    and once at the end of a wheel, so that its loops are compiled once per model."""
+    if model == MODEL_DRFM:
+        _stream_loops(stream, count, sums, MODEL_DRFM, I_R_mesh, I_v_centre, I_omega, params, dyn_coef)
+    else:
+        _stream_loops(stream, count, sums, MODEL_RFT3D, I_R_mesh, I_v_centre, I_omega, params, dyn_coef)
+
+
+@jit_inline
+def _stream_loops(stream, count, sums, model, I_R_mesh, I_v_centre, I_omega, params, dyn_coef):
+    """Add the wrench of stream entries 0..count-1 (each a triangle's buried, leading part, whose
+    depth x area is int w d dA) to the sums of their positions: SPEC §4 steps 1-2 and 4-5 and §4.3
+    at each part's weighted centroid with weight 1 (the ramp is in the depth), as in
+    :func:`_span_wrench`; a part whose centroid does not lead (n.v_hat <= 1e-9 there) adds +0.0.
+    The entries from count to the next multiple of SPAN_STEP are made parts of no depth first."""
+    r00, r01, r02 = I_R_mesh[0, 0], I_R_mesh[0, 1], I_R_mesh[0, 2]
+    r10, r11, r12 = I_R_mesh[1, 0], I_R_mesh[1, 1], I_R_mesh[1, 2]
+    r20, r21, r22 = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
+    vcx, vcy, vcz = I_v_centre[0], I_v_centre[1], I_v_centre[2]
+    wx, wy, wz = I_omega[0], I_omega[1], I_omega[2]
+    length = (count + SPAN_STEP - 1) // SPAN_STEP * SPAN_STEP
+    p = _STREAM_STRIDE
+    for i in range(count, length):
+        for r in range(8):
+            stream[r * p + i] = 0.0
+        stream[(_S_NX + 2) * p + i] = -1.0
+    w = drfm_weight_constants(params) if model == MODEL_DRFM else (0.0,)
+    s = np.uint64(_SUM_STRIDE)
+    t = np.uint64(_KIN_STRIDE)
+    p = np.uint64(_STREAM_STRIDE)
+    kin = stack_empty(_KIN_SIZE)
+    for i in range(length):
+        q = np.uint64(i)
+        bx = stream[q]
+        by = stream[p + q]
+        bz = stream[np.uint64(2) * p + q]
+        rx = r00 * bx + r01 * by + r02 * bz
+        ry = r10 * bx + r11 * by + r12 * bz
+        rz = r20 * bx + r21 * by + r22 * bz
+        vx = vcx + wy * rz - wz * ry
+        vy = vcy + wz * rx - wx * rz
+        vz = vcz + wx * ry - wy * rx
+        speed = math.sqrt(vx * vx + vy * vy + vz * vz)
+        at_rest = speed < REST_SPEED_M_S
+        inv_speed = 1.0 / (1.0 if at_rest else speed)
+        ax = stream[np.uint64(3) * p + q]
+        ay = stream[np.uint64(4) * p + q]
+        az = stream[np.uint64(5) * p + q]
+        kin[q] = rx
+        kin[t + q] = ry
+        kin[np.uint64(2) * t + q] = rz
+        kin[np.uint64(3) * t + q] = r00 * ax + r01 * ay + r02 * az
+        kin[np.uint64(4) * t + q] = r10 * ax + r11 * ay + r12 * az
+        kin[np.uint64(5) * t + q] = r20 * ax + r21 * ay + r22 * az
+        kin[np.uint64(6) * t + q] = 0.0 if at_rest else vx * inv_speed
+        kin[np.uint64(7) * t + q] = 0.0 if at_rest else vy * inv_speed
+        kin[np.uint64(8) * t + q] = -1.0 if at_rest else vz * inv_speed
+        kin[np.uint64(9) * t + q] = 0.0 if at_rest else speed
+        kin[np.uint64(10) * t + q] = stream[np.uint64(6) * p + q]
+        kin[np.uint64(11) * t + q] = stream[np.uint64(7) * p + q]
+    for i in range(length):
+        q = np.uint64(i)
+        depth = kin[np.uint64(10) * t + q]
+        fx, fy, fz, mx, my, mz, n_dot_u = _element_wrench(
+            model, kin[q], kin[t + q], kin[np.uint64(2) * t + q], kin[np.uint64(3) * t + q],
+            kin[np.uint64(4) * t + q], kin[np.uint64(5) * t + q], kin[np.uint64(6) * t + q],
+            kin[np.uint64(7) * t + q], kin[np.uint64(8) * t + q], kin[np.uint64(9) * t + q], depth,
+            kin[np.uint64(11) * t + q], params, 0.0, dyn_coef, w)
+        take = (depth > 0.0) & (n_dot_u > LEADING_THRESHOLD)
+        sums[q] += fx if take else 0.0
+        sums[s + q] += fy if take else 0.0
+        sums[np.uint64(2) * s + q] += fz if take else 0.0
+        sums[np.uint64(3) * s + q] += mx if take else 0.0
+        sums[np.uint64(4) * s + q] += my if take else 0.0
+        sums[np.uint64(5) * s + q] += mz if take else 0.0
+
+
+@jit_inline
+def _clipped_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, count, cull, psi_low, g_planar,
+                    at_rest, I_R_mesh, I_v_centre, I_omega, limit, model, params, dyn_coef, out):
+    """The clipped rule (SPEC §4 step 3, "Quadrature") over the sectors first..first+count-1 (mod
+    n_psi): each sector's bins that may hold a buried corner (their bounds are over the corners),
+    the span from its first to its last triangle with a buried
+    corner, in blocks (:func:`_corner_pass`, :func:`_clip_cut`), the parts appended to the stream
+    and evaluated SUM_BLOCK at a time (:func:`_stream_wrench`). Writes out[0:6]; returns the number
+    of parts (triangles with a buried, leading part: those whose stress was evaluated)."""
+    gx, gy, gz = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
+    ramp_inverse = leading_ramp_inverse(model, params)
+    s0 = 1.0 / ramp_inverse if ramp_inverse > 0.0 else 0.0
+    # the centre's velocity and the spin in the body frame (R^T); at rest, l = -n_z (see _corner_pass)
+    if at_rest:
+        v_b = (-gx, -gy, -gz)
+        omega_b = (0.0, 0.0, 0.0)
+    else:
+        v_b = (I_R_mesh[0, 0] * I_v_centre[0] + I_R_mesh[1, 0] * I_v_centre[1] + I_R_mesh[2, 0] * I_v_centre[2],
+               I_R_mesh[0, 1] * I_v_centre[0] + I_R_mesh[1, 1] * I_v_centre[1] + I_R_mesh[2, 1] * I_v_centre[2],
+               I_R_mesh[0, 2] * I_v_centre[0] + I_R_mesh[1, 2] * I_v_centre[1] + I_R_mesh[2, 2] * I_v_centre[2])
+        omega_b = (I_R_mesh[0, 0] * I_omega[0] + I_R_mesh[1, 0] * I_omega[1] + I_R_mesh[2, 0] * I_omega[2],
+                   I_R_mesh[0, 1] * I_omega[0] + I_R_mesh[1, 1] * I_omega[1] + I_R_mesh[2, 1] * I_omega[2],
+                   I_R_mesh[0, 2] * I_omega[0] + I_R_mesh[1, 2] * I_omega[1] + I_R_mesh[2, 2] * I_omega[2])
+    sums = stack_empty(_SUM_SIZE)
+    block = stack_empty(_BLOCK_SIZE)
+    stream = stack_empty(_STREAM_SIZE)
+    cut = stack_empty(_CUT_SIZE)
+    flat = rows_b.reshape(rows_b.size)
+    m = rows_b.shape[1]
+    started = False
+    kept = 0
+    evaluated = 0
+    t = _BLOCK_STRIDE
+    p = _STREAM_STRIDE
+    # ascending sectors, so that the stream holds the parts in storage order
+    wrapped = first + count - n_psi
+    for i_psi in range(n_psi):
+        if i_psi >= wrapped and not first <= i_psi < first + count:
+            continue
+        a = -1
+        e = -1
+        for i_rho in range(n_rho):
+            k = i_psi * n_rho + i_rho
+            if bin_start[k] == bin_start[k + 1]:
+                continue
+            # the clipped rule's bin bounds hold for the corners (PreparedWheel.kernel_mesh_args)
+            if cull and not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, limit):
+                continue
+            if a < 0:
+                a = bin_start[k]
+            e = bin_start[k + 1]
+        if a < 0:
+            continue
+        lo = a
+        while lo < e and not _corner_depth_max(rows_b, lo, gx, gy, gz, limit) > 0.0:
+            lo += 1
+        if lo == e:
+            continue
+        hi = e
+        while not _corner_depth_max(rows_b, hi - 1, gx, gy, gz, limit) > 0.0:
+            hi -= 1
+        if not started:
+            for r in range(_SUM_SIZE):
+                sums[r] = 0.0
+            started = True
+        for start in range(lo, hi, SUM_BLOCK):
+            length = (min(hi - start, SUM_BLOCK) + SPAN_STEP - 1) // SPAN_STEP * SPAN_STEP
+            _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_rest, limit, s0 * s0)
+            _clip_cut(rows_b, start, length, block, cut, s0)
+            # append the parts to the stream, in order (a branch-free append)
+            for i in range(length):
+                j = start + i
+                stream[_S_RX * p + kept] = block[_C_RX * t + i]
+                stream[(_S_RX + 1) * p + kept] = block[(_C_RX + 1) * t + i]
+                stream[(_S_RX + 2) * p + kept] = block[(_C_RX + 2) * t + i]
+                stream[_S_NX * p + kept] = flat[_MN_X * m + j]
+                stream[(_S_NX + 1) * p + kept] = flat[_MN_Y * m + j]
+                stream[(_S_NX + 2) * p + kept] = flat[_MN_Z * m + j]
+                stream[_S_DEPTH * p + kept] = block[_C_DEPTH_MEAN * t + i]
+                stream[_S_AREA * p + kept] = block[_C_FRAC * t + i] * flat[_M_AREA * m + j]
+                kept += 0 if block[_C_CLASS * t + i] == _NO_PART else 1
+                if kept == SUM_BLOCK:
+                    _stream_wrench(stream, kept, sums, model, I_R_mesh, I_v_centre, I_omega, params, dyn_coef)
+                    evaluated += kept
+                    kept = 0
+    if kept > 0:
+        _stream_wrench(stream, kept, sums, model, I_R_mesh, I_v_centre, I_omega, params, dyn_coef)
+        evaluated += kept
+    if started:
+        _sum_positions(sums, out)
+    return evaluated
+
+
 @jit_fused
 def wheel_wrench(
     centroids_b, normals_b, areas, vertices_b, reach_b, bin_start, bin_bounds, bin_y, n_psi, n_rho,
@@ -720,12 +918,11 @@ def wheel_wrench(
     leading ramp's weight (1 for the sharp rule, the last slot of params, see ``stress``),
     F_v = -lambda rho |v|^2 (n.v_hat) A v_hat. The centroid rule evaluates, sector by sector,
     the span from the first to the last buried triangle of the bins that may be buried, in place
-    (:func:`_centroid_wrench`); it allocates nothing. The clipped rule collects instead, in
-    storage order, into chunks that :func:`_chunk_wrench` evaluates, every triangle
-    whose centroid lies less than its reach (the farthest corner from the centroid, reach_b)
-    above the surface, integrates w d over its buried, leading part (:func:`_chunk_clip`) and
-    evaluates the stress only where there is one; its cull
-    bounds are lowered by the mesh's largest reach (reach_max; pass 0 for the centroid rule).
+    (:func:`_centroid_wrench`); it allocates nothing. The clipped rule (:func:`_clipped_wrench`)
+    reads the spans of triangles with a buried corner the same way, integrates w d over each
+    one's buried, leading part and evaluates the stress only where there is one; its bins are
+    bounded over their corners and its angular window lowered by the mesh's largest reach
+    (reach_max; pass 0 for the centroid rule).
     """
     gx = I_R_mesh[2, 0]
     gy = I_R_mesh[2, 1]
@@ -751,7 +948,7 @@ def wheel_wrench(
             hi = int(math.floor((psi_low + half + math.pi) / width)) + 1
             count = min(n_psi, hi - lo + 1)
             first = lo % n_psi
-    # the rest rule of the clipped rule (see _chunk_clip): no point of the wheel, all of which
+    # the rest rule of the clipped rule (see _corner_pass): no point of the wheel, all of which
     # lie within |y| + rho + reach of the centre, moves as fast as the rest speed
     far = math.sqrt((rho_max + reach_max) ** 2 + (y_abs_max + reach_max) ** 2)
     v_c = math.sqrt(I_v_centre[0] ** 2 + I_v_centre[1] ** 2 + I_v_centre[2] ** 2)
@@ -762,46 +959,8 @@ def wheel_wrench(
     if not clipped:
         return _centroid_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, count, cull, psi_low,
                                 g_planar, I_R_mesh, I_v_centre, I_omega, limit, model, params, dyn_coef, out)
-    index = np.empty(CHUNK, dtype=np.int64)
-    centroids_flat = centroids_b.reshape(centroids_b.size)  # a view: x, y, z of triangle j at 3j
-    work = stack_empty(_WORK_SIZE)
-    evaluated = 0
-    gathered = np.int64(0)  # not a literal 0, which would compile a second _chunk_wrench
-    # visit the window in ascending bin order, so that the sum runs in storage order and
-    # equals the full scan bit for bit
-    wrapped = first + count - n_psi
-    for i_psi in range(n_psi):
-        if i_psi >= wrapped and not first <= i_psi < first + count:
-            continue
-        for i_rho in range(n_rho):
-            k = i_psi * n_rho + i_rho
-            if bin_start[k] == bin_start[k + 1]:
-                continue
-            if cull and not _bin_may_be_buried(k, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low, cull_limit):
-                continue
-            for run in range(bin_start[k], bin_start[k + 1], CHUNK):
-                run_length = min(CHUNK, bin_start[k + 1] - run)
-                _run_depths(centroids_flat, run, run_length, gx, gy, gz, limit, work)
-                for i in range(run_length):
-                    depth = work[_SCAN * CHUNK + i]
-                    # a branch, not a branch-free append: buried triangles come in runs, so it
-                    # is well predicted, and it skips the stores for the rest (measured faster)
-                    if clipped:
-                        if not depth + reach_b[run + i] > 0.0:
-                            continue
-                    elif not depth > 0.0:
-                        continue
-                    index[gathered] = run + i
-                    work[_DEPTH * CHUNK + gathered] = depth
-                    gathered += 1
-                    if gathered == CHUNK:
-                        evaluated += _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b,
-                                                   quadrature, limit, at_rest, I_R_mesh, I_v_centre, I_omega, model,
-                                                   params, dyn_coef, out)
-                        gathered = np.int64(0)
-    evaluated += _chunk_wrench(gathered, index, work, centroids_b, normals_b, areas, vertices_b, quadrature, limit,
-                               at_rest, I_R_mesh, I_v_centre, I_omega, model, params, dyn_coef, out)
-    return evaluated
+    return _clipped_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, count, cull, psi_low, g_planar,
+                           at_rest, I_R_mesh, I_v_centre, I_omega, limit, model, params, dyn_coef, out)
 
 
 def new_wrench_buffer():
