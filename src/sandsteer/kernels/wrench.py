@@ -666,11 +666,10 @@ def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_
         block[np.uint64(_C_FRAC) * t + q] = 1.0
 
 
-@jit_fused
+@jit_inline
 def _cut_parts(cut, n_cut, s0):
     """:func:`clipped_moments_branch_free` of the cut triangles 0..n_cut-1 of ``cut`` (see
-    :func:`_clip_cut`), in one vectorised loop: a function of its own, compiled once, not once for
-    each caller of the kernel that would inline it."""
+    :func:`_clip_cut`), in one vectorised loop."""
     t = _BLOCK_STRIDE
     for k in range(n_cut):
         l_full = s0 * math.sqrt(cut[_C_SPEED2 * t + k])
@@ -723,10 +722,11 @@ def _clip_cut(rows_b, start, length, block, cut, s0):
         block[_C_FRAC * t + i] = frac
 
 
-@jit_fused
+@jit_inline
 def _stream_wrench(stream, count, sums, model, I_R_mesh, I_v_centre, I_omega, params, dyn_coef):
-    """:func:`_stream_loops` for the model: a function of its own, called once every SUM_BLOCK parts
-    and once at the end of a wheel, so that its loops are compiled once per model."""
+    """:func:`_stream_loops` for the model, each loop free of the model test. Inlined, as every
+    part of the kernel: a compiled function called from it gave other bits when the kernel was
+    loaded from Numba's cache than when it had just been compiled."""
     if model == MODEL_DRFM:
         _stream_loops(stream, count, sums, MODEL_DRFM, I_R_mesh, I_v_centre, I_omega, params, dyn_coef)
     else:
