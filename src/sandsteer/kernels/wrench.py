@@ -32,7 +32,7 @@ import math
 
 import numpy as np
 
-from .jit import jit_fused, jit_inline, stack_empty
+from .jit import jit, jit_fused, jit_inline, stack_empty
 from .stress import (LEADING_THRESHOLD, MODEL_DRFM, MODEL_RFT3D, drfm_weight_constants, element_stress_w,
                      leading_ramp_inverse, leading_weight)
 
@@ -221,12 +221,6 @@ def clipped_moments(d0, d1, d2, l0, l1, l2, l_full):
 
 
 @jit_inline
-def _pick(first, second, a, b, c):
-    """a if first, else b if second, else c (selects, so that loops vectorise)."""
-    return a if first else (b if second else c)
-
-
-@jit_inline
 def _corner_cut(p, q, r, fp, fq, fr):
     """The cut of triangle p, q, r (corners (u, v, d, l): barycentric lambda_1, lambda_2, depth and
     leading function) at f = 0, f being fp, fq, fr at its corners: (sigma, tau, area, x, a, b), the
@@ -235,27 +229,32 @@ def _corner_cut(p, q, r, fp, fq, fr):
     ip = fp > 0.0
     iq = fq > 0.0
     ir = fr > 0.0
-    n = (1.0 if ip else 0.0) + (1.0 if iq else 0.0) + (1.0 if ir else 0.0)
-    xp = (ip != iq) & (ip != ir)
-    xq = (iq != ip) & (iq != ir)
-    x = (_pick(xp, xq, p[0], q[0], r[0]), _pick(xp, xq, p[1], q[1], r[1]), _pick(xp, xq, p[2], q[2], r[2]),
-         _pick(xp, xq, p[3], q[3], r[3]))
-    y = (_pick(xp, xq, q[0], r[0], p[0]), _pick(xp, xq, q[1], r[1], p[1]), _pick(xp, xq, q[2], r[2], p[2]),
-         _pick(xp, xq, q[3], r[3], p[3]))
-    z = (_pick(xp, xq, r[0], p[0], q[0]), _pick(xp, xq, r[1], p[1], q[1]), _pick(xp, xq, r[2], p[2], q[2]),
-         _pick(xp, xq, r[3], p[3], q[3]))
-    fx = _pick(xp, xq, fp, fq, fr)
-    fy = _pick(xp, xq, fq, fr, fp)
-    fz = _pick(xp, xq, fr, fp, fq)
+    n = np.float64(ip) + np.float64(iq) + np.float64(ir)
+    # x is the corner alone on its side (r when none is), y and z follow it in the triangle's
+    # order: picked by factors 1 and 0 (exact), without a branch, so that loops vectorise and the
+    # inlined code stays one block (Numba copies an inlined function block by block, each copy
+    # with all its variables: with selects this took most of the kernel's compile time)
+    cp = np.float64((ip != iq) & (ip != ir))
+    cq = np.float64((iq != ip) & (iq != ir))
+    cr = 1.0 - cp - cq
+    x = (cp * p[0] + cq * q[0] + cr * r[0], cp * p[1] + cq * q[1] + cr * r[1], cp * p[2] + cq * q[2] + cr * r[2],
+         cp * p[3] + cq * q[3] + cr * r[3])
+    y = (cp * q[0] + cq * r[0] + cr * p[0], cp * q[1] + cq * r[1] + cr * p[1], cp * q[2] + cq * r[2] + cr * p[2],
+         cp * q[3] + cq * r[3] + cr * p[3])
+    z = (cp * r[0] + cq * p[0] + cr * q[0], cp * r[1] + cq * p[1] + cr * q[1], cp * r[2] + cq * p[2] + cr * q[2],
+         cp * r[3] + cq * p[3] + cr * q[3])
+    fx = cp * fp + cq * fq + cr * fr
+    fy = cp * fq + cq * fr + cr * fp
+    fz = cp * fr + cq * fp + cr * fq
     # x lies alone on its side only when one or two corners are positive; then fx - fy, fx - fz
     # do not vanish (the others give finite numbers that sigma = 0 drops)
-    mixed = (n == 1.0) | (n == 2.0)
-    ty = fx / ((fx - fy) if mixed else 1.0)
-    tz = fx / ((fx - fz) if mixed else 1.0)
+    mixed = np.float64((n == 1.0) | (n == 2.0))
+    ty = fx / ((fx - fy) * mixed + (1.0 - mixed))
+    tz = fx / ((fx - fz) * mixed + (1.0 - mixed))
     a = (x[0] + ty * (y[0] - x[0]), x[1] + ty * (y[1] - x[1]), x[2] + ty * (y[2] - x[2]), x[3] + ty * (y[3] - x[3]))
     b = (x[0] + tz * (z[0] - x[0]), x[1] + tz * (z[1] - x[1]), x[2] + tz * (z[2] - x[2]), x[3] + tz * (z[3] - x[3]))
-    sigma = 1.0 if n == 1.0 else (-1.0 if n == 2.0 else 0.0)
-    tau = 1.0 if n >= 2.0 else 0.0
+    sigma = np.float64(n == 1.0) - np.float64(n == 2.0)
+    tau = np.float64(n >= 2.0)
     return sigma, tau, ty * tz, x, a, b
 
 
@@ -293,11 +292,19 @@ def _leading_part(p, q, r, area, l_full, inv_full, sharp):
     and (int w d, int w d u, int w d v) / |T| with the leading ramp's w = min(l / l_full, 1) (1 for
     the ``sharp`` rule): int over l > 0 of w_1 d less int over l > l_full of (w_1 - 1) d, w_1 = l /
     l_full (1 and 0 for the sharp rule)."""
-    s_lead, t_lead, a_lead, x, a, b = _corner_cut(p, q, r, p[3], q[3], r[3])
-    s_full, t_full, a_full, xf, af, bf = _corner_cut(p, q, r, p[3] - l_full, q[3] - l_full, r[3] - l_full)
     whole = _piece_integrals(p, q, r, area, inv_full)
-    corner = _piece_integrals(x, a, b, area * a_lead, inv_full)
-    beyond = _piece_integrals(xf, af, bf, area * a_full, inv_full)
+    # k = 0: the cut at l = 0, k = 1: at l = l_full; a loop, so that Numba inlines the cut and the
+    # integrals once (see _corner_cut)
+    s_lead = t_lead = a_lead = s_full = t_full = 0.0
+    corner = beyond = whole
+    for k in range(2):
+        offset = l_full * k
+        s_k, t_k, a_k, x, a, b = _corner_cut(p, q, r, p[3] - offset, q[3] - offset, r[3] - offset)
+        part = _piece_integrals(x, a, b, area * a_k, inv_full)
+        if k == 0:
+            s_lead, t_lead, a_lead, corner = s_k, t_k, a_k, part
+        else:
+            s_full, t_full, beyond = s_k, t_k, part
     frac = s_lead * (area * a_lead) + t_lead * area
     if sharp:
         # w = 1 over the leading part
@@ -319,9 +326,17 @@ def clipped_moments_branch_free(d0, d1, d2, l0, l1, l2, l_full):
     sharp = not l_full > 0.0
     inv_full = 0.0 if sharp else 1.0 / (l_full if l_full > 0.0 else 1.0)
     s_d, t_d, a_d, x, a, b = _corner_cut((0.0, 0.0, d0, l0), (1.0, 0.0, d1, l1), (0.0, 1.0, d2, l2), d0, d1, d2)
-    f_t, i_t, u_t, v_t = _leading_part((0.0, 0.0, d0, l0), (1.0, 0.0, d1, l1), (0.0, 1.0, d2, l2), 1.0, l_full,
-                                       inv_full, sharp)
-    f_c, i_c, u_c, v_c = _leading_part(x, a, b, a_d, l_full, inv_full, sharp)
+    # k = 0: the whole triangle, k = 1: its corner triangle (one inlined _leading_part, as above)
+    f_t = i_t = u_t = v_t = f_c = i_c = u_c = v_c = 0.0
+    for k in range(2):
+        whole = k == 0
+        f_k, i_k, u_k, v_k = _leading_part((0.0, 0.0, d0, l0) if whole else x, (1.0, 0.0, d1, l1) if whole else a,
+                                           (0.0, 1.0, d2, l2) if whole else b, 1.0 if whole else a_d, l_full,
+                                           inv_full, sharp)
+        if whole:
+            f_t, i_t, u_t, v_t = f_k, i_k, u_k, v_k
+        else:
+            f_c, i_c, u_c, v_c = f_k, i_k, u_k, v_k
     frac = s_d * f_c + t_d * f_t
     total = s_d * i_c + t_d * i_t
     i1 = s_d * u_c + t_d * u_t
@@ -722,11 +737,11 @@ def _clip_cut(rows_b, start, length, block, cut, s0):
         block[_C_FRAC * t + i] = frac
 
 
-@jit_inline
+@jit
 def _stream_wrench(stream, count, sums, model, I_R_mesh, I_v_centre, I_omega, params, dyn_coef):
-    """:func:`_stream_loops` for the model, each loop free of the model test. Inlined, as every
-    part of the kernel: a compiled function called from it gave other bits when the kernel was
-    loaded from Numba's cache than when it had just been compiled."""
+    """:func:`_stream_loops` for the model, each loop free of the model test. A function of its
+    own (see :func:`_clipped_wrench`): :func:`_clipped_wrench` calls it from two places, and
+    inlined at both, its two copies of the stress code were copied again at each."""
     if model == MODEL_DRFM:
         _stream_loops(stream, count, sums, MODEL_DRFM, I_R_mesh, I_v_centre, I_omega, params, dyn_coef)
     else:
@@ -802,7 +817,7 @@ def _stream_loops(stream, count, sums, model, I_R_mesh, I_v_centre, I_omega, par
         sums[np.uint64(5) * s + q] += mz if take else 0.0
 
 
-@jit_inline
+@jit
 def _clipped_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, count, cull, psi_low, g_planar,
                     at_rest, I_R_mesh, I_v_centre, I_omega, limit, model, params, dyn_coef, out):
     """The clipped rule (SPEC §4 step 3, "Quadrature") over the sectors first..first+count-1 (mod
@@ -810,7 +825,15 @@ def _clipped_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, c
     the span from its first to its last triangle with a buried
     corner, in blocks (:func:`_corner_pass`, :func:`_clip_cut`), the parts appended to the stream
     and evaluated SUM_BLOCK at a time (:func:`_stream_wrench`). Writes out[0:6]; returns the number
-    of parts (triangles with a buried, leading part: those whose stress was evaluated)."""
+    of parts (triangles with a buried, leading part: those whose stress was evaluated).
+
+    A function of its own, called by :func:`wheel_wrench`, not inlined into it: Numba copies an
+    inlined function's code at each level it is inlined through, and with the clipped rule inside
+    the kernel a cold compile of the kernel took about 4.5 times the CPU time it takes now.
+    Compiled without floating-point contraction (:func:`jit`), so that it gives the same bits
+    whichever compiled copy of it runs: the copy compiled on its own, in the process that compiled
+    it, or the copy linked into the kernel, when the kernel is loaded from Numba's cache (as
+    jit_fused functions of their own, the stream and cut loops gave another last bit there)."""
     gx, gy, gz = I_R_mesh[2, 0], I_R_mesh[2, 1], I_R_mesh[2, 2]
     ramp_inverse = leading_ramp_inverse(model, params)
     s0 = 1.0 / ramp_inverse if ramp_inverse > 0.0 else 0.0
