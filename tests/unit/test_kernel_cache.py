@@ -53,3 +53,19 @@ def test_the_cache_folders_are_those_numba_uses(tmp_path, monkeypatch):
     assert folders[0] == tmp_path / "__pycache__"
     expected = caching.UserProvidedCacheLocator.get_suitable_cache_subpath(str(tmp_path / "run.py"))
     assert tmp_path / "numba-cache" / expected in folders
+
+
+def test_a_fresh_numba_cache_dir_is_stamped_at_import(tmp_path):
+    """A NUMBA_CACHE_DIR folder that Numba made only after the import had no stamp: the next
+    process cleared what the first had compiled there, and compiled everything again."""
+    import os
+    import subprocess
+    import sys
+
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    subprocess.run([sys.executable, "-c", "import sandsteer.kernels"], check=True, env=env)
+    stamps = list(tmp_path.glob("*/sources.sha256"))
+    assert len(stamps) == 1
+    from sandsteer.kernels import sources_digest
+
+    assert stamps[0].read_text() == sources_digest()

@@ -107,12 +107,24 @@ def tie_cache_to_sources(folder=_HERE):
 
 
 def _ensure_tree_cache(folder=_HERE):
-    # the in-tree cache folder exists from the first import on, so its stamp is written before
-    # Numba fills it
+    # the in-tree cache folder, and NUMBA_CACHE_DIR's when that is set, exist from the first
+    # import on, so that their stamp is written before Numba fills them (a folder Numba made
+    # after the import had no stamp, and the next process cleared what the first had compiled)
+    folders = [Path(folder) / "__pycache__"]
     try:
-        (Path(folder) / "__pycache__").mkdir(exist_ok=True)
-    except OSError:
+        from numba.core import config
+
+        if config.CACHE_DIR:
+            base = Path(os.path.abspath(config.CACHE_DIR))
+            source_dirs = sorted({p.parent for p in kernel_sources(folder)} | {Path(folder)})
+            folders += [c for c in _numba_side_caches(source_dirs) if base in c.parents]
+    except ImportError:
         pass
+    for cache in folders:
+        try:
+            cache.mkdir(parents=True, exist_ok=True)
+        except OSError:
+            pass
 
 
 _ensure_tree_cache()
