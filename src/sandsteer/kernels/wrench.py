@@ -292,19 +292,11 @@ def _leading_part(p, q, r, area, l_full, inv_full, sharp):
     and (int w d, int w d u, int w d v) / |T| with the leading ramp's w = min(l / l_full, 1) (1 for
     the ``sharp`` rule): int over l > 0 of w_1 d less int over l > l_full of (w_1 - 1) d, w_1 = l /
     l_full (1 and 0 for the sharp rule)."""
+    s_lead, t_lead, a_lead, x, a, b = _corner_cut(p, q, r, p[3], q[3], r[3])
+    s_full, t_full, a_full, xf, af, bf = _corner_cut(p, q, r, p[3] - l_full, q[3] - l_full, r[3] - l_full)
     whole = _piece_integrals(p, q, r, area, inv_full)
-    # k = 0: the cut at l = 0, k = 1: at l = l_full; a loop, so that Numba inlines the cut and the
-    # integrals once (see _corner_cut)
-    s_lead = t_lead = a_lead = s_full = t_full = 0.0
-    corner = beyond = whole
-    for k in range(2):
-        offset = l_full * k
-        s_k, t_k, a_k, x, a, b = _corner_cut(p, q, r, p[3] - offset, q[3] - offset, r[3] - offset)
-        part = _piece_integrals(x, a, b, area * a_k, inv_full)
-        if k == 0:
-            s_lead, t_lead, a_lead, corner = s_k, t_k, a_k, part
-        else:
-            s_full, t_full, beyond = s_k, t_k, part
+    corner = _piece_integrals(x, a, b, area * a_lead, inv_full)
+    beyond = _piece_integrals(xf, af, bf, area * a_full, inv_full)
     frac = s_lead * (area * a_lead) + t_lead * area
     if sharp:
         # w = 1 over the leading part
@@ -326,17 +318,9 @@ def clipped_moments_branch_free(d0, d1, d2, l0, l1, l2, l_full):
     sharp = not l_full > 0.0
     inv_full = 0.0 if sharp else 1.0 / (l_full if l_full > 0.0 else 1.0)
     s_d, t_d, a_d, x, a, b = _corner_cut((0.0, 0.0, d0, l0), (1.0, 0.0, d1, l1), (0.0, 1.0, d2, l2), d0, d1, d2)
-    # k = 0: the whole triangle, k = 1: its corner triangle (one inlined _leading_part, as above)
-    f_t = i_t = u_t = v_t = f_c = i_c = u_c = v_c = 0.0
-    for k in range(2):
-        whole = k == 0
-        f_k, i_k, u_k, v_k = _leading_part((0.0, 0.0, d0, l0) if whole else x, (1.0, 0.0, d1, l1) if whole else a,
-                                           (0.0, 1.0, d2, l2) if whole else b, 1.0 if whole else a_d, l_full,
-                                           inv_full, sharp)
-        if whole:
-            f_t, i_t, u_t, v_t = f_k, i_k, u_k, v_k
-        else:
-            f_c, i_c, u_c, v_c = f_k, i_k, u_k, v_k
+    f_t, i_t, u_t, v_t = _leading_part((0.0, 0.0, d0, l0), (1.0, 0.0, d1, l1), (0.0, 1.0, d2, l2), 1.0, l_full,
+                                       inv_full, sharp)
+    f_c, i_c, u_c, v_c = _leading_part(x, a, b, a_d, l_full, inv_full, sharp)
     frac = s_d * f_c + t_d * f_t
     total = s_d * i_c + t_d * i_t
     i1 = s_d * u_c + t_d * u_t
