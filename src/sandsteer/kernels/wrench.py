@@ -813,7 +813,7 @@ def _clipped_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, c
 
     A function of its own, called by :func:`wheel_wrench`, not inlined into it: Numba copies an
     inlined function's code at each level it is inlined through, and with the clipped rule inside
-    the kernel a cold compile of the kernel took about 4.5 times the CPU time it takes now.
+    the kernel a cold compile of the kernel took about four times the CPU time it takes now.
     Compiled without floating-point contraction (:func:`jit`), so that it gives the same bits
     whichever compiled copy of it runs: the copy compiled on its own, in the process that compiled
     it, or the copy linked into the kernel, when the kernel is loaded from Numba's cache (as
