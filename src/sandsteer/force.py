@@ -31,8 +31,13 @@ RHO_BAND_EDGES = (0.0, 0.6, 0.8, 0.9)
 #: triangle whole at its centroid's depth and motion (the reference rule, today's numbers);
 #: ``clipped`` cuts each flat triangle at the surface and at n.v = 0 and takes the stress at the
 #: depth-weighted centroid of what remains (exact for the depth, no switch inside a triangle).
+#: The default is the clipped rule, on which the default spiral wheel meets SPEC §3 (README
+#: "Wheels"); the centroid rule was the default before (:data:`QUADRATURE_BEFORE`).
 QUADRATURES = {"centroid": QUADRATURE_CENTROID, "clipped": QUADRATURE_CLIPPED}
-DEFAULT_QUADRATURE = "centroid"
+DEFAULT_QUADRATURE = "clipped"
+#: The only quadrature before it was a choice, and the default until issue 12 part 3: what a
+#: sweep manifest without a "quadrature" key ran.
+QUADRATURE_BEFORE = "centroid"
 
 
 def quadrature_id(name):

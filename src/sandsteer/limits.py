@@ -34,7 +34,7 @@ SLIP_RANGE = (-1.0, 1.0)
 #: times the stiffest preset.
 MAX_SCALE_N_PER_M3 = 1e9
 #: Largest wheel mesh a generator builds without --allow-large-mesh (the default spiral has
-#: 23,240 triangles; the resolution check builds four times the wheel's count).
+#: 12,648 triangles; the resolution check builds four times the wheel's count).
 MAX_TRIANGLES = 2_000_000
 
 _MIB = 1 << 20

@@ -87,11 +87,13 @@ def _force_cli(capsys, *argv):
 
 def test_force_command_sharp_jump_and_default_continuity(capsys):
     """The issue's case: a locked smooth wheel at 14 mm dragged at 10 mm/s. The sharp rule gives
-    today's F_x = -4.488 N straight and -5.038 N at 0.01 deg (one flat side face switching on);
-    the default ramp changes every component by at most 0.1 % of |F|."""
+    today's F_x = -4.488 N straight and -5.038 N at 0.01 deg (one flat side face switching on)
+    with the centroid rule, the issue's; the default ramp (and quadrature) changes every
+    component by at most 0.1 % of |F|."""
     base = ["--wheel", "smooth", "--sinkage-mm", 14, "--rpm", 0, "--vx-mm-s", 10, "--vz-mm-s", 0, "--no-dynamic"]
-    straight = _force_cli(capsys, *base, "--vy-mm-s", 0, "--leading-ramp-deg", 0)
-    skewed = _force_cli(capsys, *base, "--vy-mm-s", 0.00175, "--leading-ramp-deg", 0)
+    sharp = ["--leading-ramp-deg", 0, "--quadrature", "centroid"]
+    straight = _force_cli(capsys, *base, "--vy-mm-s", 0, *sharp)
+    skewed = _force_cli(capsys, *base, "--vy-mm-s", 0.00175, *sharp)
     assert straight["force_N"][0] == pytest.approx(-4.488359242378651, rel=1e-12)
     assert skewed["force_N"][0] == pytest.approx(-5.038001939013608, rel=1e-12)
     straight = _force_cli(capsys, *base, "--vy-mm-s", 0)

@@ -179,7 +179,7 @@ def test_whole_wheel_kernel_matches_reference(wheel, model, ramp_deg):
     checked = 0
     for _ in range(40):
         rot, centre, velocity, omega = _random_state(rng, wheel.outer_radius_m)
-        buried = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, 0.0,
+        buried = wheel_wrench(*wheel.kernel_mesh_args("centroid"), rot, centre, velocity, omega, 0.0,
                               0 if model == "drfm" else 1, params, dyn, out)
         force, moment, n_buried = ref.wheel_wrench(
             wheel.centroids_b, wheel.normals_b, wheel.areas, rot, centre, velocity, omega, 0.0, model,
@@ -198,8 +198,8 @@ def test_cull_equals_full_scan_bit_for_bit(wheel):
     culled, full = new_wrench_buffer(), new_wrench_buffer()
     for _ in range(200):
         rot, centre, velocity, omega = _random_state(rng, wheel.outer_radius_m)
-        a = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, 0.0, 0, params, 1650.0, culled)
-        b = wheel_wrench(*wheel.kernel_mesh_args(), rot, centre, velocity, omega, 0.0, 0, params, 1650.0, full,
+        a = wheel_wrench(*wheel.kernel_mesh_args("centroid"), rot, centre, velocity, omega, 0.0, 0, params, 1650.0, culled)
+        b = wheel_wrench(*wheel.kernel_mesh_args("centroid"), rot, centre, velocity, omega, 0.0, 0, params, 1650.0, full,
                          False)
         assert a == b
         assert np.array_equal(culled, full)
@@ -217,7 +217,7 @@ def test_switch_states_on_their_own():
     eye = np.eye(3)
 
     def run(centre_z, velocity):
-        return wheel_wrench(*wheel.kernel_mesh_args(), eye, np.array([0, 0, centre_z]), np.array(velocity, float),
+        return wheel_wrench(*wheel.kernel_mesh_args("centroid"), eye, np.array([0, 0, centre_z]), np.array(velocity, float),
                             np.zeros(3), 0.0, 0, params, 0.0, out), out.copy()
 
     # exactly at the surface: not buried

@@ -95,7 +95,7 @@ def test_clipped_rule_is_exact_on_one_triangle():
                                        0.0, "drfm", 1.0e6)
     assert f == pytest.approx(sigma * integral, rel=1e-12)
     # the centroid rule sees the centroid (L/3, -H/3) buried and leading, and the whole triangle
-    touched = wheel_wrench(*wheel.kernel_mesh_args(), np.eye(3), np.zeros(3), v_centre, omega, 0.0,
+    touched = wheel_wrench(*wheel.kernel_mesh_args("centroid"), np.eye(3), np.zeros(3), v_centre, omega, 0.0,
                            stress.MODEL_DRFM, params, 0.0, out)
     assert out[:3] == pytest.approx(sigma * big_l * big_h * (big_h / 3), rel=1e-12)
 

@@ -427,8 +427,8 @@ def test_evaluated_triangles_per_wheel_step_is_counted(wheels):
     evaluated per wheel and step, a small share of the mesh; the clipped rule evaluates only the
     triangles with a buried, leading part, fewer than the centroid rule's buried ones."""
     command = Command((0.0, 0.0), (6.0,) * 4)
-    centroid = _run(wheels, command, duration=1.0).summary
-    clipped = _run(wheels, command, duration=1.0, quadrature="clipped").summary
+    centroid = _run(wheels, command, duration=1.0, quadrature="centroid").summary
+    clipped = _run(wheels, command, duration=1.0).summary
     n = centroid["evaluated_triangles_per_wheel_step"]
     assert 0.02 * centroid["triangles_per_wheel"] < n < 0.3 * centroid["triangles_per_wheel"]
     assert 0.3 * n < clipped["evaluated_triangles_per_wheel_step"] < n

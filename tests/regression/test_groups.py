@@ -32,6 +32,7 @@ from pathlib import Path
 
 import pytest
 
+from sandsteer.geometry.wheels import SpiralWheel
 from sandsteer.integration import DEFAULT_INTEGRATION, STUDY_INTEGRATION
 from sandsteer.rover.simulate import GROUPS, Command, SimulationSettings, prepare_wheels, simulate
 from sandsteer.rover.spec import RoverSpec
@@ -44,19 +45,30 @@ SHARP_SNAPSHOT_5S = Path(__file__).with_name("groups_sharp_5s.json")
 KEYS = ("eps_rms_m", "eps_rms_rel", "distance_m", "e_dist_mech_J_per_m", "e_dist_elec_J_per_m", "sim_time_s",
         "steps", "initial_sinkage_m")
 ROVER = RoverSpec()
+#: The rover of 050d39d, whose runs the sharp snapshots hold: the spiral wheel and quadrature
+#: that were the defaults until issue 12 part 3 (23,240 triangles, the centroid rule).
+SHARP_ROVER = RoverSpec(wheel=SpiralWheel(segment_mm=1.25, slices=20, side_factor=3.0, steep_factor=0.5))
+SHARP_QUADRATURE = "centroid"
 
 
-def run_group(group, wheels, medium=PRESETS["quartz_sand"], duration_s=None, integration=DEFAULT_INTEGRATION):
+def run_group(group, wheels, medium=PRESETS["quartz_sand"], duration_s=None, integration=DEFAULT_INTEGRATION,
+              rover=ROVER, quadrature=None):
     radius, steer, rpm = GROUPS[group]
     settings = SimulationSettings(duration_s=duration_s, dt_s=integration.dt_s,
                                   contact_filter_s=integration.contact_filter_s, integrator=integration.integrator,
-                                  jacobian_every=integration.jacobian_every)
-    return simulate(ROVER, medium, Command(steer, rpm), ArcTask(radius), settings, wheels=wheels).summary
+                                  jacobian_every=integration.jacobian_every,
+                                  **({"quadrature": quadrature} if quadrature else {}))
+    return simulate(rover, medium, Command(steer, rpm), ArcTask(radius), settings, wheels=wheels).summary
 
 
 @pytest.fixture(scope="module")
 def wheels():
     return prepare_wheels(ROVER)
+
+
+@pytest.fixture(scope="module")
+def sharp_wheels():
+    return prepare_wheels(SHARP_ROVER)
 
 
 @pytest.fixture(scope="module")
@@ -79,13 +91,14 @@ def test_group_runs_completes_and_matches_snapshot(group, wheels, snapshot):
 
 
 @pytest.mark.parametrize("group", ["G3", "G6"])
-def test_sharp_rule_reproduces_the_snapshot_before_the_ramp(group, wheels):
+def test_sharp_rule_reproduces_the_snapshot_before_the_ramp(group, sharp_wheels):
     before = json.loads(SHARP_SNAPSHOT_5S.read_text())[group]
     # the 5 s snapshot starts from the full runs' static pose (one code made both files)
     assert before["initial_sinkage_m"] == json.loads(SHARP_SNAPSHOT.read_text())[group]["initial_sinkage_m"]
-    # ... and with the integration of that time, the study's
-    summary = run_group(group, wheels, dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0),
-                        duration_s=before["sim_time_s"], integration=STUDY_INTEGRATION)
+    # ... and with the integration, wheel and quadrature of that time
+    summary = run_group(group, sharp_wheels, dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0),
+                        duration_s=before["sim_time_s"], integration=STUDY_INTEGRATION, rover=SHARP_ROVER,
+                        quadrature=SHARP_QUADRATURE)
     assert before["steps"] == 2500 and not before["completed"]
     for key in KEYS + ("status", "completed"):
         if isinstance(before[key], float):

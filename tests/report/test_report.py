@@ -674,7 +674,7 @@ def test_the_wheel_picture_keeps_its_long_title_inside_the_figure():
         fig.canvas.draw()
         renderer = fig.canvas.get_renderer()
         title = fig.axes[0].title
-        assert "side_factor 3" in title.get_text() and "triangles" in title.get_text()
+        assert "side_factor 8" in title.get_text() and "triangles" in title.get_text()
         e, box = title.get_window_extent(renderer), fig.bbox
         assert box.x0 <= e.x0 and e.x1 <= box.x1 and box.y0 <= e.y0 and e.y1 <= box.y1
     finally:

@@ -88,9 +88,10 @@ def test_samples_must_be_a_positive_whole_number(samples):
 
 
 def test_manifest_records_the_leading_ramp_and_quadrature():
-    """A sweep records theta_0 through its medium's TOML and a non-default quadrature by name;
-    the sharp rule and the centroid rule are absent keys, as in manifests made before either was
-    a choice, so those keep their hash and read back as what they ran."""
+    """A sweep records theta_0 through its medium's TOML and any quadrature but the centroid
+    rule by name, the clipped default included; the sharp rule and the centroid rule are absent
+    keys, as in manifests made before either was a choice (and the centroid rule the default), so
+    those keep their hash and read back as what they ran."""
     import dataclasses
 
     from sandsteer.sweep.options import sweep_config
@@ -98,12 +99,16 @@ def test_manifest_records_the_leading_ramp_and_quadrature():
     from sandsteer.sweep.store import config_hash
     from sandsteer.terrain.media import PRESETS
 
-    sharp = SweepConfig(0.6, medium=dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0))
+    sharp = SweepConfig(0.6, medium=dataclasses.replace(PRESETS["quartz_sand"], leading_ramp_deg=0.0),
+                        quadrature="centroid")
     identity = sharp.identity()
     assert "quadrature" not in identity and "leading_ramp_deg" not in identity["medium_toml"]
     back = SweepConfig.from_identity(identity)
     assert back.medium.leading_ramp_deg == 0.0 and back.quadrature == "centroid"
     assert config_hash(back.identity()) == config_hash(identity)
+    # the default is the clipped rule since issue 12 part 3, and is written
+    assert SweepConfig(0.6).quadrature == "clipped" and SweepConfig(0.6).identity()["quadrature"] == "clipped"
+    assert sweep_config({"radius": 0.6}).settings().quadrature == "clipped"
     ramped = sweep_config({"radius": 0.6, "leading_ramp_deg": 2.5, "quadrature": "clipped"})
     identity = ramped.identity()
     assert identity["quadrature"] == "clipped" and "leading_ramp_deg = 2.5" in identity["medium_toml"]
@@ -142,3 +147,27 @@ def test_manifest_without_the_steep_factor_reads_as_the_wheel_it_ran():
     assert SweepConfig.from_identity(coarse.identity()).rover.wheel.steep_factor == 1.6
     # the rover TOML a user writes or prints keeps every key
     assert "steep_factor = 0.5" in old.rover.to_toml()
+
+
+def test_a_sweep_of_the_defaults_before_the_lean_mesh_keeps_its_hash_and_runs():
+    """A manifest of the defaults before issue 12 part 3 (23,240-triangle wheel, centroid rule)
+    holds neither key: it reads back as that wheel and rule, not today's, and hashes as it did.
+    The hash is the one main computed for SweepConfig(0.6).identity() at 2a06994; it moves only if
+    another part of the identity changes (then re-take it from that code)."""
+    from sandsteer.geometry.wheels import SpiralWheel
+    from sandsteer.rover.spec import RoverSpec
+    from sandsteer.sweep.config import SweepConfig
+    from sandsteer.sweep.store import config_hash
+
+    old = SweepConfig(0.6, rover=RoverSpec(wheel=SpiralWheel(segment_mm=1.25, slices=20, side_factor=3.0,
+                                                             steep_factor=0.5)), quadrature="centroid")
+    identity = old.identity()
+    assert "quadrature" not in identity and "steep_factor" not in identity["rover_toml"]
+    assert config_hash(identity) == "2bfb1b407bf69d8a9ef4d7a6eba1c6854629ea4c56f3e8c191dd6416ffeb72f7"
+    back = SweepConfig.from_identity(identity)
+    assert back.quadrature == "centroid" and back.settings().quadrature == "centroid"
+    assert back.rover.wheel == SpiralWheel(segment_mm=1.25, slices=20, side_factor=3.0, steep_factor=0.5)
+    assert back.rover.wheel.triangle_count() == 23_240
+    new = SweepConfig(0.6)
+    assert config_hash(new.identity()) != config_hash(identity)
+    assert SweepConfig.from_identity(new.identity(), samples=new.samples) == new

@@ -500,6 +500,18 @@ def test_the_wheel_flags_name_the_library_generators():
     assert sorted(WHEEL_TYPE_NAMES) == sorted(WHEEL_TYPES)
 
 
+def test_the_quadrature_flag_defaults_to_the_library_default():
+    """--quadrature's default and choices, kept in the light flag module, are force's."""
+    from sandsteer.cli import flags
+    from sandsteer.force import DEFAULT_QUADRATURE, QUADRATURES
+
+    assert flags.DEFAULT_QUADRATURE == DEFAULT_QUADRATURE == "clipped"
+    parser = flags.Parser(prog="t")
+    flags.add_ramp_flags(parser)
+    action = next(a for a in parser._actions if "--quadrature" in a.option_strings)
+    assert action.default == DEFAULT_QUADRATURE and sorted(action.choices) == sorted(QUADRATURES)
+
+
 def test_print_rover_needs_no_simulator():
     status, err, heavy = _modules_after(["simulate", "--print-rover"])
     assert status == 0 and err == ""

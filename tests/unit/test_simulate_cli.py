@@ -324,10 +324,11 @@ def test_rft3d_differs_from_drfm(capsys, rover_file):
 
 def test_leading_ramp_and_quadrature_flags(capsys, rover_file):
     """--leading-ramp-deg overrides the medium's theta_0 (recorded in the summary and in its
-    medium TOML), --quadrature picks the rule; the evaluated-triangle count is in the summary."""
-    base = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "0")
-    ramp = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "4")
-    clipped = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "0", "--quadrature", "clipped")
+    medium TOML), --quadrature picks the rule (clipped by default); the evaluated-triangle
+    count is in the summary."""
+    base = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "0", "--quadrature", "centroid")
+    ramp = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "4", "--quadrature", "centroid")
+    clipped = simulate_json(capsys, rover_file, *SHORT, "--leading-ramp-deg", "0")
     assert (base["leading_ramp_deg"], ramp["leading_ramp_deg"]) == (0.0, 4.0)
     assert "leading_ramp_deg = 4.0" in ramp["medium_toml"]
     assert (base["quadrature"], clipped["quadrature"]) == ("centroid", "clipped")

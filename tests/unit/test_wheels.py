@@ -482,8 +482,6 @@ def test_steep_factor_sets_the_steep_faces_edge_length_alone():
         counts[factor] = len(psi)
         assert_valid_wheel_mesh(wheel.mesh(), 0.06, 0.06)
     assert counts[0.5] - counts[1.6] == 6 * (math.ceil(steep_m / 1.25e-3) - math.ceil(steep_m / 4e-3))
-    # today's wheel is the default of the new parameter: the same triangles
-    assert SpiralWheel().steep_factor == 0.5
 
 
 # --- the triangle cap ----------------------------------------------------------------------

@@ -16,6 +16,9 @@ from ..validate import OutOfRange, number_from_text
 #: Wheels a flag may name (the generators of sandsteer.geometry.wheels.WHEEL_TYPES, which the
 #: help text lists without importing NumPy); anything else is a mesh file.
 WHEEL_CHOICES = "smooth|spiral|grouser|PATH"
+#: sandsteer.force.DEFAULT_QUADRATURE, kept here so that parsing imports no NumPy
+#: (tests/unit/test_cli.py checks that they agree).
+DEFAULT_QUADRATURE = "clipped"
 
 
 class UsageError(Exception):
@@ -149,9 +152,10 @@ def add_ramp_flags(p, defaults=True):
     p.add_argument("--leading-ramp-deg", type=non_negative, default=None, metavar="DEG",
                    help="theta_0 of the leading ramp, SPEC §4 step 3 [deg]; overrides the medium's "
                         "(0: the sharp rule of the published models)")
-    p.add_argument("--quadrature", choices=("centroid", "clipped"), default="centroid" if defaults else None,
-                   help="per-triangle rule, SPEC §4 step 3: centroid (default) or clipped (each triangle cut at "
-                        "the surface and at n.v = 0)")
+    p.add_argument("--quadrature", choices=("centroid", "clipped"), default=DEFAULT_QUADRATURE if defaults else None,
+                   help="per-triangle rule, SPEC §4 step 3: clipped (default; each triangle cut at the surface and "
+                        "at n.v = 0) or centroid (a triangle counts whole at its centroid, the reference rule; the "
+                        "default before issue 12)")
 
 
 def add_rover_flag(p):

@@ -321,6 +321,10 @@ class SpiralWheel:
     so the clipped rule needs few points on them; 0.5 meshes them twice as finely as the
     flanks). Every resolution parameter but ``segment_mm`` and ``slices`` is a ratio of
     ``segment_mm``, so scaling those two scales the whole mesh (:func:`refined_by_triangles`).
+    The default resolution (2.5 mm, 28 slices, side rings 8 segments apart, steep chords of
+    0.7 segments: 12,648 triangles) is the leanest found that meets SPEC §3 with the clipped
+    rule (README "Wheels"; tests/physics/test_resolution.py); until issue 12 part 3 it was
+    1.25 mm, 20 slices, 3 and 0.5 (23,240 triangles).
     """
 
     tip_radius_m: float = 0.06
@@ -330,10 +334,10 @@ class SpiralWheel:
     twist_deg: float = 30.0
     mirrored: bool = True
     flank_fraction: float = 0.9
-    segment_mm: float = 1.25
-    slices: int = 20
-    side_factor: float = 3.0
-    steep_factor: float = 0.5
+    segment_mm: float = 2.5
+    slices: int = 28
+    side_factor: float = 8.0
+    steep_factor: float = 0.7
 
     kind = "spiral"
 

@@ -12,7 +12,7 @@ import tomllib
 from dataclasses import dataclass, field
 
 from ..errors import InputError
-from ..force import DEFAULT_QUADRATURE
+from ..force import DEFAULT_QUADRATURE, QUADRATURE_BEFORE
 from ..integration import DEFAULT_INTEGRATION, STUDY_INTEGRATION
 from ..rover.simulate import Command, SimulationSettings, default_duration_s
 from ..rover.spec import RoverSpec, rover_from_dict
@@ -82,8 +82,9 @@ class SweepConfig:
         """The sweep as plain JSON: what the manifest stores and the config hash covers. The
         number of runs is left out (the manifest's "runs" holds the design's length): a
         design's first runs are the same whatever its length, so one sweep may grow. The sharp
-        leading rule, the centroid quadrature and the study's integration (semi-implicit Euler, the
-        10 ms contact filter: :data:`~sandsteer.rover.simulate.STUDY_INTEGRATION`, the only one
+        leading rule, the centroid quadrature (:data:`~sandsteer.force.QUADRATURE_BEFORE`, the
+        default before the clipped one, which is written) and the study's integration
+        (semi-implicit Euler, the 10 ms contact filter: :data:`~sandsteer.rover.simulate.STUDY_INTEGRATION`, the only one
         before any was a choice) are written as absent keys, as in manifests made before, so
         that those sweeps keep their hash and resume; ``dt_s`` is always written. So is open loop
         (controller "none"), whose rover TOML also leaves out the [controller] gains it does not
@@ -103,7 +104,7 @@ class SweepConfig:
             # a mesh file is named by its path in the rover TOML: its content decides the runs
             "wheel_file_sha256": _file_digest(self.rover.wheel.path) if self.rover.wheel.kind == "file" else None,
         }
-        if self.quadrature != DEFAULT_QUADRATURE:
+        if self.quadrature != QUADRATURE_BEFORE:
             identity["quadrature"] = self.quadrature
         for name in _INTEGRATION_FIELDS:
             if getattr(self, name) != getattr(STUDY_INTEGRATION, name):
@@ -137,7 +138,7 @@ class SweepConfig:
                        ref_rpm=identity["ref_rpm"], dynamic=identity["dynamic"],
                        prune_eps_m=identity["prune_eps_m"],
                        # a manifest written before the quadrature was a choice used the centroid rule
-                       quadrature=identity.get("quadrature", DEFAULT_QUADRATURE),
+                       quadrature=identity.get("quadrature", QUADRATURE_BEFORE),
                        # nor was the integration, which was the study's
                        # nor the controller: open loop
                        controller=identity.get("controller", "none"),
