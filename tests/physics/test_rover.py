@@ -256,8 +256,9 @@ def test_linearly_implicit_large_steps_are_converged_against_small_steps(step_wh
 
 
 #: A wheel finer than the coarse probe mesh's floor (2.5 mm, 10 slices; 13,780 triangles), on
-#: which the default's probes take that mesh (6,372 triangles) instead of the run's.
-FINER = RoverSpec(wheel=SpiralWheel(segment_mm=1.5, slices=12))
+#: which the default's probes take that mesh (6,372 triangles) instead of the run's; its side
+#: rings and steep faces those of the 23,240-triangle wheel the probes were measured on.
+FINER = RoverSpec(wheel=SpiralWheel(segment_mm=1.5, slices=12, side_factor=3, steep_factor=0.5))
 
 
 def test_coarse_jacobian_probes_are_converged_against_small_steps():
