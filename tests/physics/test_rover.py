@@ -256,8 +256,9 @@ def test_linearly_implicit_large_steps_are_converged_against_small_steps(step_wh
 
 
 #: A wheel finer than the coarse probe mesh's floor (2.5 mm, 10 slices; 13,780 triangles), on
-#: which the default's probes take that mesh (6,372 triangles) instead of the run's.
-FINER = RoverSpec(wheel=SpiralWheel(segment_mm=1.5, slices=12))
+#: which the default's probes take that mesh (6,372 triangles) instead of the run's; its side
+#: rings and steep faces those of the 23,240-triangle wheel the probes were measured on.
+FINER = RoverSpec(wheel=SpiralWheel(segment_mm=1.5, slices=12, side_factor=3, steep_factor=0.5))
 
 
 def test_coarse_jacobian_probes_are_converged_against_small_steps():
@@ -457,8 +458,8 @@ def test_evaluated_triangles_per_wheel_step_is_counted(wheels):
     evaluated per wheel and step, a small share of the mesh; the clipped rule evaluates only the
     triangles with a buried, leading part, fewer than the centroid rule's buried ones."""
     command = Command((0.0, 0.0), (6.0,) * 4)
-    centroid = _run(wheels, command, duration=1.0).summary
-    clipped = _run(wheels, command, duration=1.0, quadrature="clipped").summary
+    centroid = _run(wheels, command, duration=1.0, quadrature="centroid").summary
+    clipped = _run(wheels, command, duration=1.0).summary
     n = centroid["evaluated_triangles_per_wheel_step"]
     assert 0.02 * centroid["triangles_per_wheel"] < n < 0.3 * centroid["triangles_per_wheel"]
     assert 0.3 * n < clipped["evaluated_triangles_per_wheel_step"] < n
