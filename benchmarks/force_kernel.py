@@ -9,8 +9,10 @@ leading part), us per call and ns per evaluated triangle; and the fixed cost of 
 held 1 mm above the sand (nothing buried). The kernel is called from compiled code, as the
 rover loop calls it, so Python's call overhead (some microseconds) is not in the figures.
 
-The default spiral wheel at its default resolution and a lean candidate
-(``SpiralWheel(segment_mm=2.5, slices=30, side_factor=6)``, ``--meshes`` picks), rolling at 6 RPM
+The spiral wheel at today's default resolution (2.5 mm segments, 28 slices, side rings 8
+segments apart, steep chords of 0.7 segments: 12,648 triangles) and at the default before issue
+12 part 3 (1.25 mm, 20 slices, 3, 0.5: 23,240), each written out so that a baseline checkout
+times the same meshes (``--meshes`` picks), rolling at 6 RPM
 and slip 0.2 with its centre 8 and 20 mm below the tip radius, averaged over 16 spin phases of
 one lug pitch. Each code runs in
 a worker process of its own (the baseline's on PYTHONPATH=BASELINE/src); the workers are asked
@@ -34,7 +36,8 @@ PHASES = 16
 SINKAGES_M = (-0.001, 0.008, 0.02)
 RULES = ("centroid", "clipped")
 #: the meshes timed, by name: the generator's keyword arguments
-MESHES = {"default": {}, "lean": {"segment_mm": 2.5, "slices": 30, "side_factor": 6}}
+MESHES = {"default": {"segment_mm": 2.5, "slices": 28, "side_factor": 8.0, "steep_factor": 0.7},
+          "old_default": {"segment_mm": 1.25, "slices": 20, "side_factor": 3.0, "steep_factor": 0.5}}
 ROUNDS = 5
 
 
