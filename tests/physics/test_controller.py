@@ -115,7 +115,7 @@ def test_steering_never_leaves_its_range_or_rate_and_the_hold_is_a_zero_order_ho
     # a straight command on a tight arc: the steering runs to its stop
     straight = Command((0.0, 0.0), (6.0, 6.0, 6.0, 6.0))
     dt = SimulationSettings.dt_s  # the default step, sampled at every step
-    r = run(wheels, straight, radius=0.3, rover=rover, duration=3.0, sample_hz=1.0 / dt).trajectory
+    r = run(wheels, straight, radius=0.3, rover=rover, duration=3.5, sample_hz=1.0 / dt).trajectory
     steer = np.column_stack([r["steer_fl_rad"], r["steer_fr_rad"]])
     limit = math.radians(15.0)
     assert np.abs(steer).max() <= limit
@@ -127,8 +127,11 @@ def test_steering_never_leaves_its_range_or_rate_and_the_hold_is_a_zero_order_ho
     changed = np.any(np.diff(commands, axis=0) != 0.0, axis=1)
     assert changed.any()
     assert np.all(steps[1:][changed] % period == 0)
-    # and at (nearly) every instant something changes: the hold is not slower than asked
-    instants = steps[1:] % period == 0
+    # and at (nearly) every instant before the steering reaches its stop something changes: the
+    # hold is not slower than asked
+    at_stop = np.argmax(np.isclose(np.abs(steer).max(axis=1), limit))
+    instants = (steps[1:] % period == 0) & (np.arange(1, len(steps)) <= at_stop)
+    assert instants.sum() > 50
     assert changed[instants].mean() > 0.9
 
 

@@ -37,6 +37,9 @@ def _moving_state(com_z_m):
 
 
 def _setup(wheels, command, settings, com_z_m, spec=COARSE):
+    # the reference steps on the centroid rule's wrench (numpy_model.wheel_wrench); the clipped
+    # rule, the default, is checked against its own reference in test_quadrature
+    settings = dataclasses.replace(settings, quadrature="centroid")
     pose = dataclasses.replace(POSE, com_z_m=com_z_m)
     inputs = kernel_inputs(spec, SAND, command, ArcTask(0.6), settings, wheels, pose, 10.0, 5, 100)
     steer = [math.radians(a) for a in command.steer_deg] + [0.0, 0.0]
@@ -109,7 +112,7 @@ def test_semi_implicit_step_matches_the_spec(wheels, filter_s):
 
 
 #: A wheel finer than the coarse probe mesh's floor (2.5 mm, 10 slices), which its probes use.
-FINER = RoverSpec(wheel=SpiralWheel(segment_mm=1.5, slices=12))
+FINER = RoverSpec(wheel=SpiralWheel(segment_mm=1.5, slices=12, side_factor=3.0, steep_factor=0.5))
 
 
 @pytest.mark.parametrize("jacobian_mesh", ["run", "coarse", "coarse on a finer wheel"])
