@@ -21,18 +21,21 @@ class Integration:
 #: Names of the velocity updates (``rover.simulate.INTEGRATORS`` maps them to the kernel's).
 INTEGRATOR_NAMES = ("semi-implicit", "linearly-implicit")
 #: Meshes the linearly implicit step's Jacobian probes may evaluate: "run" the run's own wheel
-#: mesh, "coarse" the same built-in wheel at a quarter of its triangles
-#: (``rover.simulate.probe_wheels``; a wheel from a mesh file keeps its own mesh).
-JACOBIAN_MESHES = ("run", "coarse")
+#: mesh, "coarse" the same built-in wheel at half its resolution each way
+#: (``rover.simulate.probe_wheels``; a wheel from a mesh file keeps its own mesh) with the run's
+#: quadrature, "coarse-centroid" that coarse mesh with the centroid rule (SPEC §4 step 3), the
+#: cheaper one, wherever the probes are apart from the run's mesh (on the run's own mesh they
+#: take its rule: their forward differences start from its wrench).
+JACOBIAN_MESHES = ("run", "coarse", "coarse-centroid")
 
 #: The default: linearly implicit Euler at 5 ms on the raw contact, the Jacobian refreshed every
-#: 8 steps from probes of the coarse mesh. Against the same runs at 0.25 ms with no remedy it
+#: 8 steps from probes of the coarse mesh with the centroid rule. Against the same runs at 0.25 ms with no remedy it
 #: keeps G1-G6 (drfm), G3/G6 (rft3d) and a low-speed run within SPEC §5's tolerances, closer
 #: than the study's integration (README "Simulating the rover" has the table), at about 0.4x its
 #: cost per simulated second (tests/physics/test_rover.py; benchmarks/step_convergence.py,
 #: step_cost.py).
 DEFAULT_INTEGRATION = Integration(dt_s=0.005, contact_filter_s=0.0, integrator="linearly-implicit", jacobian_every=8,
-                                  jacobian_mesh="coarse")
+                                  jacobian_mesh="coarse-centroid")
 #: The study's integration: semi-implicit Euler at 2 ms behind a 10 ms one-pole low-pass on
 #: the sand wrench (``--study-step``); sandsteer's default before the linearly implicit one. Its
 #: jacobian_mesh "run" (unused by its update) is what the linearly implicit sweeps made before

@@ -230,9 +230,9 @@ def test_contact_filter_is_converged_against_small_steps(step_wheels, fine_run, 
 
 #: SPEC §5 "Step size": the larger step, linearly implicit Euler at 5 ms on the raw contact with
 #: the wrench's velocity sensitivity refreshed every 8 steps from probes of the coarse mesh (the
-#: wheel at a quarter of its triangles): the default integration.
+#: wheel at half its resolution each way) with the centroid rule: the default integration.
 LARGE_STEP = {"dt_s": 0.005, "contact_filter_s": 0.0, "integrator": "linearly-implicit", "jacobian_every": 8,
-              "jacobian_mesh": "coarse"}
+              "jacobian_mesh": "coarse-centroid"}
 assert LARGE_STEP == dataclasses.asdict(DEFAULT_INTEGRATION)
 
 
@@ -278,6 +278,22 @@ def test_coarse_jacobian_probes_are_converged_against_small_steps():
     assert large["eps_rms_m"] == pytest.approx(fine["eps_rms_m"], rel=0.01)
     assert large["e_dist_elec_J_per_m"] == pytest.approx(fine["e_dist_elec_J_per_m"], rel=0.003)
     assert large["e_dist_mech_J_per_m"] == pytest.approx(fine["e_dist_mech_J_per_m"], rel=0.003)
+
+
+def test_coarse_centroid_probes_take_the_centroid_rule_only_apart_from_the_run_s_mesh():
+    """The default's probes on the coarse mesh evaluate it with the centroid rule: the run's
+    own numbers then differ from probes with the run's (clipped) rule, by far less than SPEC §5
+    allows; on a wheel at the floor the probes are the run's mesh, with its rule."""
+    radius, steer, rpm = GROUPS["G3"]
+    wheels = prepare_wheels(FINER)
+    runs = {mesh: _run(wheels, Command(steer, rpm), radius=radius, rover=FINER, duration=0.5,
+                       **dict(LARGE_STEP, jacobian_mesh=mesh)).summary for mesh in ("coarse", "coarse-centroid")}
+    assert runs["coarse-centroid"]["jacobian_quadrature"] == "centroid"
+    assert runs["coarse"]["jacobian_quadrature"] == runs["coarse"]["quadrature"] == "clipped"
+    a, b = runs["coarse"], runs["coarse-centroid"]
+    assert a["energy_mech_J"] != b["energy_mech_J"] and b["energy_mech_J"] == pytest.approx(a["energy_mech_J"], rel=1e-3)
+    at_floor = _run(prepare_wheels(COARSE), Command(steer, rpm), radius=radius, duration=0.1, **LARGE_STEP).summary
+    assert at_floor["jacobian_quadrature"] == at_floor["quadrature"]
 
 
 def test_a_step_too_large_for_the_linearly_implicit_update_is_caught_as_chatter(wheels):

@@ -450,7 +450,7 @@ def test_a_sweep_runs_the_integration_it_is_given_and_keeps_it_on_resume(sweep, 
 
     identity = read_manifest(sweep)["identity"]
     assert (identity["integrator"], identity["contact_filter_s"], identity["jacobian_every"], identity["dt_s"],
-            identity["jacobian_mesh"]) == ("linearly-implicit", 0.0, 8, 0.005, "coarse")
+            identity["jacobian_mesh"]) == ("linearly-implicit", 0.0, 8, 0.005, "coarse-centroid")
     out = tmp_path / "study"
     assert main(["optimize", *SMALL, "--study-step", "--allow-incomplete", "--no-figures", "--out", str(out)]) == 0
     study = read_manifest(out)["identity"]

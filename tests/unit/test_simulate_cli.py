@@ -292,11 +292,11 @@ def test_the_default_integration_and_the_study_step_reach_the_run(capsys, rover_
     s = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector")
     assert s["status"] == "ok"
     assert (s["integrator"], s["jacobian_every"], s["dt_s"], s["contact_filter_s"]) == ("linearly-implicit", 8, 0.005, 0)
-    assert s["jacobian_mesh"] == "coarse" and s["jacobian_evaluations"] == 6 * 50
+    assert s["jacobian_mesh"] == "coarse-centroid" and s["jacobian_evaluations"] == 6 * 50
     assert s["steps"] == 400 and s["wrench_evaluations"] == 401 + 6 * 50
     assert s["jacobian_triangles_per_wheel"] == s["triangles_per_wheel"]
     spelt = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--raw-contact", "--dt", "0.005",
-                          "--integrator", "linearly-implicit", "--jacobian-every", "8", "--jacobian-mesh", "coarse")
+                          "--integrator", "linearly-implicit", "--jacobian-every", "8", "--jacobian-mesh", "coarse-centroid")
     assert_same_numbers(s, spelt)
     own = simulate_json(capsys, rover_file, *SHORT, "--no-stop-at-sector", "--jacobian-mesh", "run")
     assert own.pop("jacobian_mesh") == "run"

@@ -136,8 +136,9 @@ def add_integrator_flags(p):
                    help=f"linearly-implicit: steps between refreshes of the sand's velocity sensitivity "
                         f"(default {d.jacobian_every})")
     p.add_argument("--jacobian-mesh", choices=JACOBIAN_MESHES,
-                   help=f"linearly-implicit: the wheel mesh the sensitivity's probes evaluate, the run's own or the "
-                        f"built-in wheel at a quarter of its triangles (default {d.jacobian_mesh})")
+                   help=f"linearly-implicit: the wheel mesh the sensitivity's probes evaluate: the run's own, or the "
+                        f"built-in wheel at half its resolution each way (never below 2.5 mm and 10 slices) with the "
+                        f"run's quadrature (coarse) or the centroid rule (coarse-centroid) (default {d.jacobian_mesh})")
 
 
 def integration_from(args, base=None):

@@ -117,8 +117,9 @@ class SimulationSettings:
     SPEC §4 step 3 (``force.QUADRATURES``), static equilibrium included.
     integrator names the velocity update (:data:`INTEGRATORS`); "linearly-implicit" refreshes
     the diagonal of the wrench's velocity Jacobian every jacobian_every steps, from six extra
-    wrench evaluations on the wheel mesh jacobian_mesh names (:func:`probe_wheels`: "coarse", a
-    quarter of the triangles, seven evaluations then; "run", the run's own), and is meant with
+    wrench evaluations on the wheel mesh jacobian_mesh names (:func:`probe_wheels`: "coarse", half
+    the resolution each way, seven evaluations then, "coarse-centroid" those with the centroid
+    rule, :func:`probe_quadrature`; "run", the run's own), and is meant with
     contact_filter_s = 0. The integration defaults are
     :data:`DEFAULT_INTEGRATION`'s; :data:`STUDY_INTEGRATION` is the study's. The failure rules' numbers are SPEC §5's: chatter_fraction 10 % of m g
     for the step-to-step rms of the vertical sand force, judged after chatter_after_s 2 s;
@@ -245,15 +246,24 @@ def _coarse_pair(generator):
 def probe_wheels(rover, wheels, jacobian_mesh):
     """The (left, right) prepared meshes the linearly implicit step's Jacobian probes evaluate
     (SPEC §5 "Step size"), and whether they are apart from the run's ``wheels``: for "coarse"
-    and a built-in wheel finer than the floor, :func:`coarse_probe_wheel` of the rover's wheel,
+    (or "coarse-centroid") and a built-in wheel finer than the floor, :func:`coarse_probe_wheel` of the rover's wheel,
     the right one its mirror image as for the run (built once per process and wheel); else (a
     wheel from a mesh file, one at the floor already, or "run") the run's own pair. The step
     stays first-order consistent with any sensitivity; a coarser mesh's only has to be close
     enough to keep the contact's damping stable (benchmarks/step_convergence.py)."""
     wheel = rover.wheel
-    if jacobian_mesh == "coarse" and wheel.kind != "file" and coarse_probe_wheel(wheel) != wheel:
+    if jacobian_mesh.startswith("coarse") and wheel.kind != "file" and coarse_probe_wheel(wheel) != wheel:
         return _coarse_pair(wheel), True
     return wheels, False
+
+
+def probe_quadrature(settings, apart):
+    """The quadrature of the Jacobian's probes: the centroid rule for "coarse-centroid" probes
+    apart from the run's mesh (seven evaluations of their own, so any rule is consistent with
+    itself; on the default wheel it moves G3 and G6 by at most 0.007 % against the run's rule,
+    README "Simulating the rover"), else the run's (probes on the run's mesh difference from
+    its wrench)."""
+    return "centroid" if apart and settings.jacobian_mesh == "coarse-centroid" else settings.quadrature
 
 
 def _static_loads(rover, wheels, medium, model, steer_rad, pose, quadrature=DEFAULT_QUADRATURE):
@@ -610,10 +620,11 @@ def kernel_inputs(rover, medium, command, task, settings, wheels, equilibrium, t
         float(settings.domain_m),
         # the true M_max, not the buffer's length (which keeps a row to spare)
         float(settings.prune_eps_m**2 * sample_bound * (1.0 + PRUNE_SLACK)))
+    probe_rule = probe_quadrature(settings, probe_apart)
     mesh_pair = kr.Wheels(wheels[0].kernel_mesh_args(settings.quadrature),
                           wheels[1].kernel_mesh_args(settings.quadrature),
-                          probe_pair[0].kernel_mesh_args(settings.quadrature),
-                          probe_pair[1].kernel_mesh_args(settings.quadrature))
+                          probe_pair[0].kernel_mesh_args(probe_rule),
+                          probe_pair[1].kernel_mesh_args(probe_rule))
     control = rover.controller.kernel_params(rover, task.radius_m, steer_rad, settings.dt_s,
                                              settings.controller != "none")
     return KernelInputs(state0, mesh_pair, chassis, drive, sand, step, rules, control)
@@ -741,6 +752,8 @@ def simulate(rover, medium, command, task, settings=SimulationSettings(), wheels
         "jacobian_evaluations": probe_evaluations,
         "jacobian_triangles_per_wheel": (probe_wheels(rover, wheels, settings.jacobian_mesh)[0][0].triangle_count
                                          if settings.integrator == "linearly-implicit" else 0),
+        "jacobian_quadrature": (probe_quadrature(settings, inputs.settings.probe_apart)
+                                if settings.integrator == "linearly-implicit" else None),
         "sample_hz": 1.0 / (dt * sample_every),
         "triangles_per_wheel": wheels[0].triangle_count,
         # the wheels are evaluated once per step and once more at the end: steps + 1 times
