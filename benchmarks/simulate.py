@@ -273,7 +273,7 @@ def overhead(rounds, baseline_src):
         for child in children.values():
             if not json.loads(child.stdout.readline() or "{}").get("ready"):
                 raise RuntimeError("a benchmark worker failed to start (see its error above)")
-        print(f"checkouts: " + ", ".join(f"{n} {s}" for n, s in sources.items()))
+        print("checkouts: " + ", ".join(f"{n} {s}" for n, s in sources.items()))
         print(f"before: {_uptime()}", flush=True)
         results = {(name, label): [] for name in sources for *_, label, _ in OVERHEAD_FIGURES}
         statuses = set()
@@ -291,15 +291,7 @@ def overhead(rounds, baseline_src):
                     f"{results[name, label][-1]:.4g}" for *_, label, _ in OVERHEAD_FIGURES), flush=True)
         print(f"after: {_uptime()}")
         print(f"run statuses: {'; '.join(sorted(statuses))}")
-        print(f"medians over {rounds} alternated rounds (each the minimum of its repeats):")
-        header = f"{'figure':48s}" + "".join(f"{n:>12s}" for n in sources)
-        print(header + (f"{'this/base':>12s}" if len(sources) > 1 else ""))
-        for *_, label, _ in OVERHEAD_FIGURES:
-            row = f"{label:48s}" + "".join(f"{statistics.median(results[n, label]):12.4g}" for n in sources)
-            if len(sources) > 1:
-                ratio = statistics.median(a / b for a, b in zip(results["this", label], results["baseline", label]))
-                row += f"{ratio:11.3f}x"
-            print(row)
+        _print_medians(results, sources, [label for *_, label, _ in OVERHEAD_FIGURES], rounds, 48)
     finally:
         for child in children.values():
             if child.stdin:
@@ -355,7 +347,7 @@ def process_setup(rounds, baseline_src):
             # and compiles again, the third loads
             for _ in range(3):
                 _fresh(src, caches[name], cli)
-        print(f"checkouts: " + ", ".join(f"{n} {s}" for n, s in sources.items()))
+        print("checkouts: " + ", ".join(f"{n} {s}" for n, s in sources.items()))
         print(f"before: {_uptime()}", flush=True)
         results = {(name, label): [] for name in sources for label in labels}
         for k in range(rounds):
@@ -368,17 +360,22 @@ def process_setup(rounds, baseline_src):
                 print(f"round {k + 1} {name:>8}: " + ", ".join(f"{results[name, label][-1]:.4g}" for label in labels),
                       flush=True)
         print(f"after: {_uptime()}")
-        print(f"medians over {rounds} alternated rounds (each the minimum of its repeats):")
-        print(f"{'figure':52s}" + "".join(f"{n:>12s}" for n in sources) + (f"{'this/base':>12s}" if len(sources) > 1
-                                                                             else ""))
-        for label in labels:
-            row = f"{label:52s}" + "".join(f"{statistics.median(results[n, label]):12.4g}" for n in sources)
-            if len(sources) > 1:
-                ratio = statistics.median(a / b for a, b in zip(results["this", label], results["baseline", label]))
-                row += f"{ratio:11.3f}x"
-            print(row)
+        _print_medians(results, sources, labels, rounds, 52)
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _print_medians(results, sources, labels, rounds, width):
+    """The table of medians over the rounds per figure and checkout, with this / baseline."""
+    print(f"medians over {rounds} alternated rounds (each the minimum of its repeats):")
+    print(f"{'figure':{width}s}" + "".join(f"{n:>12s}" for n in sources)
+          + (f"{'this/base':>12s}" if len(sources) > 1 else ""))
+    for label in labels:
+        row = f"{label:{width}s}" + "".join(f"{statistics.median(results[n, label]):12.4g}" for n in sources)
+        if len(sources) > 1:
+            ratio = statistics.median(a / b for a, b in zip(results["this", label], results["baseline", label]))
+            row += f"{ratio:11.3f}x"
+        print(row)
 
 
 def main():
