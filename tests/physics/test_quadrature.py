@@ -221,28 +221,36 @@ def test_quadratures_converge_to_the_same_integral():
 
 
 _BITS_SCRIPT = """
-import numpy as np
 from sandsteer.force import PreparedWheel, WheelState, evaluate_wrench
 from sandsteer.geometry.wheels import SpiralWheel
 from sandsteer.kernels.wrench import wheel_wrench
 from sandsteer.terrain.media import PRESETS
 
-sand = PRESETS["quartz_sand"]
-wheel = PreparedWheel.from_mesh(SpiralWheel(segment_mm=4.0, slices=6).mesh())
-for quadrature in ("centroid", "clipped"):
-    for model in ("drfm", "rft3d"):
-        for sinkage_m in (0.008, 0.02):
-            for spin_rad in (0.0, 0.37):
-                # rolling at 6 RPM, slip 0.2, and skidding at 27 degrees (v_y = v_x / 2)
-                rolling = WheelState.rolling(wheel, sinkage_m, 6.0, 0.2, spin_rad)
-                vx = rolling.velocity_m_s[0]
-                for state in (rolling, WheelState.from_sinkage(wheel, sinkage_m, spin_rad, rolling.spin_rate_rad_s,
-                                                               (vx, 0.5 * vx, 0.0))):
-                    w = evaluate_wrench(wheel, state, sand, model, quadrature=quadrature)
-                    print(quadrature, model, sinkage_m, spin_rad, w.buried_triangles,
-                          *(float(c).hex() for c in w.force_N + w.moment_Nm))
-stats = wheel_wrench.stats
-print("cache", sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))
+
+def bit_lines():
+    sand = PRESETS["quartz_sand"]
+    wheel = PreparedWheel.from_mesh(SpiralWheel(segment_mm=4.0, slices=6).mesh())
+    lines = []
+    for quadrature in ("centroid", "clipped"):
+        for model in ("drfm", "rft3d"):
+            for sinkage_m in (0.008, 0.02):
+                for spin_rad in (0.0, 0.37):
+                    # rolling at 6 RPM, slip 0.2, and skidding at 27 degrees (v_y = v_x / 2)
+                    rolling = WheelState.rolling(wheel, sinkage_m, 6.0, 0.2, spin_rad)
+                    vx = rolling.velocity_m_s[0]
+                    for state in (rolling, WheelState.from_sinkage(wheel, sinkage_m, spin_rad,
+                                                                   rolling.spin_rate_rad_s, (vx, 0.5 * vx, 0.0))):
+                        w = evaluate_wrench(wheel, state, sand, model, quadrature=quadrature)
+                        lines.append(" ".join([quadrature, model, str(sinkage_m), str(spin_rad),
+                                               str(w.buried_triangles)]
+                                              + [float(c).hex() for c in w.force_N + w.moment_Nm]))
+    return lines
+
+
+if __name__ == "__main__":
+    print(*bit_lines(), sep="\\n")
+    stats = wheel_wrench.stats
+    print("cache", sum(stats.cache_hits.values()), sum(stats.cache_misses.values()))
 """
 
 
@@ -270,18 +278,8 @@ def test_wrench_bits_are_the_same_compiled_or_loaded_from_the_cache(tmp_path):
     # every state is buried, and the clipped rule's wrench is not the centroid rule's
     assert all(int(line.split()[4]) > 0 for line in compiled[:-1])
     assert all(a.split()[5:] != b.split()[5:] for a, b in zip(compiled[:16], compiled[16:-1]))
-    here = []
-    wheel = PreparedWheel.from_mesh(SpiralWheel(segment_mm=4.0, slices=6).mesh())
-    for quadrature in ("centroid", "clipped"):
-        for model in ("drfm", "rft3d"):
-            for sinkage_m in (0.008, 0.02):
-                for spin_rad in (0.0, 0.37):
-                    rolling = WheelState.rolling(wheel, sinkage_m, 6.0, 0.2, spin_rad)
-                    vx = rolling.velocity_m_s[0]
-                    for state in (rolling, WheelState.from_sinkage(wheel, sinkage_m, spin_rad, rolling.spin_rate_rad_s,
-                                                                   (vx, 0.5 * vx, 0.0))):
-                        w = evaluate_wrench(wheel, state, SAND, model, quadrature=quadrature)
-                        here.append(" ".join(str(x) for x in (quadrature, model, sinkage_m, spin_rad,
-                                                              w.buried_triangles)) + " "
-                                    + " ".join(float(c).hex() for c in w.force_N + w.moment_Nm))
+    # and this process, from the same code (the script's function, not run as __main__)
+    script = {"__name__": "bits"}
+    exec(_BITS_SCRIPT, script)
+    here = script["bit_lines"]()
     assert here == compiled[:-1]
