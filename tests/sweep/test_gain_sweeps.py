@@ -5,6 +5,8 @@ identity changes only where gains are swept, and bad gain ranges are one line, e
 
 import dataclasses
 import json
+import shutil
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -141,7 +143,9 @@ def test_the_optimum_is_simulated_again_with_its_own_gains(gain_sweep, tmp_path,
     assert "k_yaw_per_s" in (out / "robustness.md").read_text()
 
 
-def test_a_gain_sweep_grows_and_resumes_with_its_gains(gain_sweep, capsys):
+def test_a_gain_sweep_grows_and_resumes_with_its_gains(gain_sweep, tmp_path, capsys):
+    # grown in a copy: the module's sweep stays the 3-run sweep the other tests read
+    gain_sweep = Path(shutil.copytree(gain_sweep, tmp_path / "grown"))
     manifest = read_manifest(gain_sweep)
     before = pd.read_parquet(gain_sweep / "results").sort_values("run_id").reset_index(drop=True)
     # grown without repeating the ranges: the folder's own gains and hash are kept
