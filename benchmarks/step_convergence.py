@@ -3,7 +3,9 @@ dt = 0.25 ms with no contact remedy, and its cost against today's default (2 ms 
 low-pass) measured in the same process.
 
     nice python benchmarks/step_convergence.py --cases G3 G6 --models drfm \\
-        --configs 2:10:semi 5:10:semi 5:0:li:8:run 5:0:li:8:coarse [--refs /tmp/step_refs.json]
+        --configs 2:10:semi 5:10:semi 5:0:li:8:run 5:0:li:8:coarse [--refs /tmp/step_refs.json] \\
+        [--baseline ''] [--json rows.jsonl]
+    python benchmarks/step_convergence.py --table rows.jsonl    # the rows as a Markdown table
 
 A config is ``dt_ms:filter_ms:integrator[:jacobian_every[:jacobian_mesh]]`` (integrator
 ``semi``: semi-implicit Euler; ``li``: the linearly implicit Euler of
@@ -69,6 +71,29 @@ def run(rover, wheels, case, settings):
     return s
 
 
+def markdown_table(rows):
+    """A Markdown table of --json rows: one line per case and model, one column per config
+    (in the order first seen), each cell eps_RMS / E_dist electrical / E_dist mechanical
+    deviation in % ('!' beyond SPEC §5's tolerance; "chatter" etc. for a failed run); the last
+    line the wrench evaluations per simulated second. A config measured twice keeps its last row."""
+    configs, runs, cells, evals = [], [], {}, {}
+    for r in rows:
+        run_name = f"{r['case']} {r['model']}"
+        configs += [r["config"]] if r["config"] not in configs else []
+        runs += [run_name] if run_name not in runs else []
+        if r["status"] != "ok":
+            cells[run_name, r["config"]] = r["status"].split(":")[-1].strip().split()[-1]
+        else:
+            cells[run_name, r["config"]] = " / ".join(
+                f"{100 * r['dev'][k]:+.2f}" + ("!" if not abs(r["dev"][k]) <= TOLERANCE[k] else "") for k in KEYS)
+            evals[r["config"]] = r["evals_per_s"]
+    lines = ["| run | " + " | ".join(configs) + " |", "|---" * (len(configs) + 1) + "|"]
+    lines += [f"| {n} | " + " | ".join(cells.get((n, c), "") for c in configs) + " |" for n in runs]
+    lines.append("| wrench evaluations per simulated s | " + " | ".join(f"{evals.get(c, float('nan')):.0f}"
+                                                                       for c in configs) + " |")
+    return "\n".join(lines)
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--cases", nargs="+", default=["G3", "G6"])
@@ -80,7 +105,11 @@ def main():
     parser.add_argument("--ref-dt-ms", type=float, default=0.25,
                         help="step of the reference runs (SPEC §5: 0.25 ms; smaller where that one chatters)")
     parser.add_argument("--json", help="append every row as a JSON line to this file")
+    parser.add_argument("--table", metavar="JSONL", help="print the rows of a --json file as a Markdown table and exit")
     args = parser.parse_args()
+    if args.table:
+        print(markdown_table([json.loads(line) for line in open(args.table) if line.strip()]))
+        return
     rover = WHEELS[args.wheel]
     wheels = prepare_wheels(rover)
     refs = json.loads(open(args.refs).read()) if os.path.exists(args.refs) else {}
