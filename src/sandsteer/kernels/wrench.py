@@ -878,18 +878,29 @@ def _clipped_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, c
             length = (min(hi - start, SUM_BLOCK) + SPAN_STEP - 1) // SPAN_STEP * SPAN_STEP
             _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_rest, limit, s0 * s0)
             _clip_cut(rows_b, start, length, block, cut, s0)
-            # append the parts to the stream, in order (a branch-free append)
+            # append the parts to the stream, in order: their positions in the block first (a
+            # branch-free count), then a copy of each, in runs that fill the stream to SUM_BLOCK
+            n_part = 0
             for i in range(length):
-                j = start + i
-                stream[_S_RX * p + kept] = block[_C_RX * t + i]
-                stream[(_S_RX + 1) * p + kept] = block[(_C_RX + 1) * t + i]
-                stream[(_S_RX + 2) * p + kept] = block[(_C_RX + 2) * t + i]
-                stream[_S_NX * p + kept] = flat[_MN_X * m + j]
-                stream[(_S_NX + 1) * p + kept] = flat[_MN_Y * m + j]
-                stream[(_S_NX + 2) * p + kept] = flat[_MN_Z * m + j]
-                stream[_S_DEPTH * p + kept] = block[_C_DEPTH_MEAN * t + i]
-                stream[_S_AREA * p + kept] = block[_C_FRAC * t + i] * flat[_M_AREA * m + j]
-                kept += 0 if block[_C_CLASS * t + i] == _NO_PART else 1
+                cut[_K_INDEX * t + n_part] = i
+                n_part += 0 if block[_C_CLASS * t + i] == _NO_PART else 1
+            done = 0
+            while done < n_part:
+                run = min(n_part - done, SUM_BLOCK - kept)
+                for k in range(run):
+                    i = int(cut[_K_INDEX * t + done + k])
+                    j = start + i
+                    q = kept + k
+                    stream[_S_RX * p + q] = block[_C_RX * t + i]
+                    stream[(_S_RX + 1) * p + q] = block[(_C_RX + 1) * t + i]
+                    stream[(_S_RX + 2) * p + q] = block[(_C_RX + 2) * t + i]
+                    stream[_S_NX * p + q] = flat[_MN_X * m + j]
+                    stream[(_S_NX + 1) * p + q] = flat[_MN_Y * m + j]
+                    stream[(_S_NX + 2) * p + q] = flat[_MN_Z * m + j]
+                    stream[_S_DEPTH * p + q] = block[_C_DEPTH_MEAN * t + i]
+                    stream[_S_AREA * p + q] = block[_C_FRAC * t + i] * flat[_M_AREA * m + j]
+                done += run
+                kept += run
                 if kept == SUM_BLOCK:
                     _stream_wrench(stream, kept, sums, model, I_R_mesh, I_v_centre, I_omega, params, dyn_coef)
                     evaluated += kept
