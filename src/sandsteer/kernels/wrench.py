@@ -572,8 +572,9 @@ _BLOCK_SIZE = 13 * _BLOCK_STRIDE
 # (:func:`clipped_moments`), their position in the block
 _K_FRAC, _K_MOMENT, _K_INDEX = 7, 8, 11
 _CUT_SIZE = 12 * _BLOCK_STRIDE
-# classes: no buried, leading part; wholly buried and beyond the ramp; cut
-_NO_PART, _WHOLE, _CUT = 0.0, 1.0, 2.0
+# classes: no buried, leading part; wholly buried and beyond the ramp; cut; cut by the surface
+# alone (every corner beyond the ramp)
+_NO_PART, _WHOLE, _CUT, _CUT_DEPTH = 0.0, 1.0, 2.0, 3.0
 # rows of the stream (each _STREAM_STRIDE long): weighted centroid (3), normal (3), both in the
 # body frame, mean weighted depth [m] and area [m^2] of each part
 _S_RX, _S_NX, _S_DEPTH, _S_AREA = 0, 3, 6, 7
@@ -644,7 +645,8 @@ def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_
         d_min = min(d0, min(d1, d2))
         l_min = min(l0, min(l1, l2))
         part = (max(d0, max(d1, d2)) > 0.0) & (max(l0, max(l1, l2)) > 0.0) & (j < hi_u)
-        whole = part & (d_min > 0.0) & (l_min > 0.0) & (l_min * l_min > full2 * speed2)
+        beyond = (l_min > 0.0) & (l_min * l_min > full2 * speed2)
+        whole = part & (d_min > 0.0) & beyond
         s = d0 + d1 + d2
         inv = 1.0 / (4.0 * (s if whole else 1.0))
         w0 = (s + d0) * inv
@@ -657,7 +659,8 @@ def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_
         block[np.uint64(4) * t + q] = l1
         block[np.uint64(5) * t + q] = l2
         block[np.uint64(_C_SPEED2) * t + q] = speed2
-        block[np.uint64(_C_CLASS) * t + q] = _WHOLE if whole else (_CUT if part else _NO_PART)
+        block[np.uint64(_C_CLASS) * t + q] = (_WHOLE if whole else
+                                              (_NO_PART if not part else (_CUT_DEPTH if beyond else _CUT)))
         block[np.uint64(_C_RX) * t + q] = w0 * b0x + w1 * b1x + w2 * b2x
         block[np.uint64(_C_RX + 1) * t + q] = w0 * b0y + w1 * b1y + w2 * b2y
         block[np.uint64(_C_RX + 2) * t + q] = w0 * b0z + w1 * b1z + w2 * b2z
@@ -681,23 +684,52 @@ def _cut_parts(cut, n_cut, s0):
 
 
 @jit_inline
-def _clip_cut(rows_b, start, length, block, cut, s0):
-    """The part of each cut triangle of the block (the integrals of :func:`clipped_moments`, by
-    :func:`clipped_moments_branch_free`, with the ramp's full-weight line at l_full = sin theta_0
-    |v|, |v| the centroid's speed; s0 = sin theta_0): its weighted centroid r* = sum mu_k b_k, mu_k =
-    int w d lambda_k / int w d, its mean weighted depth and area fraction, so that depth x area =
-    int w d dA; a cut triangle without a part becomes _NO_PART. The cut triangles' corner values
-    are first copied side by side into ``cut``, so that the integrals run in a vectorised loop."""
+def _surface_parts(cut, n_cut):
+    """The part of the cut triangles 0..n_cut-1 of ``cut`` that every corner of leads beyond the
+    ramp (weight 1 wherever it is buried): the triangle cut at d = 0 (:func:`_corner_cut`) and the
+    depth moments of what is buried (:func:`_piece_integrals`), the integrals of
+    :func:`clipped_moments` for l > l_full on the whole triangle, in one vectorised loop."""
+    t = _BLOCK_STRIDE
+    for k in range(n_cut):
+        d0, d1, d2 = cut[k], cut[t + k], cut[2 * t + k]
+        p = (0.0, 0.0, d0, 0.0)
+        q = (1.0, 0.0, d1, 0.0)
+        r = (0.0, 1.0, d2, 0.0)
+        s_d, t_d, a_d, x, a, b = _corner_cut(p, q, r, d0, d1, d2)
+        corner = _piece_integrals(x, a, b, a_d, 0.0)
+        whole = _piece_integrals(p, q, r, 1.0, 0.0)
+        total = s_d * corner[0] + t_d * whole[0]
+        i1 = s_d * corner[1] + t_d * whole[1]
+        i2 = s_d * corner[2] + t_d * whole[2]
+        cut[_K_FRAC * t + k] = s_d * a_d + t_d
+        cut[_K_MOMENT * t + k] = total - i1 - i2
+        cut[(_K_MOMENT + 1) * t + k] = i1
+        cut[(_K_MOMENT + 2) * t + k] = i2
+
+
+@jit_inline
+def _gather_class(block, cut, length, cls):
+    """Copy the corner values (rows 0-6) of the block's triangles of class ``cls`` side by side into
+    ``cut``, their block positions into its row _K_INDEX; return how many."""
     t = _BLOCK_STRIDE
     n_cut = 0
     for i in range(length):
         cut[_K_INDEX * t + n_cut] = i
-        n_cut += 1 if block[_C_CLASS * t + i] == _CUT else 0
+        n_cut += 1 if block[_C_CLASS * t + i] == cls else 0
     for k in range(n_cut):
         i = int(cut[_K_INDEX * t + k])
         for r in range(_C_SPEED2 + 1):
             cut[r * t + k] = block[r * t + i]
-    _cut_parts(cut, n_cut, s0)
+    return n_cut
+
+
+@jit_inline
+def _place_parts(rows_b, start, block, cut, n_cut):
+    """Write the parts of the cut triangles 0..n_cut-1 of ``cut`` (area fraction and moments) back
+    into the block: weighted centroid r* = sum mu_k b_k, mu_k = int w d lambda_k / int w d, mean
+    weighted depth and area fraction, so that depth x area = int w d dA; a triangle without a part
+    becomes _NO_PART."""
+    t = _BLOCK_STRIDE
     c = _M_CORNER
     for k in range(n_cut):
         i = int(cut[_K_INDEX * t + k])
@@ -719,6 +751,21 @@ def _clip_cut(rows_b, start, length, block, cut, s0):
                                           + mu2 * rows_b[c + 6 + a, j])
         block[_C_DEPTH_MEAN * t + i] = moment / frac
         block[_C_FRAC * t + i] = frac
+
+
+@jit_inline
+def _clip_cut(rows_b, start, length, block, cut, s0):
+    """The part of each cut triangle of the block: those cut by the surface alone by
+    :func:`_surface_parts`, the others by :func:`clipped_moments_branch_free` (with the ramp's
+    full-weight line at l_full = sin theta_0 |v|, |v| the centroid's speed; s0 = sin theta_0), each
+    class gathered side by side into ``cut`` first so that its integrals run in a vectorised loop,
+    then placed (:func:`_place_parts`)."""
+    n_cut = _gather_class(block, cut, length, _CUT)
+    _cut_parts(cut, n_cut, s0)
+    _place_parts(rows_b, start, block, cut, n_cut)
+    n_cut = _gather_class(block, cut, length, _CUT_DEPTH)
+    _surface_parts(cut, n_cut)
+    _place_parts(rows_b, start, block, cut, n_cut)
 
 
 @jit
