@@ -572,9 +572,10 @@ _BLOCK_SIZE = 13 * _BLOCK_STRIDE
 # (:func:`clipped_moments`), their position in the block
 _K_FRAC, _K_MOMENT, _K_INDEX = 7, 8, 11
 _CUT_SIZE = 12 * _BLOCK_STRIDE
-# classes: no buried, leading part; wholly buried and beyond the ramp; cut; cut by the surface
-# alone (every corner beyond the ramp)
-_NO_PART, _WHOLE, _CUT, _CUT_DEPTH = 0.0, 1.0, 2.0, 3.0
+# classes: no buried, leading part; wholly buried and beyond the ramp; cut by both the surface
+# and the leading lines; cut by the surface alone (every corner beyond the ramp); wholly buried,
+# cut by the leading lines alone
+_NO_PART, _WHOLE, _CUT, _CUT_DEPTH, _CUT_LEAD = 0.0, 1.0, 2.0, 3.0, 4.0
 # rows of the stream (each _STREAM_STRIDE long): weighted centroid (3), normal (3), both in the
 # body frame, mean weighted depth [m] and area [m^2] of each part
 _S_RX, _S_NX, _S_DEPTH, _S_AREA = 0, 3, 6, 7
@@ -660,7 +661,8 @@ def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_
         block[np.uint64(5) * t + q] = l2
         block[np.uint64(_C_SPEED2) * t + q] = speed2
         block[np.uint64(_C_CLASS) * t + q] = (_WHOLE if whole else
-                                              (_NO_PART if not part else (_CUT_DEPTH if beyond else _CUT)))
+                                              (_NO_PART if not part else (_CUT_DEPTH if beyond else
+                                                                           (_CUT_LEAD if d_min > 0.0 else _CUT))))
         block[np.uint64(_C_RX) * t + q] = w0 * b0x + w1 * b1x + w2 * b2x
         block[np.uint64(_C_RX + 1) * t + q] = w0 * b0y + w1 * b1y + w2 * b2y
         block[np.uint64(_C_RX + 2) * t + q] = w0 * b0z + w1 * b1z + w2 * b2z
@@ -702,6 +704,24 @@ def _surface_parts(cut, n_cut):
         i1 = s_d * corner[1] + t_d * whole[1]
         i2 = s_d * corner[2] + t_d * whole[2]
         cut[_K_FRAC * t + k] = s_d * a_d + t_d
+        cut[_K_MOMENT * t + k] = total - i1 - i2
+        cut[(_K_MOMENT + 1) * t + k] = i1
+        cut[(_K_MOMENT + 2) * t + k] = i2
+
+
+@jit_inline
+def _lead_parts(cut, n_cut, s0):
+    """The part of the wholly buried cut triangles 0..n_cut-1 of ``cut``: :func:`_leading_part` of
+    the whole triangle (the integrals of :func:`clipped_moments` with nothing to cut at d = 0), in
+    one vectorised loop."""
+    t = _BLOCK_STRIDE
+    for k in range(n_cut):
+        l_full = s0 * math.sqrt(cut[_C_SPEED2 * t + k])
+        sharp = not l_full > 0.0
+        inv_full = 0.0 if sharp else 1.0 / (l_full if l_full > 0.0 else 1.0)
+        frac, total, i1, i2 = _leading_part((0.0, 0.0, cut[k], cut[3 * t + k]), (1.0, 0.0, cut[t + k], cut[4 * t + k]),
+                                            (0.0, 1.0, cut[2 * t + k], cut[5 * t + k]), 1.0, l_full, inv_full, sharp)
+        cut[_K_FRAC * t + k] = frac
         cut[_K_MOMENT * t + k] = total - i1 - i2
         cut[(_K_MOMENT + 1) * t + k] = i1
         cut[(_K_MOMENT + 2) * t + k] = i2
@@ -756,7 +776,8 @@ def _place_parts(rows_b, start, block, cut, n_cut):
 @jit_inline
 def _clip_cut(rows_b, start, length, block, cut, s0):
     """The part of each cut triangle of the block: those cut by the surface alone by
-    :func:`_surface_parts`, the others by :func:`clipped_moments_branch_free` (with the ramp's
+    :func:`_surface_parts`, the wholly buried ones by :func:`_lead_parts`, the others by
+    :func:`clipped_moments_branch_free` (with the ramp's
     full-weight line at l_full = sin theta_0 |v|, |v| the centroid's speed; s0 = sin theta_0), each
     class gathered side by side into ``cut`` first so that its integrals run in a vectorised loop,
     then placed (:func:`_place_parts`)."""
@@ -765,6 +786,9 @@ def _clip_cut(rows_b, start, length, block, cut, s0):
     _place_parts(rows_b, start, block, cut, n_cut)
     n_cut = _gather_class(block, cut, length, _CUT_DEPTH)
     _surface_parts(cut, n_cut)
+    _place_parts(rows_b, start, block, cut, n_cut)
+    n_cut = _gather_class(block, cut, length, _CUT_LEAD)
+    _lead_parts(cut, n_cut, s0)
     _place_parts(rows_b, start, block, cut, n_cut)
 
 
