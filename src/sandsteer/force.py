@@ -108,8 +108,13 @@ class PreparedWheel:
         corner_psi = np.arctan2(corners[:, :, 2], corners[:, :, 0])
         corner_psi += 2.0 * math.pi * np.round((psi_s[:, None] - corner_psi) / (2.0 * math.pi))
         corner_rho = np.hypot(corners[:, :, 0], corners[:, :, 2])
-        clip_bounds = np.zeros((n_bins, 8))
-        clip_bin_y = np.zeros((n_bins, 2))
+        # one row more than there are bins: the bounds of every corner of the wheel (all angles),
+        # so that the kernel can tell at once that no corner is buried
+        clip_bounds = np.zeros((n_bins + 1, 8))
+        clip_bin_y = np.zeros((n_bins + 1, 2))
+        clip_bounds[n_bins] = (math.cos(-math.pi - 1.0), math.sin(-math.pi - 1.0), math.cos(math.pi + 1.0),
+                               math.sin(math.pi + 1.0), -math.pi - 1.0, math.pi + 1.0, corner_rho.min(), corner_rho.max())
+        clip_bin_y[n_bins] = (corners[:, :, 1].min(), corners[:, :, 1].max())
         for k in range(n_bins):
             a, b = bin_start[k], bin_start[k + 1]
             if a == b:

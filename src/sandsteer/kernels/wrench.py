@@ -20,7 +20,8 @@ Array conventions (all float64, SI; the mesh arrays C-contiguous):
     bin_bounds  (K, 8)  per bin: cos psi_lo, sin psi_lo, cos psi_hi, sin psi_hi, psi_lo,
                         psi_hi [rad], rho_min, rho_max [m]; and bin_y (K, 2) y_min, y_max [m]:
                         the ranges of the bin's centroids (centroid rule) or of all their
-                        corners (clipped rule)
+                        corners (clipped rule: (K + 1, 8) and (K + 1, 2), row K the ranges of
+                        every corner of the wheel, its angles all of them)
     bin k = i_psi * n_rho + i_rho, i_psi over n_psi equal sectors of [-pi, pi); within a bin
                         the triangles are sorted by radius rho
     rows_b      (MESH_ROWS, M) the mesh as rows (:func:`mesh_rows`): centroid x, y, z [m], normal
@@ -1045,6 +1046,11 @@ def wheel_wrench(
     at_rest = v_c + spin * far < REST_SPEED_M_S
     for r in range(WRENCH_SIZE):
         out[r] = 0.0
+    # the clipped rule's last bin row bounds every corner of the wheel: nothing to visit if none
+    # can be buried (a wheel above the sand costs this test, not the bins' and a call's)
+    if clipped and cull and not _bin_may_be_buried(n_psi * n_rho, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low,
+                                                   limit):
+        return 0
     if not clipped:
         return _centroid_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, count, cull, psi_low,
                                 g_planar, I_R_mesh, I_v_centre, I_omega, limit, model, params, dyn_coef, out)
