@@ -7,14 +7,17 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from sandsteer.force import PreparedWheel, WheelState, evaluate_wrench, lug_period_average
+from sandsteer.force import PreparedWheel, WheelState, evaluate_wrench, lug_period_average, spin_rotation
 from sandsteer.geometry.mesh import TriMesh
 from sandsteer.geometry.wheels import SmoothWheel, SpiralWheel
 from sandsteer.kernels import stress
 from sandsteer.kernels.wrench import clipped_moments, clipped_moments_branch_free, new_wrench_buffer, wheel_wrench
 from sandsteer.terrain.media import PRESETS, Medium
 from tests.physics.test_kernel_vs_reference import WHEELS, _random_state
+from tests.reference import clipped_main
 from tests.reference import numpy_model as ref
 
 SAND = PRESETS["quartz_sand"]
@@ -167,6 +170,69 @@ def test_clipped_cull_equals_full_scan_bit_for_bit(wheel):
         b = wheel_wrench(*wheel.kernel_mesh_args("clipped"), *args, full, False)
         assert a == b
         assert np.array_equal(culled, full)
+
+
+# the default spiral wheel and a smooth one, for the comparison with the clipped rule of before
+_MAIN_WHEELS = {"spiral": PreparedWheel.from_mesh(SpiralWheel().mesh()),
+                "smooth": PreparedWheel.from_mesh(SmoothWheel(segment_mm=3.0).mesh())}
+
+
+def _axis_rotation(axis, angle):
+    c, s = math.cos(angle), math.sin(angle)
+    i, j = [(1, 2), (2, 0), (0, 1)][axis]
+    rot = np.eye(3)
+    rot[i, i] = rot[j, j] = c
+    rot[i, j], rot[j, i] = -s, s
+    return rot
+
+
+@settings(max_examples=400, deadline=None)  # the first example compiles both kernels
+@given(wheel_name=st.sampled_from(sorted(_MAIN_WHEELS)), model=st.sampled_from(["drfm", "rft3d"]),
+       sharp=st.booleans(), motion=st.sampled_from(["locked", "rolling", "skidding", "rest", "any"]),
+       sinkage_m=st.floats(0.0, 0.03), spin_rad=st.floats(0.0, 2.0 * math.pi),
+       roll_rad=st.floats(-0.3, 0.3), pitch_rad=st.floats(-0.3, 0.3), yaw_rad=st.floats(-math.pi, math.pi),
+       speed_m_s=st.floats(0.0, 0.3), slip=st.floats(-0.5, 0.95), lateral=st.floats(-1.0, 1.0),
+       spin_rpm=st.floats(-12.0, 12.0))
+def test_clipped_rule_gives_the_integral_of_before(wheel_name, model, sharp, motion, sinkage_m, spin_rad, roll_rad,
+                                                   pitch_rad, yaw_rad, speed_m_s, slip, lateral, spin_rpm):
+    """Issue 12 part 4 made the clipped rule cheaper, not different: on any state (locked,
+    rolling, skidding, at rest, tilted, 0-30 mm deep, sharp rule or the default ramp, both models)
+    its wrench is the one of the clipped rule before (tests/reference/clipped_main.py) to 1e-12 of
+    |F| in each force component and of |M| in each moment component (of |M| + 1e-3 |F| R, R the
+    wheel's radius, for a moment near nothing)."""
+    wheel = _MAIN_WHEELS[wheel_name]
+    medium = dataclasses.replace(SAND, leading_ramp_deg=0.0) if sharp else SAND
+    params = medium.model_params(model)
+    dyn = medium.dynamic_coefficient()
+    radius = wheel.outer_radius_m
+    tilt = _axis_rotation(2, yaw_rad) @ _axis_rotation(0, roll_rad) @ _axis_rotation(1, pitch_rad)
+    rot = tilt @ spin_rotation(spin_rad)
+    centre = np.array([0.0, 0.0, radius - sinkage_m])
+    axle = tilt[:, 1]
+    forward = tilt[:, 0]
+    spin = spin_rpm * 2.0 * math.pi / 60.0
+    if motion == "locked":
+        velocity, omega = speed_m_s * forward, np.zeros(3)
+    elif motion == "rolling":
+        velocity, omega = (1.0 - slip) * spin * radius * forward, spin * axle
+    elif motion == "skidding":
+        velocity, omega = speed_m_s * (forward + lateral * axle), spin * axle
+    elif motion == "rest":
+        velocity, omega = np.zeros(3), np.zeros(3)
+    else:
+        velocity = speed_m_s * (forward + lateral * axle + slip * tilt[:, 2])
+        omega = spin * axle + lateral * 0.1 * forward
+    model_id = 0 if model == "drfm" else 1
+    new, old = new_wrench_buffer(), new_wrench_buffer()
+    wheel_wrench(*wheel.kernel_mesh_args("clipped"), rot, centre, velocity, omega, 0.0, model_id, params, dyn, new)
+    clipped_main.wheel_wrench(*wheel.kernel_mesh_args("clipped"), rot, centre, velocity, omega, 0.0, model_id,
+                              params, dyn, old)
+    force_scale = np.linalg.norm(old[:3])
+    # a moment that vanishes by symmetry (a smooth wheel at rest) is the rounding of its sum, some
+    # 1e-16 |F| R: there 1e-15 |F| R, in the terms the moment is made of, is the scale
+    moment_scale = np.linalg.norm(old[3:]) + 1e-3 * force_scale * radius
+    assert np.max(np.abs(new[:3] - old[:3])) <= 1e-12 * force_scale
+    assert np.max(np.abs(new[3:] - old[3:])) <= 1e-12 * moment_scale
 
 
 def test_clipped_rule_at_rest_presses_straight_down():
