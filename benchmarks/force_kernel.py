@@ -6,7 +6,8 @@
 For each code, quadrature (SPEC §4 step 3) and sinkage: the mesh's triangles, those whose
 stress was evaluated per call (centroid rule: the buried ones; clipped: those with a buried,
 leading part), us per call and ns per evaluated triangle; and the fixed cost of a call, the wheel
-held 1 mm above the sand (nothing buried). The kernel is called from compiled code, as the
+held 1 mm above the sand (nothing buried; for the clipped rule, since issue 12 part 4, the one test
+that no corner of the wheel reaches the sand). The kernel is called from compiled code, as the
 rover loop calls it, so Python's call overhead (some microseconds) is not in the figures.
 
 The spiral wheel at today's default resolution (2.5 mm segments, 28 slices, side rings 8

@@ -556,8 +556,13 @@ def _centroid_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, 
 # of SUM_BLOCK, in place from the mesh rows. A branch-free loop finds each triangle's corner
 # depths d_k and leading function l_k (both affine over it) and sorts it: no buried, leading part
 # (most of the trailing half: dropped), wholly buried and beyond the ramp (its weighted centroid
-# in closed form, in the same loop), or cut (by the surface, l = 0 or l = l_full: clipped
-# exactly, apart). The triangles with a part are then appended, in storage order, to a stream
+# in closed form, in the same loop), or cut, clipped exactly apart, each kind of cut in a
+# vectorised loop of its own that does only the cuts it needs: by the surface alone, every corner
+# beyond the ramp (one cut at d = 0, weight 1: most cut triangles of a shallow wheel); wholly
+# buried, by l = 0 or l = l_full alone (the leading cut of the whole triangle: most of a deep
+# one's); by both (the general clip, :func:`clipped_moments_branch_free`). Each gives the integral
+# of :func:`clipped_moments` to rounding. The triangles with a part are then appended, in storage
+# order (a branch-free count of their block positions, then a copy of each), to a stream
 # whose every SUM_BLOCK entries get their kinematics and stress in the branch-free loops of the
 # centroid rule, entry p adding to the sums of position p mod SUM_BLOCK: the stream, and so the
 # sums, do not depend on how the cull cut the spans or the spans the blocks.
@@ -598,7 +603,8 @@ def _corner_depth_max(rows_b, j, gx, gy, gz, limit):
 def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_rest, limit, full2):
     """Triangles start..start+length-1 (length a multiple of SPAN_STEP, those from hi on not
     counted) into ``block``: corner depths d_k = z_s - p_z and leading function l_k = n.v, the
-    centroid's speed squared (1 at rest), the class, and for a wholly buried triangle beyond the
+    centroid's speed squared (1 at rest), the class (_NO_PART, _WHOLE, or of a cut one _CUT_DEPTH,
+    _CUT_LEAD or _CUT: see the section's comment), and for a wholly buried triangle beyond the
     ramp its part: all of it (area fraction 1), the depth-weighted centroid sum (S + d_k) b_k / 4S
     (S = sum d_k) and the mean depth S / 3. In the body frame l(b) = n_b.v_b + b.(n_b x omega_b)
     with v_b, omega_b the centre's velocity and the spin turned into it; ``full2`` = sin^2 theta_0
