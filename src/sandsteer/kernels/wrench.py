@@ -20,7 +20,8 @@ Array conventions (all float64, SI; the mesh arrays C-contiguous):
     bin_bounds  (K, 8)  per bin: cos psi_lo, sin psi_lo, cos psi_hi, sin psi_hi, psi_lo,
                         psi_hi [rad], rho_min, rho_max [m]; and bin_y (K, 2) y_min, y_max [m]:
                         the ranges of the bin's centroids (centroid rule) or of all their
-                        corners (clipped rule)
+                        corners (clipped rule: (K + 1, 8) and (K + 1, 2), row K the ranges of
+                        every corner of the wheel, its angles all of them)
     bin k = i_psi * n_rho + i_rho, i_psi over n_psi equal sectors of [-pi, pi); within a bin
                         the triangles are sorted by radius rho
     rows_b      (MESH_ROWS, M) the mesh as rows (:func:`mesh_rows`): centroid x, y, z [m], normal
@@ -555,8 +556,13 @@ def _centroid_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, 
 # of SUM_BLOCK, in place from the mesh rows. A branch-free loop finds each triangle's corner
 # depths d_k and leading function l_k (both affine over it) and sorts it: no buried, leading part
 # (most of the trailing half: dropped), wholly buried and beyond the ramp (its weighted centroid
-# in closed form, in the same loop), or cut (by the surface, l = 0 or l = l_full: clipped
-# exactly, apart). The triangles with a part are then appended, in storage order, to a stream
+# in closed form, in the same loop), or cut, clipped exactly apart, each kind of cut in a
+# vectorised loop of its own that does only the cuts it needs: by the surface alone, every corner
+# beyond the ramp (one cut at d = 0, weight 1: most cut triangles of a shallow wheel); wholly
+# buried, by l = 0 or l = l_full alone (the leading cut of the whole triangle: most of a deep
+# one's); by both (the general clip, :func:`clipped_moments_branch_free`). Each gives the integral
+# of :func:`clipped_moments` to rounding. The triangles with a part are then appended, in storage
+# order (a branch-free count of their block positions, then a copy of each), to a stream
 # whose every SUM_BLOCK entries get their kinematics and stress in the branch-free loops of the
 # centroid rule, entry p adding to the sums of position p mod SUM_BLOCK: the stream, and so the
 # sums, do not depend on how the cull cut the spans or the spans the blocks.
@@ -572,8 +578,10 @@ _BLOCK_SIZE = 13 * _BLOCK_STRIDE
 # (:func:`clipped_moments`), their position in the block
 _K_FRAC, _K_MOMENT, _K_INDEX = 7, 8, 11
 _CUT_SIZE = 12 * _BLOCK_STRIDE
-# classes: no buried, leading part; wholly buried and beyond the ramp; cut
-_NO_PART, _WHOLE, _CUT = 0.0, 1.0, 2.0
+# classes: no buried, leading part; wholly buried and beyond the ramp; cut by both the surface
+# and the leading lines; cut by the surface alone (every corner beyond the ramp); wholly buried,
+# cut by the leading lines alone
+_NO_PART, _WHOLE, _CUT, _CUT_DEPTH, _CUT_LEAD = 0.0, 1.0, 2.0, 3.0, 4.0
 # rows of the stream (each _STREAM_STRIDE long): weighted centroid (3), normal (3), both in the
 # body frame, mean weighted depth [m] and area [m^2] of each part
 _S_RX, _S_NX, _S_DEPTH, _S_AREA = 0, 3, 6, 7
@@ -595,7 +603,8 @@ def _corner_depth_max(rows_b, j, gx, gy, gz, limit):
 def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_rest, limit, full2):
     """Triangles start..start+length-1 (length a multiple of SPAN_STEP, those from hi on not
     counted) into ``block``: corner depths d_k = z_s - p_z and leading function l_k = n.v, the
-    centroid's speed squared (1 at rest), the class, and for a wholly buried triangle beyond the
+    centroid's speed squared (1 at rest), the class (_NO_PART, _WHOLE, or of a cut one _CUT_DEPTH,
+    _CUT_LEAD or _CUT: see the section's comment), and for a wholly buried triangle beyond the
     ramp its part: all of it (area fraction 1), the depth-weighted centroid sum (S + d_k) b_k / 4S
     (S = sum d_k) and the mean depth S / 3. In the body frame l(b) = n_b.v_b + b.(n_b x omega_b)
     with v_b, omega_b the centre's velocity and the spin turned into it; ``full2`` = sin^2 theta_0
@@ -644,7 +653,8 @@ def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_
         d_min = min(d0, min(d1, d2))
         l_min = min(l0, min(l1, l2))
         part = (max(d0, max(d1, d2)) > 0.0) & (max(l0, max(l1, l2)) > 0.0) & (j < hi_u)
-        whole = part & (d_min > 0.0) & (l_min > 0.0) & (l_min * l_min > full2 * speed2)
+        beyond = (l_min > 0.0) & (l_min * l_min > full2 * speed2)
+        whole = part & (d_min > 0.0) & beyond
         s = d0 + d1 + d2
         inv = 1.0 / (4.0 * (s if whole else 1.0))
         w0 = (s + d0) * inv
@@ -657,7 +667,9 @@ def _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_
         block[np.uint64(4) * t + q] = l1
         block[np.uint64(5) * t + q] = l2
         block[np.uint64(_C_SPEED2) * t + q] = speed2
-        block[np.uint64(_C_CLASS) * t + q] = _WHOLE if whole else (_CUT if part else _NO_PART)
+        block[np.uint64(_C_CLASS) * t + q] = (_WHOLE if whole else
+                                              (_NO_PART if not part else (_CUT_DEPTH if beyond else
+                                                                           (_CUT_LEAD if d_min > 0.0 else _CUT))))
         block[np.uint64(_C_RX) * t + q] = w0 * b0x + w1 * b1x + w2 * b2x
         block[np.uint64(_C_RX + 1) * t + q] = w0 * b0y + w1 * b1y + w2 * b2y
         block[np.uint64(_C_RX + 2) * t + q] = w0 * b0z + w1 * b1z + w2 * b2z
@@ -681,23 +693,70 @@ def _cut_parts(cut, n_cut, s0):
 
 
 @jit_inline
-def _clip_cut(rows_b, start, length, block, cut, s0):
-    """The part of each cut triangle of the block (the integrals of :func:`clipped_moments`, by
-    :func:`clipped_moments_branch_free`, with the ramp's full-weight line at l_full = sin theta_0
-    |v|, |v| the centroid's speed; s0 = sin theta_0): its weighted centroid r* = sum mu_k b_k, mu_k =
-    int w d lambda_k / int w d, its mean weighted depth and area fraction, so that depth x area =
-    int w d dA; a cut triangle without a part becomes _NO_PART. The cut triangles' corner values
-    are first copied side by side into ``cut``, so that the integrals run in a vectorised loop."""
+def _surface_parts(cut, n_cut):
+    """The part of the cut triangles 0..n_cut-1 of ``cut`` that every corner of leads beyond the
+    ramp (weight 1 wherever it is buried): the triangle cut at d = 0 (:func:`_corner_cut`) and the
+    depth moments of what is buried (:func:`_piece_integrals`), the integrals of
+    :func:`clipped_moments` for l > l_full on the whole triangle, in one vectorised loop."""
+    t = _BLOCK_STRIDE
+    for k in range(n_cut):
+        d0, d1, d2 = cut[k], cut[t + k], cut[2 * t + k]
+        p = (0.0, 0.0, d0, 0.0)
+        q = (1.0, 0.0, d1, 0.0)
+        r = (0.0, 1.0, d2, 0.0)
+        s_d, t_d, a_d, x, a, b = _corner_cut(p, q, r, d0, d1, d2)
+        corner = _piece_integrals(x, a, b, a_d, 0.0)
+        whole = _piece_integrals(p, q, r, 1.0, 0.0)
+        total = s_d * corner[0] + t_d * whole[0]
+        i1 = s_d * corner[1] + t_d * whole[1]
+        i2 = s_d * corner[2] + t_d * whole[2]
+        cut[_K_FRAC * t + k] = s_d * a_d + t_d
+        cut[_K_MOMENT * t + k] = total - i1 - i2
+        cut[(_K_MOMENT + 1) * t + k] = i1
+        cut[(_K_MOMENT + 2) * t + k] = i2
+
+
+@jit_inline
+def _lead_parts(cut, n_cut, s0):
+    """The part of the wholly buried cut triangles 0..n_cut-1 of ``cut``: :func:`_leading_part` of
+    the whole triangle (the integrals of :func:`clipped_moments` with nothing to cut at d = 0), in
+    one vectorised loop."""
+    t = _BLOCK_STRIDE
+    for k in range(n_cut):
+        l_full = s0 * math.sqrt(cut[_C_SPEED2 * t + k])
+        sharp = not l_full > 0.0
+        inv_full = 0.0 if sharp else 1.0 / (l_full if l_full > 0.0 else 1.0)
+        frac, total, i1, i2 = _leading_part((0.0, 0.0, cut[k], cut[3 * t + k]), (1.0, 0.0, cut[t + k], cut[4 * t + k]),
+                                            (0.0, 1.0, cut[2 * t + k], cut[5 * t + k]), 1.0, l_full, inv_full, sharp)
+        cut[_K_FRAC * t + k] = frac
+        cut[_K_MOMENT * t + k] = total - i1 - i2
+        cut[(_K_MOMENT + 1) * t + k] = i1
+        cut[(_K_MOMENT + 2) * t + k] = i2
+
+
+@jit_inline
+def _gather_class(block, cut, length, cls):
+    """Copy the corner values (rows 0-6) of the block's triangles of class ``cls`` side by side into
+    ``cut``, their block positions into its row _K_INDEX; return how many."""
     t = _BLOCK_STRIDE
     n_cut = 0
     for i in range(length):
         cut[_K_INDEX * t + n_cut] = i
-        n_cut += 1 if block[_C_CLASS * t + i] == _CUT else 0
+        n_cut += 1 if block[_C_CLASS * t + i] == cls else 0
     for k in range(n_cut):
         i = int(cut[_K_INDEX * t + k])
         for r in range(_C_SPEED2 + 1):
             cut[r * t + k] = block[r * t + i]
-    _cut_parts(cut, n_cut, s0)
+    return n_cut
+
+
+@jit_inline
+def _place_parts(rows_b, start, block, cut, n_cut):
+    """Write the parts of the cut triangles 0..n_cut-1 of ``cut`` (area fraction and moments) back
+    into the block: weighted centroid r* = sum mu_k b_k, mu_k = int w d lambda_k / int w d, mean
+    weighted depth and area fraction, so that depth x area = int w d dA; a triangle without a part
+    becomes _NO_PART."""
+    t = _BLOCK_STRIDE
     c = _M_CORNER
     for k in range(n_cut):
         i = int(cut[_K_INDEX * t + k])
@@ -719,6 +778,25 @@ def _clip_cut(rows_b, start, length, block, cut, s0):
                                           + mu2 * rows_b[c + 6 + a, j])
         block[_C_DEPTH_MEAN * t + i] = moment / frac
         block[_C_FRAC * t + i] = frac
+
+
+@jit_inline
+def _clip_cut(rows_b, start, length, block, cut, s0):
+    """The part of each cut triangle of the block: those cut by the surface alone by
+    :func:`_surface_parts`, the wholly buried ones by :func:`_lead_parts`, the others by
+    :func:`clipped_moments_branch_free` (with the ramp's
+    full-weight line at l_full = sin theta_0 |v|, |v| the centroid's speed; s0 = sin theta_0), each
+    class gathered side by side into ``cut`` first so that its integrals run in a vectorised loop,
+    then placed (:func:`_place_parts`)."""
+    n_cut = _gather_class(block, cut, length, _CUT)
+    _cut_parts(cut, n_cut, s0)
+    _place_parts(rows_b, start, block, cut, n_cut)
+    n_cut = _gather_class(block, cut, length, _CUT_DEPTH)
+    _surface_parts(cut, n_cut)
+    _place_parts(rows_b, start, block, cut, n_cut)
+    n_cut = _gather_class(block, cut, length, _CUT_LEAD)
+    _lead_parts(cut, n_cut, s0)
+    _place_parts(rows_b, start, block, cut, n_cut)
 
 
 @jit
@@ -878,18 +956,29 @@ def _clipped_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, c
             length = (min(hi - start, SUM_BLOCK) + SPAN_STEP - 1) // SPAN_STEP * SPAN_STEP
             _corner_pass(rows_b, start, length, hi, block, gx, gy, gz, v_b, omega_b, at_rest, limit, s0 * s0)
             _clip_cut(rows_b, start, length, block, cut, s0)
-            # append the parts to the stream, in order (a branch-free append)
+            # append the parts to the stream, in order: their positions in the block first (a
+            # branch-free count), then a copy of each, in runs that fill the stream to SUM_BLOCK
+            n_part = 0
             for i in range(length):
-                j = start + i
-                stream[_S_RX * p + kept] = block[_C_RX * t + i]
-                stream[(_S_RX + 1) * p + kept] = block[(_C_RX + 1) * t + i]
-                stream[(_S_RX + 2) * p + kept] = block[(_C_RX + 2) * t + i]
-                stream[_S_NX * p + kept] = flat[_MN_X * m + j]
-                stream[(_S_NX + 1) * p + kept] = flat[_MN_Y * m + j]
-                stream[(_S_NX + 2) * p + kept] = flat[_MN_Z * m + j]
-                stream[_S_DEPTH * p + kept] = block[_C_DEPTH_MEAN * t + i]
-                stream[_S_AREA * p + kept] = block[_C_FRAC * t + i] * flat[_M_AREA * m + j]
-                kept += 0 if block[_C_CLASS * t + i] == _NO_PART else 1
+                cut[_K_INDEX * t + n_part] = i
+                n_part += 0 if block[_C_CLASS * t + i] == _NO_PART else 1
+            done = 0
+            while done < n_part:
+                run = min(n_part - done, SUM_BLOCK - kept)
+                for k in range(run):
+                    i = int(cut[_K_INDEX * t + done + k])
+                    j = start + i
+                    q = kept + k
+                    stream[_S_RX * p + q] = block[_C_RX * t + i]
+                    stream[(_S_RX + 1) * p + q] = block[(_C_RX + 1) * t + i]
+                    stream[(_S_RX + 2) * p + q] = block[(_C_RX + 2) * t + i]
+                    stream[_S_NX * p + q] = flat[_MN_X * m + j]
+                    stream[(_S_NX + 1) * p + q] = flat[_MN_Y * m + j]
+                    stream[(_S_NX + 2) * p + q] = flat[_MN_Z * m + j]
+                    stream[_S_DEPTH * p + q] = block[_C_DEPTH_MEAN * t + i]
+                    stream[_S_AREA * p + q] = block[_C_FRAC * t + i] * flat[_M_AREA * m + j]
+                done += run
+                kept += run
                 if kept == SUM_BLOCK:
                     _stream_wrench(stream, kept, sums, model, I_R_mesh, I_v_centre, I_omega, params, dyn_coef)
                     evaluated += kept
@@ -963,6 +1052,11 @@ def wheel_wrench(
     at_rest = v_c + spin * far < REST_SPEED_M_S
     for r in range(WRENCH_SIZE):
         out[r] = 0.0
+    # the clipped rule's last bin row bounds every corner of the wheel: nothing to visit if none
+    # can be buried (a wheel above the sand costs this test, not the bins' and a call's)
+    if clipped and cull and not _bin_may_be_buried(n_psi * n_rho, bin_bounds, bin_y, gx, gy, gz, g_planar, psi_low,
+                                                   limit):
+        return 0
     if not clipped:
         return _centroid_wrench(rows_b, bin_start, bin_bounds, bin_y, n_psi, n_rho, first, count, cull, psi_low,
                                 g_planar, I_R_mesh, I_v_centre, I_omega, limit, model, params, dyn_coef, out)
