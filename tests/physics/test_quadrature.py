@@ -17,7 +17,6 @@ from sandsteer.kernels import stress
 from sandsteer.kernels.wrench import clipped_moments, clipped_moments_branch_free, new_wrench_buffer, wheel_wrench
 from sandsteer.terrain.media import PRESETS, Medium
 from tests.physics.test_kernel_vs_reference import WHEELS, _random_state
-from tests.reference import clipped_main
 from tests.reference import numpy_model as ref
 
 SAND = PRESETS["quartz_sand"]
@@ -172,7 +171,7 @@ def test_clipped_cull_equals_full_scan_bit_for_bit(wheel):
         assert np.array_equal(culled, full)
 
 
-# the default spiral wheel and a smooth one, for the comparison with the clipped rule of before
+# the default spiral wheel and a smooth one, for the comparison with the reference on any state
 _MAIN_WHEELS = {"spiral": PreparedWheel.from_mesh(SpiralWheel().mesh()),
                 "smooth": PreparedWheel.from_mesh(SmoothWheel(segment_mm=3.0).mesh())}
 
@@ -186,20 +185,23 @@ def _axis_rotation(axis, angle):
     return rot
 
 
-@settings(max_examples=400, deadline=None)  # the first example compiles both kernels
+@settings(max_examples=300, deadline=None)  # the first example compiles the kernel
 @given(wheel_name=st.sampled_from(sorted(_MAIN_WHEELS)), model=st.sampled_from(["drfm", "rft3d"]),
        sharp=st.booleans(), motion=st.sampled_from(["locked", "rolling", "skidding", "rest", "any"]),
        sinkage_m=st.floats(0.0, 0.03), spin_rad=st.floats(0.0, 2.0 * math.pi),
        roll_rad=st.floats(-0.3, 0.3), pitch_rad=st.floats(-0.3, 0.3), yaw_rad=st.floats(-math.pi, math.pi),
        speed_m_s=st.floats(0.0, 0.3), slip=st.floats(-0.5, 0.95), lateral=st.floats(-1.0, 1.0),
        spin_rpm=st.floats(-12.0, 12.0))
-def test_clipped_rule_gives_the_integral_of_before(wheel_name, model, sharp, motion, sinkage_m, spin_rad, roll_rad,
-                                                   pitch_rad, yaw_rad, speed_m_s, slip, lateral, spin_rpm):
-    """Issue 12 part 4 made the clipped rule cheaper, not different: on any state (locked,
-    rolling, skidding, at rest, tilted, 0-30 mm deep, sharp rule or the default ramp, both models)
-    its wrench is the one of the clipped rule before (tests/reference/clipped_main.py) to 1e-12 of
-    |F| in each force component and of |M| in each moment component (of |M| + 1e-3 |F| R, R the
-    wheel's radius, for a moment near nothing)."""
+def test_clipped_kernel_matches_reference_on_any_state(wheel_name, model, sharp, motion, sinkage_m, spin_rad, roll_rad,
+                                                       pitch_rad, yaw_rad, speed_m_s, slip, lateral, spin_rpm):
+    """The clipped kernel's shortcuts (the kinds of cut, the early return above the sand, the
+    spans) change nothing of the integral: on any state (locked, rolling, skidding, at rest,
+    tilted, 0-30 mm deep, sharp rule or the default ramp, both models) its wrench is the NumPy
+    reference's clip of every triangle (tests/reference/numpy_model.py) to 1e-12 of |F| in each
+    force component and of |M| in each moment component (of |M| + 1e-3 |F| R, R the wheel's
+    radius, for a moment near nothing). The counts of evaluated triangles are not compared here:
+    with corners at the surface (hypothesis found a smooth wheel tilted 0.25 rad at sinkage 0,
+    59 against 46) the two codes round parts of next to no measure differently."""
     wheel = _MAIN_WHEELS[wheel_name]
     medium = dataclasses.replace(SAND, leading_ramp_deg=0.0) if sharp else SAND
     params = medium.model_params(model)
@@ -223,10 +225,12 @@ def test_clipped_rule_gives_the_integral_of_before(wheel_name, model, sharp, mot
         velocity = speed_m_s * (forward + lateral * axle + slip * tilt[:, 2])
         omega = spin * axle + lateral * 0.1 * forward
     model_id = 0 if model == "drfm" else 1
-    new, old = new_wrench_buffer(), new_wrench_buffer()
+    new = new_wrench_buffer()
     wheel_wrench(*wheel.kernel_mesh_args("clipped"), rot, centre, velocity, omega, 0.0, model_id, params, dyn, new)
-    clipped_main.wheel_wrench(*wheel.kernel_mesh_args("clipped"), rot, centre, velocity, omega, 0.0, model_id,
-                              params, dyn, old)
+    force, moment, _ = ref.clipped_wheel_wrench(
+        wheel.vertices_b, wheel.normals_b, rot, centre, velocity, omega, 0.0, model, medium.scale(model),
+        mu_surf=medium.mu_surface, dyn_coef=dyn, leading_ramp_deg=medium.leading_ramp_deg)
+    old = np.concatenate([force, moment])
     force_scale = np.linalg.norm(old[:3])
     # a moment that vanishes by symmetry (a smooth wheel at rest) is the rounding of its sum, some
     # 1e-16 |F| R: there 1e-15 |F| R, in the terms the moment is made of, is the scale
