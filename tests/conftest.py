@@ -11,9 +11,11 @@ the order of the files changes."""
 #: first; every other file (each under about 10 s) follows in the order collected.
 LONGEST_FIRST = (
     "tests/sweep/test_cluster.py",
+    "tests/physics/test_cache_bits.py",
     "tests/report/test_report.py",
     "tests/physics/test_quadrature.py",
     "tests/regression/test_groups.py",
+    "tests/physics/test_clipped_any_state.py",
     "tests/unit/test_wheels.py",
     "tests/physics/test_rover.py",
     "tests/physics/test_resolution.py",
