@@ -18,7 +18,7 @@ from tests.reference import numpy_model as ref
 SAND = PRESETS["quartz_sand"]
 
 # the default spiral wheel and a smooth one, for the comparison with the reference on any state
-_MAIN_WHEELS = {"spiral": PreparedWheel.from_mesh(SpiralWheel().mesh()),
+_STATE_WHEELS = {"spiral": PreparedWheel.from_mesh(SpiralWheel().mesh()),
                 "smooth": PreparedWheel.from_mesh(SmoothWheel(segment_mm=3.0).mesh())}
 
 
@@ -32,7 +32,7 @@ def _axis_rotation(axis, angle):
 
 
 @settings(max_examples=300, deadline=None)  # the first example compiles the kernel
-@given(wheel_name=st.sampled_from(sorted(_MAIN_WHEELS)), model=st.sampled_from(["drfm", "rft3d"]),
+@given(wheel_name=st.sampled_from(sorted(_STATE_WHEELS)), model=st.sampled_from(["drfm", "rft3d"]),
        sharp=st.booleans(), motion=st.sampled_from(["locked", "rolling", "skidding", "rest", "any"]),
        sinkage_m=st.floats(0.0, 0.03), spin_rad=st.floats(0.0, 2.0 * math.pi),
        roll_rad=st.floats(-0.3, 0.3), pitch_rad=st.floats(-0.3, 0.3), yaw_rad=st.floats(-math.pi, math.pi),
@@ -59,7 +59,7 @@ def test_clipped_kernel_matches_reference_on_any_state(wheel_name, model, sharp,
     of |F|, main's kernel before issue 12 part 4 too (a known discrepancy, not yet explained). The counts of evaluated triangles are not compared here:
     with corners at the surface (hypothesis found a smooth wheel tilted 0.25 rad at sinkage 0,
     59 against 46) the two codes round parts of next to no measure differently."""
-    wheel = _MAIN_WHEELS[wheel_name]
+    wheel = _STATE_WHEELS[wheel_name]
     medium = dataclasses.replace(SAND, leading_ramp_deg=0.0) if sharp else SAND
     params = medium.model_params(model)
     dyn = medium.dynamic_coefficient()
